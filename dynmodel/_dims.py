@@ -1,0 +1,27 @@
+"""The dimension, coordinate and variable names of every dynmodel dataset, defined once.
+
+Every module imports its names from here; nothing spells ``"frame"`` by hand. The layout of
+each dataset kind is declared in ``data_schema/`` and checked by :mod:`dynmodel.schema`.
+"""
+
+# dimensions
+SEQUENCE = "sequence"  #: one recording (utterance)
+FRAME = "frame"  #: a video frame index of a sequence
+LANDMARK = "landmark"  #: a facial point
+AXIS = "axis"  #: x, y (and z where a tracker gives it)
+MODE = "mode"  #: a model parameter, numbered 1..n as PCA modes usually are
+REF_FRAME = "ref_frame"  #: a frame of the common time base
+
+# coordinates
+SPEAKER = "speaker"
+UTTERANCE = "utterance"
+SOURCE = "source"
+TIME = "time"
+LANDMARK_NAME = "landmark_name"
+REGION = "region"
+
+# common variables
+N_FRAMES = "n_frames"  #: (sequence,) number of real (unpadded) frames
+VALID = "valid"  #: (sequence, frame) False where a detection is missing or the frame is padding
+
+REGIONS = ("jaw", "brows", "nose", "eyes", "mouth")

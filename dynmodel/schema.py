@@ -1,0 +1,184 @@
+"""Validate datasets against the declarative schemas in ``data_schema/``.
+
+Every reader and writer in :mod:`dynmodel.io.store` calls :func:`validate`; it reports *every*
+violation at once, so that a user fixes a file in one go rather than one error at a time.
+
+Examples
+--------
+>>> import numpy as np, xarray as xr
+>>> from dynmodel import schema
+>>> ds = xr.Dataset({"trajectory": (("sequence", "frame", "mode"), np.zeros((1, 3, 2)))})
+>>> problems = schema.check(ds, "trajectories")
+>>> problems[0]
+"missing variable 'valid' (dims ('sequence', 'frame'))"
+"""
+
+from __future__ import annotations
+
+import tomllib
+from functools import cache
+from importlib import resources
+
+import numpy as np
+import xarray as xr
+
+from . import _dims as D
+
+__all__ = ["SchemaError", "kinds", "load_schema", "check", "validate"]
+
+
+class SchemaError(ValueError):
+    """A dataset does not match its schema; ``.problems`` lists every violation."""
+
+    def __init__(self, kind: str, problems: list[str], where: str | None = None):
+        self.kind = kind
+        self.problems = list(problems)
+        self.where = where
+        head = f"{where}: " if where else ""
+        lines = "\n".join(f"  - {p}" for p in self.problems)
+        super().__init__(
+            f"{head}not a valid '{kind}' dataset ({len(self.problems)} problem"
+            f"{'s' if len(self.problems) != 1 else ''}):\n{lines}"
+        )
+
+
+def kinds() -> list[str]:
+    """Names of the dataset kinds that have a schema."""
+    root = resources.files("dynmodel._schemas")
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+@cache
+def load_schema(kind: str) -> dict:
+    """Return the parsed schema of a dataset kind (see ``data_schema/README.md``)."""
+    available = kinds()
+    if kind not in available:
+        raise ValueError(f"Invalid value for 'kind': allowed are {available}, got {kind!r}.")
+    text = (resources.files("dynmodel._schemas") / f"{kind}.toml").read_text()
+    return tomllib.loads(text)
+
+
+_DTYPE_KINDS = {"float": "fc", "int": "iu", "bool": "b", "str": "OUS"}
+
+
+def _check_array(name: str, what: str, da: xr.DataArray, spec: dict) -> list[str]:
+    out = []
+    want_dims = tuple(spec.get("dims", ()))
+    if tuple(da.dims) != want_dims:
+        out.append(f"{what} '{name}' has dims {tuple(da.dims)}, expected {want_dims}")
+    dtype = spec.get("dtype")
+    if dtype and da.dtype.kind not in _DTYPE_KINDS[dtype]:
+        out.append(f"{what} '{name}' has dtype {da.dtype}, expected {dtype}")
+        return out
+    if da.dtype.kind in "fc":
+        values = np.asarray(da.values)
+        if spec.get("nan", "forbidden") != "allowed" and np.isnan(values).any():
+            n = int(np.isnan(values).sum())
+            out.append(f"{what} '{name}' has {n} NaN value(s), which this kind does not allow")
+        if np.isinf(values).any():
+            out.append(f"{what} '{name}' has {int(np.isinf(values).sum())} infinite value(s)")
+    if da.dtype.kind in "fciu" and da.size:
+        values = np.asarray(da.values, dtype=float)
+        finite = values[np.isfinite(values)]
+        if "min" in spec and finite.size and finite.min() < spec["min"]:
+            out.append(f"{what} '{name}' has values below {spec['min']} (min {finite.min():g})")
+        if "max" in spec and finite.size and finite.max() > spec["max"]:
+            out.append(f"{what} '{name}' has values above {spec['max']} (max {finite.max():g})")
+    return out
+
+
+def _check_n_frames_fit(ds: xr.Dataset) -> list[str]:
+    if D.N_FRAMES not in ds:
+        return []
+    frame_dim = D.FRAME if D.FRAME in ds.dims else None
+    if frame_dim is None:
+        return []
+    n = np.asarray(ds[D.N_FRAMES].values)
+    size = ds.sizes[frame_dim]
+    if (n > size).any():
+        return [f"'n_frames' exceeds the {size} frames of the '{frame_dim}' dimension"]
+    return []
+
+
+def _check_valid_matches_finite(ds: xr.Dataset) -> list[str]:
+    data_var = next((v for v in ("landmarks", "trajectory") if v in ds), None)
+    if data_var is None or D.VALID not in ds:
+        return []
+    other = [d for d in ds[data_var].dims if d not in (D.SEQUENCE, D.FRAME)]
+    finite = np.isfinite(ds[data_var]).all(other)
+    bad = ds[D.VALID] & ~finite
+    if bool(bad.any()):
+        return [f"{int(bad.sum())} frame(s) are marked valid but have NaN in '{data_var}'"]
+    if D.N_FRAMES in ds and D.FRAME in ds.dims:
+        beyond = ds[D.VALID] & (xr.DataArray(np.arange(ds.sizes[D.FRAME]), dims=D.FRAME) >= ds[D.N_FRAMES])
+        if bool(beyond.any()):
+            return ["frames beyond 'n_frames' (padding) are marked valid"]
+    return []
+
+
+def _check_increasing_time_map(ds: xr.Dataset) -> list[str]:
+    if "time_map" not in ds:
+        return []
+    tm = np.asarray(ds["time_map"].values, dtype=float)
+    out = []
+    names = ds[D.SEQUENCE].values if D.SEQUENCE in ds.coords else range(tm.shape[0])
+    for name, row in zip(names, tm):
+        row = row[np.isfinite(row)]
+        if row.size > 1 and not (np.diff(row) > 0).all():
+            out.append(f"time_map of sequence {name!s} is not strictly increasing")
+    return out
+
+
+_CHECKS = {
+    "n_frames_fit": _check_n_frames_fit,
+    "valid_matches_finite": _check_valid_matches_finite,
+    "increasing_time_map": _check_increasing_time_map,
+}
+
+
+def check(ds: xr.Dataset, kind: str) -> list[str]:
+    """Return every way in which ``ds`` violates the schema of ``kind`` (empty if none)."""
+    if not isinstance(ds, xr.Dataset):
+        raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
+    spec = load_schema(kind)
+    problems = []
+    for dim in spec.get("dims", []):
+        if dim not in ds.dims:
+            problems.append(f"missing dimension '{dim}'")
+    for section, what in (("coords", "coordinate"), ("variables", "variable")):
+        for name, item in spec.get(section, {}).items():
+            holder = ds.coords if section == "coords" else ds.data_vars
+            if name not in holder:
+                if not item.get("optional", False):
+                    problems.append(f"missing {what} '{name}' (dims {tuple(item.get('dims', ()))})")
+                continue
+            problems += _check_array(name, what, ds[name], item)
+    for name, item in spec.get("attrs", {}).items():
+        if name not in ds.attrs:
+            if not item.get("optional", False):
+                problems.append(f"missing attribute '{name}'")
+            continue
+        value = ds.attrs[name]
+        typ = item.get("type")
+        if typ == "str" and not isinstance(value, str):
+            problems.append(f"attribute '{name}' should be text, got {type(value).__name__}")
+        elif typ in ("float", "int"):
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                problems.append(f"attribute '{name}' should be a number, got {value!r}")
+                continue
+            if "min" in item and not number > item["min"]:
+                problems.append(f"attribute '{name}' must be above {item['min']}, got {value!r}")
+    if not problems:
+        for name in spec.get("checks", []):
+            problems += _CHECKS[name](ds)
+    return problems
+
+
+def validate(ds: xr.Dataset, kind: str, where: str | None = None) -> xr.Dataset:
+    """Raise :class:`SchemaError` listing every violation, or return ``ds`` unchanged."""
+    problems = check(ds, kind)
+    if problems:
+        raise SchemaError(kind, problems, where)
+    return ds
