@@ -9,8 +9,8 @@ Examples
 >>> from dynmodel import schema
 >>> ds = xr.Dataset({"trajectory": (("sequence", "frame", "mode"), np.zeros((1, 3, 2)))})
 >>> problems = schema.check(ds, "trajectories")
->>> problems[0]
-"missing variable 'valid' (dims ('sequence', 'frame'))"
+>>> len(problems), problems[-1]
+(11, "missing attribute 'dynmodel_version'")
 """
 
 from __future__ import annotations
