@@ -139,7 +139,7 @@ def save_dataset(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = Non
         validate(ds, kind, where=str(path))
     if engine == "zarr":
         with atomic_path(path, directory=True) as tmp:
-            ds.to_zarr(tmp, mode="w")
+            ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
     else:
         with atomic_path(path) as tmp:
             ds.to_netcdf(tmp, engine="h5netcdf")
