@@ -65,6 +65,7 @@ class atomic_path:
                                         dir=self.path.parent)
             os.close(fd)
             self.tmp = Path(name)
+            os.chmod(self.tmp, 0o666 & ~_umask())
         return self.tmp
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -80,6 +81,12 @@ class atomic_path:
             shutil.rmtree(self.tmp, ignore_errors=True)
         else:
             self.tmp.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _engine_for(path: Path) -> str:

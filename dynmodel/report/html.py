@@ -1,0 +1,130 @@
+"""Self-contained HTML reports: figures embedded as PNG, tables readable by non-programmers.
+
+A :class:`Report` collects sections of text, matplotlib figures, tables (pandas DataFrames) and
+links to stimulus videos, and writes one HTML file that opens in any browser without a network
+or a server. Videos are linked by relative path (so the report and its stimuli folder travel
+together); every figure is embedded.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> import matplotlib.pyplot as plt, pandas as pd
+>>> from dynmodel.report.html import Report
+>>> report = Report("Example", subtitle="two sections")
+>>> fig, ax = plt.subplots(figsize=(2, 2)); _ = ax.plot([0, 1], [1, 0])
+>>> report.section("A figure").figure(fig, "a line").text("It falls.")
+<dynmodel.report.html.Section object at ...>
+>>> report.section("A table").table(pd.DataFrame({"speaker": ["s1"], "p-value": [0.5]}))
+<dynmodel.report.html.Section object at ...>
+>>> out = report.write(pathlib.Path(tempfile.mkdtemp()) / "report.html")
+>>> "data:image/png;base64," in out.read_text()
+True
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import os
+import re
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+
+from .. import __version__
+from ..io.store import atomic_path
+
+__all__ = ["Report", "Section", "figure_to_base64"]
+
+
+def figure_to_base64(fig, dpi: int = 110) -> str:
+    """Render a matplotlib figure to base64-encoded PNG and close it."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+class Section:
+    """One section of a report; its methods return the section so calls chain."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self.anchor = re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-") or "section"
+        self.items: list[dict] = []
+
+    def text(self, text: str) -> Section:
+        self.items.append({"kind": "text", "text": text})
+        return self
+
+    def figure(self, fig, caption: str = "", dpi: int = 110) -> Section:
+        """Embed a matplotlib figure (it is closed afterwards)."""
+        self.items.append({"kind": "figure", "data": figure_to_base64(fig, dpi), "caption": caption})
+        return self
+
+    def image(self, png_path: str | os.PathLike, caption: str = "") -> Section:
+        """Embed a PNG file."""
+        data = base64.b64encode(Path(png_path).read_bytes()).decode("ascii")
+        self.items.append({"kind": "figure", "data": data, "caption": caption})
+        return self
+
+    def table(self, df, caption: str = "", flag_column: str | None = None, float_format: str = "{:.3g}") -> Section:
+        """Add a table; rows where ``flag_column`` is true are highlighted."""
+        shown = df.copy()
+        styled_rows = None
+        if flag_column is not None and flag_column in shown:
+            styled_rows = shown[flag_column].astype(bool).tolist()
+        html = shown.to_html(index=False, border=0, float_format=lambda v: float_format.format(v),
+                             na_rep="–", escape=True)
+        if styled_rows is not None:
+            head, body = html.split("<tbody>", 1)
+            rows = iter(styled_rows)
+            body = re.sub(r"<tr>", lambda m: '<tr class="flagged">' if next(rows) else "<tr>", body)
+            html = head + "<tbody>" + body
+        self.items.append({"kind": "table", "html": html, "caption": caption})
+        return self
+
+    def videos(self, entries: list[tuple[str, str]]) -> Section:
+        """Link videos: ``(label, href)`` pairs, href relative to the report."""
+        self.items.append({"kind": "videos", "videos": [{"label": a, "href": b} for a, b in entries]})
+        return self
+
+    def provenance(self, text: str) -> Section:
+        self.items.append({"kind": "provenance", "text": text})
+        return self
+
+
+class Report:
+    """A self-contained HTML report (see the module docstring)."""
+
+    def __init__(self, title: str, subtitle: str = ""):
+        self.title = title
+        self.subtitle = subtitle
+        self.sections: list[Section] = []
+
+    def section(self, title: str) -> Section:
+        """Start a new section and return it."""
+        section = Section(title)
+        taken = {s.anchor for s in self.sections}
+        while section.anchor in taken:
+            section.anchor += "-2"
+        self.sections.append(section)
+        return section
+
+    def render(self) -> str:
+        env = jinja2.Environment(autoescape=jinja2.select_autoescape(["html", "j2"]))
+        text = (resources.files("dynmodel.report") / "templates" / "report.html.j2").read_text()
+        template = env.from_string(text)
+        return template.render(title=self.title, subtitle=self.subtitle, sections=self.sections,
+                               version=__version__)
+
+    def write(self, path: str | os.PathLike) -> Path:
+        """Write the report atomically and return its path."""
+        path = Path(path)
+        html = self.render()
+        with atomic_path(path) as tmp:
+            tmp.write_text(html, encoding="utf-8")
+        return path
