@@ -1,0 +1,187 @@
+"""Analysis of the ratings that come back from a perceptual study (e.g. of trustworthiness).
+
+A ratings table has one row per trial: who rated (``participant``), whose face it was
+(``speaker``), what was done to it (``manipulation``, ``level``) and the ``rating``. The model is
+a linear mixed model with crossed random intercepts for participants and speakers (the design
+of nearly every face-perception study), fitted with statsmodels' ``MixedLM``::
+
+    rating ~ C(level)  +  (1 | participant)  +  (1 | speaker)
+
+which is what ``lme4::lmer(rating ~ factor(level) + (1|participant) + (1|speaker))`` fits in R.
+
+Examples
+--------
+>>> from dynmodel import ratings
+>>> table = ratings.simulate_ratings(n_participants=12, speakers=["s1", "s2", "s3"], seed=1)
+>>> result = ratings.fit_ratings_model(table)
+>>> result.to_dataframe().columns.tolist()
+['term', 'estimate', 'std. error', 'z', 'p-value', 'CI 2.5 %', 'CI 97.5 %']
+>>> print(result.summary().as_text().splitlines()[0])
+Ratings by manipulation level: linear mixed model
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["REQUIRED_COLUMNS", "read_ratings", "validate_ratings", "simulate_ratings",
+           "fit_ratings_model", "RatingsResult"]
+
+REQUIRED_COLUMNS = ("participant", "speaker", "level", "rating")
+
+
+def validate_ratings(table: pd.DataFrame, where: str = "ratings") -> pd.DataFrame:
+    """Check a ratings table; raise ``ValueError`` listing every problem at once."""
+    problems = []
+    missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
+    if missing:
+        problems.append(f"missing column(s) {missing}; the columns are {list(table.columns)}")
+    else:
+        rating = pd.to_numeric(table["rating"], errors="coerce")
+        bad = rating.isna() & table["rating"].notna()
+        if bad.any():
+            problems.append(f"'rating' is not a number in row(s) {list(table.index[bad][:5] + 2)} (file line numbers)")
+        if table[list(REQUIRED_COLUMNS)].isna().any().any():
+            counts = table[list(REQUIRED_COLUMNS)].isna().sum()
+            problems.append(f"empty cells: {counts[counts > 0].to_dict()}")
+        if table["participant"].nunique() < 2:
+            problems.append("at least two participants are needed for a participant random effect")
+        if table["level"].nunique() < 2:
+            problems.append("at least two manipulation levels are needed to compare them")
+    if problems:
+        raise ValueError(f"{where}: not a valid ratings table:\n" + "\n".join(f"  - {p}" for p in problems))
+    out = table.copy()
+    out["rating"] = pd.to_numeric(out["rating"])
+    return out
+
+
+def read_ratings(path: str | os.PathLike) -> pd.DataFrame:
+    """Read and validate a ratings CSV (lines starting with ``#`` are comments)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"No such ratings file: {str(path)!r}.")
+    return validate_ratings(pd.read_csv(path, comment="#"), where=str(path))
+
+
+def simulate_ratings(
+    n_participants: int = 24,
+    speakers=("s1", "s2", "s3", "s4"),
+    levels=(0.5, 1.0, 1.5),
+    effect_per_level: float = 0.6,
+    participant_sd: float = 0.7,
+    speaker_sd: float = 0.5,
+    noise_sd: float = 1.0,
+    repeats: int = 2,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """Simulate a ratings table (1-7 scale) with a known effect of the exaggeration level.
+
+    The rating rises by ``effect_per_level`` per unit of level; it is SIMULATED data, for
+    trying the analysis before real ratings exist.
+    """
+    rng = np.random.default_rng(seed)
+    participants = [f"p{k + 1:02d}" for k in range(n_participants)]
+    p_eff = dict(zip(participants, rng.normal(0, participant_sd, n_participants)))
+    s_eff = dict(zip(speakers, rng.normal(0, speaker_sd, len(speakers))))
+    rows = []
+    for p in participants:
+        for s in speakers:
+            for level in levels:
+                for _ in range(repeats):
+                    mean = 4.0 + effect_per_level * (level - 1.0) + p_eff[p] + s_eff[s]
+                    rating = float(np.clip(np.round(mean + rng.normal(0, noise_sd)), 1, 7))
+                    rows.append({"participant": p, "speaker": s, "manipulation": "exaggerate",
+                                 "level": level, "rating": rating})
+    return pd.DataFrame(rows)
+
+
+@dataclass
+class RatingsResult:
+    """The fitted ratings model, in plain words."""
+
+    fit: object
+    table: pd.DataFrame
+    formula: str
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """Fixed effects: estimate, standard error, z, p-value and 95 % interval."""
+        fe = self.fit.fe_params
+        ci = self.fit.conf_int().loc[fe.index]
+        return pd.DataFrame({
+            "term": [_plain_term(t) for t in fe.index],
+            "estimate": fe.values,
+            "std. error": self.fit.bse_fe.values,
+            "z": fe.values / self.fit.bse_fe.values,
+            "p-value": self.fit.pvalues.loc[fe.index].values,
+            "CI 2.5 %": ci[0].values,
+            "CI 97.5 %": ci[1].values,
+        })
+
+    def variance_components(self) -> pd.DataFrame:
+        names = list(self.fit.model.exog_vc.names)
+        rows = [{"grouping": n, "variance": float(v)} for n, v in zip(names, self.fit.vcomp)]
+        rows.append({"grouping": "residual", "variance": float(self.fit.scale)})
+        return pd.DataFrame(rows)
+
+    def cell_means(self) -> pd.DataFrame:
+        return (self.table.groupby("level")["rating"].agg(["mean", "std", "count"])
+                .reset_index().rename(columns={"mean": "mean rating", "std": "SD", "count": "ratings"}))
+
+    def summary(self):
+        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``)."""
+        from statsmodels.iolib.summary2 import Summary
+
+        s = Summary()
+        s.add_title("Ratings by manipulation level: linear mixed model")
+        s.add_dict({
+            "Model": self.formula,
+            "Ratings": str(len(self.table)),
+            "Participants": str(self.table["participant"].nunique()),
+            "Speakers": str(self.table["speaker"].nunique()),
+            "Converged": str(bool(self.fit.converged)),
+        })
+        s.add_df(self.to_dataframe().set_index("term"), float_format="%.3f")
+        s.add_df(self.variance_components().set_index("grouping"), float_format="%.3f")
+        return s
+
+
+def _plain_term(term: str) -> str:
+    if term.startswith("C(level)[T."):
+        return f"level {term[len('C(level)[T.'):-1]} vs reference"
+    return {"Intercept": "reference level (intercept)", "level": "per unit of level"}.get(term, term)
+
+
+def fit_ratings_model(table: pd.DataFrame, level: str = "categorical") -> RatingsResult:
+    """Fit ``rating ~ level + (1|participant) + (1|speaker)`` with statsmodels MixedLM.
+
+    Parameters
+    ----------
+    table : DataFrame
+        Columns ``participant``, ``speaker``, ``level``, ``rating`` (see :func:`validate_ratings`).
+    level : {"categorical", "linear"}
+        Treat the manipulation level as a factor (each level against the lowest) or as a number
+        (one slope per unit of level).
+    """
+    import statsmodels.formula.api as smf
+
+    if level not in ("categorical", "linear"):
+        raise ValueError(f"Invalid value for 'level': allowed are 'categorical', 'linear', got {level!r}.")
+    table = validate_ratings(table)
+    term = "C(level)" if level == "categorical" else "level"
+    formula = f"rating ~ {term} + (1 | participant) + (1 | speaker)"
+    data = table.assign(_all=1)
+    model = smf.mixedlm(
+        f"rating ~ {term}", data, groups="_all", re_formula="0",
+        vc_formula={"participant": "0 + C(participant)", "speaker": "0 + C(speaker)"},
+    )
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # statsmodels warns about boundary fits; we report convergence
+        fit = model.fit(reml=True, method=["lbfgs", "powell"])
+    return RatingsResult(fit=fit, table=table, formula=formula)
