@@ -113,7 +113,7 @@ class RatingsResult:
         fe = self.fit.fe_params
         ci = self.fit.conf_int().loc[fe.index]
         return pd.DataFrame({
-            "term": [_plain_term(t) for t in fe.index],
+            "term": [_plain_term(t, self.formula) for t in fe.index],
             "estimate": fe.values,
             "std. error": self.fit.bse_fe.values,
             "z": fe.values / self.fit.bse_fe.values,
@@ -150,10 +150,12 @@ class RatingsResult:
         return s
 
 
-def _plain_term(term: str) -> str:
+def _plain_term(term: str, formula: str) -> str:
+    if term == "Intercept" and "I(level - 1)" in formula:
+        return "level 1 (original), intercept"
     if term.startswith("C(level)[T."):
         return f"level {term[len('C(level)[T.'):-1]} vs reference"
-    return {"Intercept": "reference level (intercept)", "level": "per unit of level"}.get(term, term)
+    return {"Intercept": "reference level (intercept)", "I(level - 1)": "per unit of level"}.get(term, term)
 
 
 def fit_ratings_model(table: pd.DataFrame, level: str = "categorical") -> RatingsResult:
@@ -172,7 +174,9 @@ def fit_ratings_model(table: pd.DataFrame, level: str = "categorical") -> Rating
     if level not in ("categorical", "linear"):
         raise ValueError(f"Invalid value for 'level': allowed are 'categorical', 'linear', got {level!r}.")
     table = validate_ratings(table)
-    term = "C(level)" if level == "categorical" else "level"
+    # as a number, the level is centred on 1 (the original) so that the intercept is the
+    # original stimulus's mean rating
+    term = "C(level)" if level == "categorical" else "I(level - 1)"
     formula = f"rating ~ {term} + (1 | participant) + (1 | speaker)"
     data = table.assign(_all=1)
     model = smf.mixedlm(
