@@ -1,1 +1,34 @@
-"""dynmodel.render"""
+"""Stimuli: manipulated sequences rendered as video with the speech warped in sync.
+
+- :mod:`~dynmodel.render.retime`: the real frames at fractional source times (optical flow).
+- :mod:`~dynmodel.render.synthesis`: every frame from its model parameters (face models).
+- :mod:`~dynmodel.render.audio`: the speech time-scaled by the same time map, pitch kept (WSOLA).
+- :mod:`~dynmodel.render.sequence`: one sequence of a ``manipulated`` dataset to MP4 + WAV.
+- :mod:`~dynmodel.render.stimuli`: a plan to a folder of stimuli, a manifest and
+  counterbalanced presentation orders (PsychoPy conditions files).
+- :mod:`~dynmodel.render.sync`: the measurements that show sync (clicks, mouth vs speech lag).
+"""
+
+from .audio import sample_time_map, warp_audio
+from .retime import FrameInterpolator, retime_frames
+from .sequence import RenderedSequence, choose_mode, manipulated_dataset, render_dataset, render_sequence
+from .synthesis import as_synthesiser, synthesise_frames
+from .sync import detect_clicks, envelope_lag, mouth_opening, speech_envelope
+
+__all__ = [
+    "FrameInterpolator",
+    "RenderedSequence",
+    "as_synthesiser",
+    "choose_mode",
+    "detect_clicks",
+    "envelope_lag",
+    "manipulated_dataset",
+    "mouth_opening",
+    "render_dataset",
+    "render_sequence",
+    "retime_frames",
+    "sample_time_map",
+    "speech_envelope",
+    "synthesise_frames",
+    "warp_audio",
+]

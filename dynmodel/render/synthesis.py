@@ -1,0 +1,125 @@
+"""AAM synthesis of a whole sequence: every output frame drawn from its model parameters.
+
+Needed when the amplitude of the movement changes (no real frame shows a mouth opened 1.5 times
+as wide). The per-frame synthesis — parameters to shape and texture to an image composited on
+the speaker's background — belongs to the face models (:mod:`dynmodel.face`); this module runs
+it over a sequence. It accepts any *synthesiser*: a callable ``f(params) -> image`` or
+``f(params, background) -> image``, or an object with a ``synthesise`` (or ``synthesize``)
+method of either form, so that the face models, a stand-in in the tests, or a user's own
+renderer all plug in the same way. The background of output frame ``k`` is the source frame at
+``time_map[k]`` (retimed, see :mod:`dynmodel.render.retime`), so that whatever the model does
+not cover (hair, shoulders, blinks outside the modelled region) keeps the output's timing.
+
+Examples
+--------
+>>> import numpy as np
+>>> from dynmodel.render.synthesis import synthesise_frames
+>>> def grey(params):                       # a stand-in synthesiser: brightness = parameter 1
+...     return np.full((4, 4, 3), params[0], np.uint8)
+>>> out = synthesise_frames(np.array([[10.0], [200.0]]), grey)
+>>> out.shape, out[:, 0, 0, 0].tolist()
+((2, 4, 4, 3), [10, 200])
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["as_synthesiser", "synthesise_frames"]
+
+
+def as_synthesiser(model) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
+    """Turn a face model or a callable into ``f(params, background) -> uint8 (H, W, 3)``.
+
+    Parameters
+    ----------
+    model : callable or object
+        A callable taking the parameters (and optionally a background frame), or an object with
+        a ``synthesise``/``synthesize`` method of that form (e.g. a fitted appearance model of
+        :mod:`dynmodel.face`).
+
+    Returns
+    -------
+    callable
+        Always called as ``f(params, background)``; the background is dropped for synthesisers
+        that do not take one.
+    """
+    fn = model
+    if not callable(model) or inspect.isclass(model):
+        for name in ("synthesise", "synthesize"):
+            if callable(getattr(model, name, None)):
+                fn = getattr(model, name)
+                break
+        else:
+            raise TypeError(
+                "'synthesiser' must be a callable f(params[, background]) -> image or an object with "
+                f"a 'synthesise' method, got {type(model).__name__}."
+            )
+    takes_background = _accepts_two(fn)
+
+    def synthesise(params, background=None):
+        return fn(params, background) if takes_background else fn(params)
+
+    return synthesise
+
+
+def _accepts_two(fn) -> bool:
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return False
+    params = [p for p in sig.parameters.values()
+              if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD, p.VAR_POSITIONAL)]
+    return len(params) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in params)
+
+
+def synthesise_frames(trajectory, synthesiser, backgrounds=None) -> np.ndarray:
+    """Synthesise every frame of a sequence from its parameters.
+
+    Parameters
+    ----------
+    trajectory : array (frame, mode)
+        Model parameters of each output frame (NaN padding rows at the end are dropped).
+    synthesiser : callable or face model
+        See :func:`as_synthesiser`.
+    backgrounds : ndarray uint8 (frame, height, width, 3) or callable, optional
+        Background of each output frame, or ``k -> background``; ``None`` gives none.
+
+    Returns
+    -------
+    ndarray, uint8, (frame, height, width, 3)
+    """
+    traj = np.asarray(trajectory, dtype=float)
+    if traj.ndim != 2:
+        raise ValueError(f"Invalid value for 'trajectory': expected (frame, mode), got shape {traj.shape}.")
+    finite = np.isfinite(traj).all(axis=1)
+    n = int(np.flatnonzero(finite)[-1]) + 1 if finite.any() else 0
+    if n == 0:
+        raise ValueError("Invalid value for 'trajectory': no frame has finite parameters.")
+    if not finite[:n].all():
+        bad = np.flatnonzero(~finite[:n]).tolist()
+        raise ValueError(f"Invalid value for 'trajectory': frames {bad} have NaN parameters "
+                         "(NaN is allowed only as padding at the end).")
+    synth = as_synthesiser(synthesiser)
+    out = None
+    for k in range(n):
+        if backgrounds is None:
+            bg = None
+        elif callable(backgrounds):
+            bg = backgrounds(k)
+        else:
+            bg = backgrounds[k]
+        img = np.asarray(synth(traj[k], bg))
+        if img.ndim != 3 or img.shape[-1] != 3:
+            raise ValueError(f"the synthesiser returned shape {img.shape} for frame {k}; expected "
+                             "(height, width, 3).")
+        if out is None:
+            out = np.empty((n, *img.shape), dtype=np.uint8)
+        elif img.shape != out.shape[1:]:
+            raise ValueError(f"the synthesiser returned shape {img.shape} for frame {k}, but "
+                             f"{out.shape[1:]} for frame 0.")
+        out[k] = np.clip(np.round(img), 0, 255) if img.dtype != np.uint8 else img
+    return out
