@@ -11,6 +11,7 @@ LANDMARK = "landmark"  #: a facial point
 AXIS = "axis"  #: x, y (and z where a tracker gives it)
 MODE = "mode"  #: a model parameter, numbered 1..n as PCA modes usually are
 REF_FRAME = "ref_frame"  #: a frame of the common time base
+DYNAMICS_MODE = "dynamics_mode"  #: a mode of the statistical model of dynamics, numbered 1..n
 
 # coordinates
 SPEAKER = "speaker"
