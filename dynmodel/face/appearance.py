@@ -1,0 +1,217 @@
+"""Combined appearance model (AAM): PCA of weighted shape and texture parameters (Cootes et al.).
+
+Examples
+--------
+>>> from dynmodel.landmarks.formats import load_grid_landmarks
+>>> from dynmodel.face import AppearanceModel
+>>> ds = load_grid_landmarks(["lbbc2a"])
+>>> aam = AppearanceModel().fit(ds)
+>>> traj = aam.transform(ds)
+>>> traj.attrs["space"], traj.sizes["mode"] == aam.n_modes_, aam.background_.shape
+('appearance', True, (288, 360, 3))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import scipy.ndimage
+import xarray as xr
+from sklearn.base import BaseEstimator
+
+from .. import _dims as D
+from . import _common as C
+from ._video import iter_sequence_frames
+from .procrustes import apply_pose
+from .shape import ShapeModel
+from .texture import TextureModel
+from .warp import sample_texture
+
+__all__ = ["AppearanceModel", "SHAPE_MODE", "TEXTURE_MODE"]
+
+SHAPE_MODE = "shape_mode"  #: a shape parameter, inside an appearance model
+TEXTURE_MODE = "texture_mode"  #: a texture parameter, inside an appearance model
+
+
+class AppearanceModel(BaseEstimator):
+    """Active appearance model of one speaker: shape, texture and their combined PCA.
+
+    With ``b_s`` the shape and ``b_g`` the texture parameters of a frame, the appearance
+    parameters ``c`` satisfy ``[w·b_s, b_g] = c · components`` where ``w`` (``weight_``) makes
+    the shape parameters commensurate with the texture's: ``w² = Σλ_texture / Σλ_shape``
+    (Cootes et al. 2001, section 3). The model also keeps a background frame (the per-pixel
+    median of the training frames) and a typical pose, so that parameters render as whole frames
+    (:mod:`dynmodel.face.synthesis`).
+
+    Parameters
+    ----------
+    variance : float
+        Fraction of the combined variance to keep.
+    n_modes : int, optional
+        Keep exactly this many combined modes instead.
+    shape_variance, texture_variance : float
+        Variance fractions of the shape and texture models.
+    texture_scale : float, optional
+        Reference-frame size (see :class:`TextureModel`).
+    feather : float
+        Width in reference-frame pixels of the soft edge of the face when it is composited.
+
+    Attributes
+    ----------
+    shape_model_ : ShapeModel
+    texture_model_ : TextureModel
+    weight_ : float
+    components_ : xarray.DataArray (mode, shape_mode + texture_mode)
+        Split as ``shape_components_`` (mode, shape_mode) and ``texture_components_`` (mode, texture_mode).
+    explained_variance_, explained_variance_ratio_ : xarray.DataArray (mode,)
+    n_modes_ : int
+    background_ : ndarray (height, width, 3) uint8
+    background_pose_ : ndarray (4,)
+        The median training pose (used when parameters come without a pose).
+
+    References
+    ----------
+    Cootes, T. F., Edwards, G. J. & Taylor, C. J. (2001). Active appearance models. IEEE
+    Transactions on Pattern Analysis and Machine Intelligence 23(6), 681-685.
+    """
+
+    def __init__(self, variance: float = 0.98, n_modes: int | None = None, shape_variance: float = 0.95,
+                 texture_variance: float = 0.99, texture_scale: float | None = None, feather: float = 4.0):
+        self.variance = variance
+        self.n_modes = n_modes
+        self.shape_variance = shape_variance
+        self.texture_variance = texture_variance
+        self.texture_scale = texture_scale
+        self.feather = feather
+
+    def fit(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> "AppearanceModel":
+        """Fit shape, texture and combined models on every valid frame (videos as in :class:`TextureModel`)."""
+        C.check_landmarks_ds(landmarks)
+        shape_model = ShapeModel(variance=self.shape_variance).fit(landmarks)
+        texture_model = TextureModel(variance=self.texture_variance, scale=self.texture_scale)
+        texture_model._setup_frame(landmarks, shape_model.mean_.values, shape_model.mean_scale_)
+        coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
+        b_s, pose = shape_model._project(coords[ok])
+        textures, frames_for_background = [], []
+        for k, _, frames in iter_sequence_frames(landmarks, videos):
+            idx = np.flatnonzero(ok[k])
+            textures += [sample_texture(frames[f], coords[k, f], texture_model.frame_) for f in idx]
+            if idx.size:
+                frames_for_background.append(frames[idx[:: max(1, len(idx) // 25)]])
+        textures = np.stack(textures)
+        texture_model._fit_textures(textures, landmarks)
+        b_g = texture_model._project(textures)
+        del textures
+        self._fit_combined(shape_model, texture_model, b_s, b_g)
+        stack = np.concatenate(frames_for_background)
+        self.background_ = np.median(stack, axis=0).astype(np.uint8)
+        self.background_pose_ = np.median(pose, axis=0)
+        self.frame_size_ = tuple(int(v) for v in self.background_.shape[:2])
+        self._cache()
+        return self
+
+    def _fit_combined(self, shape_model, texture_model, b_s, b_g) -> None:
+        self.shape_model_ = shape_model
+        self.texture_model_ = texture_model
+        w = float(np.sqrt(texture_model.explained_variance_.sum() / shape_model.explained_variance_.sum()))
+        X = np.concatenate([w * b_s, b_g], axis=1)
+        comps, var = C.pca(X)
+        total = float((X ** 2).sum() / max(len(X) - 1, 1))
+        k = C.pick_modes(var, self.variance, self.n_modes)
+        modes = np.arange(1, k + 1)
+        ks = shape_model.n_modes_
+        self.weight_ = w
+        self.components_ = xr.DataArray(comps[:k], dims=(D.MODE, "parameter"), coords={D.MODE: modes})
+        self.explained_variance_ = xr.DataArray(var[:k], dims=D.MODE, coords={D.MODE: modes})
+        self.explained_variance_ratio_ = xr.DataArray(var[:k] / total, dims=D.MODE, coords={D.MODE: modes})
+        self.total_variance_ = total
+        self.n_modes_ = int(k)
+        self.n_samples_ = int(len(X))
+        self.n_shape_modes_ = int(ks)
+
+    def _cache(self) -> None:
+        Q = self.components_.values
+        ks = self.n_shape_modes_
+        self._Qs, self._Qg = Q[:, :ks], Q[:, ks:]
+        self._Qs_pinv = np.linalg.pinv(self._Qs.T)
+        frame = self.texture_model_.frame_
+        inside = scipy.ndimage.distance_transform_edt(frame.mask)
+        alpha = np.clip((inside - 0.5) / max(float(self.feather), 1e-6), 0.0, 1.0)
+        self._alpha = (alpha * alpha * (3 - 2 * alpha)).astype(np.float32)  # smooth step
+
+    @property
+    def shape_components_(self) -> xr.DataArray:
+        return xr.DataArray(self._Qs, dims=(D.MODE, SHAPE_MODE), coords={D.MODE: self.components_[D.MODE].values})
+
+    @property
+    def texture_components_(self) -> xr.DataArray:
+        return xr.DataArray(self._Qg, dims=(D.MODE, TEXTURE_MODE), coords={D.MODE: self.components_[D.MODE].values})
+
+    # -- numpy kernels -----------------------------------------------------------------------
+    def _combine(self, b_s: np.ndarray, b_g: np.ndarray) -> np.ndarray:
+        X = np.concatenate([self.weight_ * np.atleast_2d(b_s), np.atleast_2d(b_g)], axis=1)
+        return X @ self.components_.values.T
+
+    def _split(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Shape and texture parameters ``(n, shape_mode), (n, texture_mode)`` of appearance parameters."""
+        c = np.atleast_2d(np.asarray(c, dtype=np.float64))
+        return (c @ self._Qs) / self.weight_, c @ self._Qg
+
+    def appearance_from_shape(self, b_s: np.ndarray) -> np.ndarray:
+        """Appearance parameters that best give shape parameters ``b_s`` (least squares).
+
+        This is how a shape trajectory alone (e.g. from the shared motion space, or retimed)
+        drives the whole appearance: the texture follows the shape as the model learnt it.
+        """
+        C.check_fitted(self)
+        b_s = np.atleast_2d(np.asarray(b_s, dtype=np.float64))
+        return (self.weight_ * b_s) @ self._Qs_pinv.T
+
+    def _project(self, image: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Appearance parameters ``(mode,)`` and pose ``(4,)`` of one image with its landmarks."""
+        b_s, pose = self.shape_model_._project(shape[None])
+        b_g = self.texture_model_._project(self.texture_model_.sample(image, shape)[None])
+        return self._combine(b_s, b_g)[0], pose[0]
+
+    def image_shape(self, b_s: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray:
+        """Landmarks in image pixels ``(landmark, 2)`` of shape parameters and a pose (default the typical one)."""
+        pose = self.background_pose_ if pose is None else np.asarray(pose, dtype=np.float64)
+        return apply_pose(self.shape_model_._shapes(b_s)[0], pose)
+
+    # -- labelled API ------------------------------------------------------------------------
+    def transform(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> xr.Dataset:
+        """Appearance parameters of every frame: trajectories (``space="appearance"``) with poses."""
+        C.check_fitted(self)
+        C.check_landmarks_ds(landmarks)
+        C.check_landmark_names(self.shape_model_.landmark_names_, landmarks)
+        coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
+        params = np.full((*ok.shape, self.n_modes_), np.nan)
+        pose = np.full((*ok.shape, 4), np.nan)
+        for k, _, frames in iter_sequence_frames(landmarks, videos):
+            for f in np.flatnonzero(ok[k]):
+                params[k, f], pose[k, f] = self._project(frames[f], coords[k, f])
+        return C.to_trajectories(landmarks, params, ok, "appearance", pose, C.provenance(self))
+
+    def inverse_transform(self, trajectories: xr.Dataset) -> xr.Dataset:
+        """Landmarks (image pixels) of appearance parameters; the pose of the trajectories, else the typical one."""
+        C.check_fitted(self)
+        params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)
+        sm = self.shape_model_
+        shapes = np.full((*ok.shape, *sm.mean_.shape), np.nan)
+        if pose is None:
+            pose = np.broadcast_to(self.background_pose_, (*ok.shape, 4))
+        if ok.any():
+            b_s, _ = self._split(params[ok])
+            shapes[ok] = apply_pose(sm._shapes(b_s), pose[ok])
+        return C.to_landmarks(trajectories, shapes, ok, sm.landmark_names_, sm.regions_, sm.scheme_ or "custom",
+                              C.provenance(self))
+
+    def mode_parameters(self, mode: int = 1, sd: float = 2.0, steps: int = 3) -> np.ndarray:
+        """Appearance parameters ``(steps, mode)`` along one mode from -sd to +sd standard deviations."""
+        C.check_fitted(self)
+        if not 1 <= mode <= self.n_modes_:
+            raise ValueError(f"Invalid value for 'mode': 1..{self.n_modes_}, got {mode!r}.")
+        c = np.zeros((steps, self.n_modes_))
+        c[:, mode - 1] = np.linspace(-sd, sd, steps) * np.sqrt(float(self.explained_variance_[mode - 1]))
+        return c

@@ -1,0 +1,162 @@
+"""Colour texture model: every frame warped into the mean shape, then PCA (paper eq. 12).
+
+Examples
+--------
+>>> from dynmodel.landmarks.formats import load_grid_landmarks
+>>> from dynmodel.face import TextureModel
+>>> ds = load_grid_landmarks(["lbbc2a"])
+>>> model = TextureModel(variance=0.99).fit(ds)
+>>> model.components_.dims, bool(model.explained_variance_ratio_.sum() >= 0.99)
+(('mode', 'pixel', 'channel'), True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import xarray as xr
+from sklearn.base import BaseEstimator
+
+from .. import _dims as D
+from . import _common as C
+from ._video import iter_sequence_frames
+from .procrustes import generalized_procrustes
+from .warp import ReferenceFrame, reference_frame, sample_texture
+
+__all__ = ["TextureModel", "PIXEL", "CHANNEL"]
+
+PIXEL = "pixel"  #: a texture pixel of the reference frame (dimension of texture models only)
+CHANNEL = "channel"  #: a colour channel, r g b (dimension of texture models only)
+
+
+class TextureModel(BaseEstimator):
+    """PCA of shape-free colour textures: ``texture = mean + components · b``.
+
+    Each frame's texture is sampled inside its landmarks and warped into a reference frame, the
+    mean shape in pixels (piecewise-affine over the mean shape's Delaunay triangles). Values are
+    0-255 RGB; no photometric normalisation (the clips of one speaker share their lighting).
+
+    Parameters
+    ----------
+    variance : float
+        Fraction of the texture variance to keep (0 < variance <= 1).
+    n_modes : int, optional
+        Keep exactly this many modes instead.
+    scale : float, optional
+        Size of the reference frame: pixels per unit of the (unit-size) mean shape. Default: the
+        mean size of the training faces, so textures keep the video's resolution.
+
+    Attributes
+    ----------
+    frame_ : dynmodel.face.warp.ReferenceFrame
+    mean_ : xarray.DataArray (pixel, channel)
+    components_ : xarray.DataArray (mode, pixel, channel)
+    explained_variance_, explained_variance_ratio_ : xarray.DataArray (mode,)
+    n_modes_ : int
+    landmark_names_ : list of str
+    """
+
+    def __init__(self, variance: float = 0.99, n_modes: int | None = None, scale: float | None = None):
+        self.variance = variance
+        self.n_modes = n_modes
+        self.scale = scale
+
+    def fit(self, landmarks: xr.Dataset, videos: Mapping | None = None, mean_shape: np.ndarray | None = None,
+            mean_scale: float | None = None) -> "TextureModel":
+        """Fit on every valid frame.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            Landmarks dataset.
+        videos : mapping, optional
+            Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
+        mean_shape : ndarray (landmark, 2), optional
+            The unit-size mean shape defining the reference frame (a shape model's ``mean_``);
+            default the generalised Procrustes mean of the landmarks.
+        mean_scale : float, optional
+            The training faces' mean size in pixels (a shape model's ``mean_scale_``).
+        """
+        C.check_landmarks_ds(landmarks)
+        self._setup_frame(landmarks, mean_shape, mean_scale)
+        textures, _ = self._sample_all(landmarks, videos)
+        return self._fit_textures(textures, landmarks)
+
+    def _setup_frame(self, landmarks, mean_shape, mean_scale) -> None:
+        if mean_shape is None or mean_scale is None:
+            _, gpa_mean, pose = generalized_procrustes(C.valid_shapes(landmarks))
+            mean_shape = gpa_mean if mean_shape is None else mean_shape
+            mean_scale = float(pose[:, 0].mean()) if mean_scale is None else mean_scale
+        scale = self.scale if self.scale is not None else mean_scale
+        self.frame_ = reference_frame(np.asarray(mean_shape), scale=float(scale))
+
+    def _fit_textures(self, textures: np.ndarray, landmarks: xr.Dataset) -> "TextureModel":
+        if len(textures) < 2:
+            raise ValueError("Invalid value for 'landmarks': at least 2 valid frames are needed to fit a texture model.")
+        flat = textures.reshape(len(textures), -1).astype(np.float64)
+        mean = flat.mean(axis=0)
+        comps, var = C.pca(flat - mean)
+        total = float(((flat - mean) ** 2).sum() / max(len(flat) - 1, 1))
+        k = C.pick_modes(var, self.variance, self.n_modes)
+        modes = np.arange(1, k + 1)
+        n_pix, n_ch = textures.shape[1:]
+        self.mean_ = xr.DataArray(mean.reshape(n_pix, n_ch), dims=(PIXEL, CHANNEL),
+                                  coords={CHANNEL: ["r", "g", "b"][:n_ch]})
+        self.components_ = xr.DataArray(comps[:k].reshape(k, n_pix, n_ch), dims=(D.MODE, PIXEL, CHANNEL),
+                                        coords={D.MODE: modes, CHANNEL: ["r", "g", "b"][:n_ch]})
+        self.explained_variance_ = xr.DataArray(var[:k], dims=D.MODE, coords={D.MODE: modes})
+        self.explained_variance_ratio_ = xr.DataArray(var[:k] / total, dims=D.MODE, coords={D.MODE: modes})
+        self.total_variance_ = total
+        self.n_modes_ = int(k)
+        self.n_samples_ = int(len(flat))
+        self.landmark_names_ = [str(n) for n in landmarks[D.LANDMARK_NAME].values]
+        self._cache()
+        return self
+
+    def _cache(self) -> None:
+        self._P = np.ascontiguousarray(self.components_.values.reshape(self.n_modes_, -1), dtype=np.float32)
+        self._mean = np.ascontiguousarray(self.mean_.values.reshape(-1), dtype=np.float32)
+
+    def _sample_all(self, landmarks: xr.Dataset, videos) -> tuple[np.ndarray, np.ndarray]:
+        """Textures ``(n_valid, pixel, channel)`` of every valid frame and the ``(sequence, frame)`` mask."""
+        coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
+        out = []
+        for k, _, frames in iter_sequence_frames(landmarks, videos):
+            for f in np.flatnonzero(ok[k]):
+                out.append(sample_texture(frames[f], coords[k, f], self.frame_))
+        if not out:
+            return np.zeros((0, self.frame_.n_pixels, 3), np.float32), ok
+        return np.stack(out), ok
+
+    # -- numpy kernels -----------------------------------------------------------------------
+    def sample(self, image: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        """Texture ``(pixel, channel)`` of one image inside one ``(landmark, 2)`` shape (pixels)."""
+        C.check_fitted(self)
+        return sample_texture(image, shape, self.frame_)
+
+    def _project(self, textures: np.ndarray) -> np.ndarray:
+        flat = np.asarray(textures, dtype=np.float32).reshape(len(textures), -1)
+        return ((flat - self._mean) @ self._P.T).astype(np.float64)
+
+    def _textures(self, params: np.ndarray) -> np.ndarray:
+        """Textures ``(n, pixel, channel)`` float32 of parameters ``(n, mode)``."""
+        params = np.atleast_2d(np.asarray(params, dtype=np.float32))
+        return (self._mean + params @ self._P).reshape(len(params), *self.mean_.shape)
+
+    # -- labelled API ------------------------------------------------------------------------
+    def transform(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> xr.Dataset:
+        """Texture parameters of every frame: a trajectories dataset (``space="texture"``)."""
+        C.check_fitted(self)
+        C.check_landmarks_ds(landmarks)
+        C.check_landmark_names(self.landmark_names_, landmarks)
+        textures, ok = self._sample_all(landmarks, videos)
+        params = np.full((*ok.shape, self.n_modes_), np.nan)
+        if ok.any():
+            params[ok] = self._project(textures)
+        return C.to_trajectories(landmarks, params, ok, "texture", None, C.provenance(self))
+
+    @property
+    def reference_frame_(self) -> ReferenceFrame:
+        C.check_fitted(self)
+        return self.frame_
