@@ -1,0 +1,136 @@
+"""The common time base and transfer of timing."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from dynmodel import schema
+from dynmodel.align import graph as G
+from dynmodel.align import timemap as tm
+from dynmodel.align.common import METHODS, align_to_common_time_base, transfer_timing
+from dynmodel.align.synthetic import synthetic_family
+from dynmodel.datasets import trajectories_dataset
+from dynmodel.io import store
+
+
+@pytest.fixture(scope="module")
+def family():
+    return synthetic_family(n_sequences=5, n_frames=40, seed=2)
+
+
+@pytest.fixture(scope="module")
+def aligned(family):
+    return align_to_common_time_base(family.trajectories, reference="s2", method="gwddtw", weights="auto")
+
+
+def test_aligned_dataset_is_valid_and_round_trips(aligned, tmp_path):
+    assert schema.check(aligned, "aligned") == []
+    path = store.save_dataset(aligned, tmp_path / "aligned.nc", kind="aligned")
+    back = store.open_dataset(path)
+    xr.testing.assert_identical(back, aligned)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_method_gives_increasing_pinned_maps(family, method):
+    ds = align_to_common_time_base(family.trajectories, reference="s2", method=method)
+    assert schema.check(ds, "aligned") == []
+    n_ref = int(family.trajectories.n_frames.sel(sequence="s2"))
+    assert ds.sizes["ref_frame"] == n_ref and ds.attrs["reference"] == "s2"
+    for name in family.names:
+        h = ds.time_map.sel(sequence=name).values
+        n = int(ds.n_frames.sel(sequence=name))
+        assert (np.diff(h) > 0).all() and h[0] == 0 and h[-1] == pytest.approx(n - 1)
+        # the trajectory on the common time base is the original resampled at the time map
+        x = family.trajectories.trajectory.sel(sequence=name).values[:n]
+        np.testing.assert_allclose(ds.trajectory.sel(sequence=name).values, tm.resample(x, h))
+    # the reference is itself, unchanged
+    np.testing.assert_array_equal(ds.time_map.sel(sequence="s2").values, np.arange(n_ref))
+    assert ds.path.sel(sequence="s2").item() == "s2" and ds.cost.sel(sequence="s2").item() == 0
+    assert ds.attrs["alignment"] == method
+
+
+def test_paths_follow_the_shortest_path_tree(family, aligned):
+    g = G.alignment_graph(family.trajectories, weights="auto")
+    tree = G.shortest_path_tree(g, "s2")
+    for name in family.names:
+        assert aligned.path.sel(sequence=name).item() == G.path_text(tree[name][0])
+        assert aligned.cost.sel(sequence=name).item() == pytest.approx(tree[name][1])
+    np.testing.assert_allclose(aligned.edge_cost.values, g.cost)
+    # the same graph passed in gives the same dataset
+    again = align_to_common_time_base(family.trajectories, reference="s2", graph=g)
+    xr.testing.assert_identical(again, aligned)
+
+
+def test_reference_defaults_to_the_medoid(family):
+    g = G.alignment_graph(family.trajectories, weights="auto")
+    ds = align_to_common_time_base(family.trajectories, graph=g)
+    assert ds.attrs["reference"] == G.medoid(g)
+
+
+def test_alignment_beats_linear_stretching_on_exact_warps():
+    fam = synthetic_family(n_sequences=4, n_frames=50, gain_spread=0.0, offset_spread=0.0, drift=0.0,
+                           noise=0.0, seed=5)
+    err = {}
+    for method in ("linear", "dtw", "gwddtw"):
+        ds = align_to_common_time_base(fam.trajectories, reference="s1", method=method,
+                                       **({} if method == "linear" else {"step_pattern": "symmetric2"}))
+        err[method] = np.mean([np.abs(ds.time_map.sel(sequence=s).values - fam.true_time_map("s1", s)).mean()
+                               for s in fam.names[1:]])
+    assert err["dtw"] < 0.5 < 1.0 < err["linear"]
+    # the derivative terms do not help on pure warps (the derivatives' amplitudes change with the
+    # rate of the warp), but the result is still far better than stretching
+    assert err["gwddtw"] < err["linear"] / 2
+
+
+def test_transfer_timing_has_the_timing_length(family, aligned):
+    n_timing = int(family.trajectories.n_frames.sel(sequence="s4"))
+    truth = family.true_time_map("s4", "s1")  # s1's frame at each frame of s4
+    direct = transfer_timing(family.trajectories, content="s1", timing="s4")
+    through = transfer_timing(aligned, content="s1", timing="s4")
+    for out in (direct, through):
+        assert schema.check(out, "manipulated") == []
+        assert out.sizes["frame"] == n_timing and int(out.n_frames[0]) == n_timing
+        assert out.sequence.values.tolist() == ["s1"]
+        h = out.time_map.values[0]
+        assert (np.diff(h) > 0).all()
+        assert np.abs(h - truth).mean() < 2.0
+    assert direct.attrs["path"].startswith("s1") and direct.attrs["path"].endswith("s4")
+    assert through.attrs["path"].startswith("s1") and through.attrs["path"].endswith("s4")
+    # content from the original trajectory, resampled at the time map
+    x = family.trajectories.trajectory.sel(sequence="s1").values[: int(family.trajectories.n_frames[0])]
+    np.testing.assert_allclose(direct.trajectory.values[0], tm.resample(x, direct.time_map.values[0]))
+    # a sequence on its own timing is itself
+    same = transfer_timing(family.trajectories, content="s3", timing="s3")
+    np.testing.assert_allclose(same.time_map.values[0], np.arange(int(family.trajectories.n_frames[2])))
+
+
+def test_missing_frames_are_filled_and_counted():
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 1, 30)[:, None]
+    x = np.sin(6 * t) + [0.0, 1.0]
+    y = np.sin(6 * t**1.4) + [0.0, 1.0] + 0.01 * rng.normal(size=(30, 2))
+    y[7] = np.nan
+    ds = trajectories_dataset({"x": x, "y": y[:-3]}, fps=25.0)
+    out = align_to_common_time_base(ds, reference="x", method="wddtw")
+    assert out.attrs["filled_frames"] == 1
+    assert np.isfinite(out.trajectory.values).all()
+    assert schema.check(out, "aligned") == []
+
+
+def test_bad_arguments(family):
+    ds = family.trajectories
+    with pytest.raises(ValueError, match="'method'.*'gdtw'"):
+        align_to_common_time_base(ds, method="gdtw")
+    with pytest.raises(ValueError, match="does not take weights"):
+        align_to_common_time_base(ds, method="dtw", weights=(1, 1, 0))
+    with pytest.raises(ValueError, match="'reference'"):
+        align_to_common_time_base(ds, reference="nobody")
+    with pytest.raises(ValueError, match="three non-negative"):
+        align_to_common_time_base(ds, method="wddtw", weights=(1, -1, 0))
+    with pytest.raises(ValueError, match="'content'"):
+        transfer_timing(ds, content="nobody", timing="s1")
+    with pytest.raises(TypeError, match="trajectories dataset"):
+        align_to_common_time_base(xr.Dataset())
+    with pytest.raises(ValueError, match="'graph' has sequences"):
+        g = G.alignment_graph({"a": np.arange(5.0), "b": np.arange(6.0)}, weights=(1, 0, 0))
+        align_to_common_time_base(ds, graph=g)
