@@ -170,6 +170,9 @@ def read_audio(path: str | os.PathLike, rate: int | None = None, mono: bool = Tr
         out_rate = int(rate or stream.rate)
         layout = "mono" if mono else stream.layout.name
         resampler = av.AudioResampler(format="flt", layout=layout, rate=out_rate)
+        end = None  # the stream's declared end, when its container records one (MP4 does)
+        if stream.duration and stream.time_base and container.format.name.startswith("mov"):
+            end = float(stream.duration * stream.time_base)
         chunks = []
         try:
             for frame in container.decode(stream):
@@ -184,6 +187,8 @@ def read_audio(path: str | os.PathLike, rate: int | None = None, mono: bool = Tr
     samples = np.concatenate(chunks, axis=1)  # packed 'flt' gives (1, n*channels)
     channels = 1 if mono else len(av.AudioLayout(layout).channels)
     samples = samples.reshape(-1, channels) if channels > 1 else samples.reshape(-1)
+    if end is not None:  # AAC decoders return the last frame whole: drop its padding
+        samples = samples[: max(1, int(round(end * out_rate)))]
     return Audio(samples=np.ascontiguousarray(samples, dtype=np.float32), rate=out_rate)
 
 

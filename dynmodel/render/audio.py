@@ -170,8 +170,9 @@ def warp_audio(
     audio: Audio,
     time_map,
     fps: float,
-    window: float = 0.032,
-    tolerance: float = 0.005,
+    window: float = 0.024,
+    tolerance: float = 0.004,
+    overlap: int = 4,
 ) -> Audio:
     """Time-scale the speech of a sequence by its video time map, keeping the pitch (WSOLA).
 
@@ -186,9 +187,14 @@ def warp_audio(
     fps : float
         Frame rate of the source and the output video.
     window : float
-        WSOLA window length in seconds (32 ms: about three pitch periods of a low voice).
+        WSOLA window length in seconds (24 ms: two to five pitch periods of speech).
     tolerance : float
-        Largest shift in seconds of a window from its anchor; bounds the sync error.
+        Largest shift in seconds of a window from its anchor (4 ms: about half the period of a
+        low voice); with the window it bounds the sync error (at most ``tolerance`` plus an
+        eighth of the window times ``|1 - 1/rate|``, under 8 ms at a rate of 2).
+    overlap : int
+        Windows overlapping each output sample (4: a hop of a quarter window). More overlap
+        keeps short events (plosives, clicks) that a speed-up would otherwise drop.
 
     Returns
     -------
@@ -206,14 +212,16 @@ def warp_audio(
         raise ValueError("Invalid value for 'audio': the samples contain NaN or infinite values.")
     if not 0 < window < 1:
         raise ValueError(f"Invalid value for 'window': allowed is 0 < window < 1 s, got {window!r}.")
+    if overlap not in (2, 4, 8):
+        raise ValueError(f"Invalid value for 'overlap': allowed are 2, 4, 8, got {overlap!r}.")
     if not 0 <= tolerance < window / 2:
         raise ValueError(f"Invalid value for 'tolerance': allowed is 0 <= tolerance < window/2 "
                          f"({window / 2:g} s), got {tolerance!r}.")
     rate = int(audio.rate)
     tm = _check_time_map(time_map)
     n_out = int(round(tm.size / fps * rate))
-    n_win = max(4, int(round(window * rate)) // 2 * 2)
-    hop = n_win // 2
+    n_win = max(8, int(round(window * rate)) // overlap * overlap)
+    hop = n_win // overlap
     tol = int(round(tolerance * rate))
     src = sample_time_map(tm, fps, rate, n_out)
     # one analysis window centred on the source position of every output window centre
@@ -225,7 +233,7 @@ def warp_audio(
     padded = np.pad(channels, ((pad, pad + extra), (0, 0)))
     mono = np.ascontiguousarray(padded.mean(axis=1))
     starts = _wsola_positions(mono, centres, n_win, hop, tol)
-    win = np.hanning(n_win + 1)[:-1]  # periodic Hann: constant overlap-add at half overlap
+    win = np.hanning(n_win + 1)[:-1]  # periodic Hann: constant overlap-add at 1/2, 1/4, 1/8 hops
     out = np.stack(
         [_overlap_add(np.ascontiguousarray(padded[:, c]), starts, win, hop, n_out)
          for c in range(channels.shape[1])],
