@@ -1,0 +1,319 @@
+"""Exaggerate, reduce, average and transfer dynamics; output ready for rendering.
+
+Manipulation works on the model's description of a sequence: its log rate ``l_k`` and its
+trajectory ``x_k`` on the common time base. ``exaggerate`` replaces them by
+``mean + α·(x - mean)`` -- on timing, amplitude or both, on all modes or chosen ones -- so
+``α = 1`` is the sequence itself, ``α = 0`` the mean, ``α = -1`` its mirror image about the mean,
+``α > 1`` exaggerates and ``0 < α < 1`` reduces. A new log rate exponentiates to a positive
+rate, so every manipulated time map is strictly increasing.
+
+The output is a ``manipulated`` dataset (``data_schema/manipulated.toml``): for every output
+frame ``f`` (at the source's fps) the source time ``τ(f)`` of the sequence's own video to show
+there and the (manipulated) trajectory. With a new time map ``g`` (reference frame → output
+time) and the sequence's own ``h`` (reference frame → source time), ``τ = h ∘ g⁻¹``. Frames
+of the source before the first and after the last aligned frame (when the alignment does not
+start and end at the corners) play at their own speed. When the timing is unchanged,
+``τ(f) = f`` exactly, and with the original ``trajectories`` given the output trajectory is the
+source's own, exactly. The renderer retimes real frames at ``τ`` when ``amplitude_changed`` is
+False and synthesises from the trajectory when it is True; the audio is warped by ``τ`` too.
+
+Examples
+--------
+>>> import numpy as np
+>>> from dynmodel.dynamics.simulate import simulate_aligned
+>>> from dynmodel.dynamics import DynamicsModel
+>>> aligned, trajectories = simulate_aligned(n_sequences=6, seed=4)
+>>> model = DynamicsModel(n_modes=3).fit(aligned)
+>>> same = exaggerate(model, aligned, "s2", 1.0, trajectories=trajectories)
+>>> bool((same["time_map"].isel(sequence=0) == np.arange(same.sizes["frame"])).all())
+True
+>>> slow = exaggerate(model, aligned, "s2", 2.0, part="timing")
+>>> bool((np.diff(slow["time_map"].values[0][: int(slow.n_frames[0])]) > 0).all())
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from .. import _dims as D
+from ..align.timemap import resample
+from ..schema import validate
+from .model import PARTS, DynamicsModel, _check_part, _log_rate
+
+__all__ = ["exaggerate", "mean_dynamics", "transfer_timing", "manipulated_dynamics"]
+
+
+def _check_model(model):
+    if not isinstance(model, DynamicsModel):
+        raise TypeError(f"'model' must be a fitted DynamicsModel, got {type(model).__name__}.")
+    model._check_fitted("exaggerate")
+
+
+def _check_sequence(aligned, sequence, what="sequence"):
+    names = [str(s) for s in aligned[D.SEQUENCE].values]
+    if sequence not in names:
+        raise ValueError(f"Invalid value for '{what}': allowed are {names}, got {sequence!r}.")
+    return names.index(sequence)
+
+
+def _check_alpha(alpha):
+    if isinstance(alpha, bool) or not isinstance(alpha, int | float | np.floating | np.integer) or not np.isfinite(alpha):
+        raise ValueError(f"Invalid value for 'alpha': allowed is a finite number, got {alpha!r}.")
+    return float(alpha)
+
+
+def manipulated_dynamics(model, aligned, sequence, alpha, part="both", modes=None):
+    """The manipulated log rate and trajectory of one sequence on the common time base.
+
+    Returns ``(log_rate (R-1,), trajectory (R, M), log_rate_changed, amplitude_changed)``
+    where the new values are ``mean + α·(x - mean)`` for the selected part; with ``modes`` only
+    the deviation's projection on those modes is scaled (the rest is kept).
+    """
+    _check_model(model)
+    _check_part(part)
+    alpha = _check_alpha(alpha)
+    x_all, h_all = model._check_same_base(aligned)
+    k = _check_sequence(aligned, sequence)
+    x, h = x_all[k], h_all[k]
+    l = _log_rate(h)
+    new_l, new_x = l.copy(), x.copy()
+    timing = part in ("both", "timing")
+    amplitude = part in ("both", "amplitude")
+    if alpha == 1.0:
+        return new_l, new_x, False, False
+    if modes is None:
+        if timing:
+            new_l = model._mean_log_rate + alpha * (l - model._mean_log_rate)
+        if amplitude:
+            new_x = model._mean_amplitude + alpha * (x - model._mean_amplitude)
+        return new_l, new_x, timing, amplitude
+    modes = np.atleast_1d(np.asarray(modes))
+    allowed = model.components_[D.DYNAMICS_MODE].values
+    if modes.size == 0 or not np.isin(modes, allowed).all():
+        raise ValueError(f"Invalid value for 'modes': allowed are mode numbers in {allowed.tolist()}, got {modes.tolist()}.")
+    if timing and model.part == "amplitude" or amplitude and model.part == "timing":
+        raise ValueError(
+            f"Invalid value for 'part': the model describes {model.part!r} only, so its modes cannot "
+            f"change {part!r}; use part={model.part!r} or modes=None."
+        )
+    e = model.components_.sel({D.DYNAMICS_MODE: modes}).values
+    f = model._features(x[None], h[None])
+    step = (alpha - 1.0) * (f @ e.T) @ e
+    d_timing, d_amplitude = model._split(step)
+    if timing and d_timing is not None:
+        new_l = l + d_timing[0, :-1] / model._sqrt_wi
+    if amplitude and d_amplitude is not None:
+        new_x = x + d_amplitude[0].reshape(x.shape) / model._sqrt_wf[:, None]
+    return new_l, new_x, bool(timing and d_timing is not None), bool(amplitude and d_amplitude is not None)
+
+
+def _retime(content_map, target_map, content_leads, target_leads, identity=False):
+    """Source time and reference position of every output frame.
+
+    ``content_map``: source time at each reference frame; ``target_map``: output time at each
+    reference frame. Leads (frames before the first / after the last aligned frame) are kept and
+    mapped linearly when both sides have them.
+    """
+    r = np.arange(len(content_map), dtype=float)
+    H, G = np.asarray(content_map, float), np.asarray(target_map, float)
+    if content_leads[0] > 0 and target_leads[0] > 0:
+        r, H, G = np.r_[-1.0, r], np.r_[H[0] - content_leads[0], H], np.r_[G[0] - target_leads[0], G]
+    if content_leads[1] > 0 and target_leads[1] > 0:
+        r, H, G = np.r_[r, r[-1] + 1], np.r_[H, H[-1] + content_leads[1]], np.r_[G, G[-1] + target_leads[1]]
+    G = G - G[0]
+    t = np.arange(int(np.floor(G[-1] + 1e-9)) + 1, dtype=float)
+    if identity:
+        return t + H[0], np.interp(t, H - H[0], r)
+    ref = np.interp(t, G, r)
+    return np.interp(ref, r, H), ref
+
+
+def _source_trajectory(trajectories, aligned, sequence):
+    if D.SEQUENCE not in trajectories.dims or sequence not in trajectories[D.SEQUENCE].values:
+        raise ValueError(f"'trajectories' has no sequence {sequence!r}.")
+    one = trajectories["trajectory"].sel({D.SEQUENCE: sequence}).transpose(D.FRAME, D.MODE)
+    n = int(trajectories[D.N_FRAMES].sel({D.SEQUENCE: sequence}))
+    want = int(aligned[D.N_FRAMES].sel({D.SEQUENCE: sequence}))
+    if n != want or not np.array_equal(one[D.MODE].values, aligned[D.MODE].values):
+        raise ValueError(
+            f"'trajectories' does not match 'aligned' for sequence {sequence!r}: {n} frames and modes "
+            f"{one[D.MODE].values.tolist()} versus {want} frames and modes {aligned[D.MODE].values.tolist()}."
+        )
+    x = one.values[:n].astype(float)
+    bad = ~np.isfinite(x).all(1)
+    if bad.all():
+        raise ValueError(f"sequence {sequence!r} of 'trajectories' has no valid frame.")
+    if bad.any():  # fill missing detections by interpolation over the valid frames
+        f = np.arange(n)
+        x[bad] = np.stack([np.interp(f[bad], f[~bad], x[~bad, m]) for m in range(x.shape[1])], 1)
+    return x
+
+
+def _leads(h, n):
+    return float(h[0]), float(n - 1 - h[-1])
+
+
+def _one_output(aligned, k, new_l, new_x, timing_changed, amplitude_changed, trajectories, target=None):
+    name = str(aligned[D.SEQUENCE].values[k])
+    h = aligned["time_map"].transpose(D.SEQUENCE, D.REF_FRAME).values[k].astype(float)
+    x = aligned["trajectory"].transpose(D.SEQUENCE, D.REF_FRAME, D.MODE).values[k].astype(float)
+    n = int(aligned[D.N_FRAMES].values[k]) if D.N_FRAMES in aligned else int(np.floor(h[-1])) + 1
+    leads = _leads(h, n)
+    if target is None:
+        g = h if not timing_changed else h[0] + np.r_[0.0, np.cumsum(np.exp(new_l))]
+        tau, ref = _retime(h, g, leads, leads, identity=not timing_changed)
+    else:
+        g, target_leads = target
+        tau, ref = _retime(h, g, leads, target_leads)
+    r_grid = np.arange(len(h), dtype=float)
+    if trajectories is not None:
+        base = resample(_source_trajectory(trajectories, aligned, name), tau)
+        if amplitude_changed:
+            delta = new_x - x
+            base = base + np.stack([np.interp(ref, r_grid, delta[:, m]) for m in range(x.shape[1])], 1)
+    else:
+        base = np.stack([np.interp(ref, r_grid, new_x[:, m]) for m in range(x.shape[1])], 1)
+    return tau, base
+
+
+def _assemble(aligned, rows, names, sources, descriptions, amplitude_changed, space):
+    n = np.array([len(t) for t, _ in rows])
+    F, M = int(n.max()), rows[0][1].shape[1]
+    tm = np.full((len(rows), F), np.nan)
+    tr = np.full((len(rows), F, M), np.nan)
+    for i, (t, x) in enumerate(rows):
+        tm[i, : len(t)], tr[i, : len(t)] = t, x
+    idx = [_check_sequence(aligned, s) for s in sources]
+    fps = float(aligned.attrs.get("fps", 25.0))
+    ds = xr.Dataset(
+        {
+            "trajectory": ((D.SEQUENCE, D.FRAME, D.MODE), tr),
+            "time_map": ((D.SEQUENCE, D.FRAME), tm),
+            D.N_FRAMES: ((D.SEQUENCE,), n.astype(np.int64)),
+            "manipulation": ((D.SEQUENCE,), np.array(descriptions)),
+            "amplitude_changed": ((D.SEQUENCE,), np.array(amplitude_changed, dtype=bool)),
+            "source_sequence": ((D.SEQUENCE,), np.array(sources)),
+        },
+        coords={
+            D.SEQUENCE: (D.SEQUENCE, np.array(names)),
+            D.SPEAKER: (D.SEQUENCE, aligned[D.SPEAKER].values[idx].astype(str) if D.SPEAKER in aligned.coords else np.array(sources)),
+            D.UTTERANCE: (D.SEQUENCE, aligned[D.UTTERANCE].values[idx].astype(str) if D.UTTERANCE in aligned.coords else np.array(sources)),
+            D.SOURCE: (D.SEQUENCE, aligned[D.SOURCE].values[idx].astype(str) if D.SOURCE in aligned.coords else np.array(sources)),
+            D.TIME: (D.FRAME, np.arange(F) / fps),
+            D.MODE: (D.MODE, aligned[D.MODE].values),
+        },
+        attrs={"fps": fps, "space": str(space), "reference": str(aligned.attrs.get("reference", "")),
+               "aligned_method": str(aligned.attrs.get("method", "")), "dynmodel_version": __version__},
+    )
+    ds["time_map"].attrs["description"] = "source time (fractional frame of the source video) of each output frame"
+    ds["amplitude_changed"].attrs["description"] = "True: render by synthesis from the trajectory; False: retime the real frames at time_map"
+    return validate(ds, "manipulated")
+
+
+def _sequences(aligned, sequence):
+    if sequence is None:
+        return [str(s) for s in aligned[D.SEQUENCE].values]
+    if isinstance(sequence, str):
+        return [sequence]
+    return [str(s) for s in sequence]
+
+
+def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, trajectories=None):
+    """Exaggerate (α > 1), reduce (0 < α < 1), average (α = 0) or mirror (α = -1) dynamics.
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        Fitted on (a dataset with the same time base as) ``aligned``.
+    aligned : xarray.Dataset
+        ``aligned`` dataset holding the sequence(s).
+    sequence : str or list of str or None
+        Sequence(s) to manipulate (None: all).
+    alpha : float
+        ``mean + α·(x - mean)``.
+    part : {"both", "timing", "amplitude"}
+    modes : list of int, optional
+        Scale only the deviation along these modes of the model (default: all of it).
+    trajectories : xarray.Dataset, optional
+        The original ``trajectories``; when given, the output trajectory is the source's own
+        resampled at the new source times (plus the amplitude change), exact at ``α = 1``.
+        Otherwise it is interpolated from the common time base.
+
+    Returns
+    -------
+    xarray.Dataset
+        A ``manipulated`` dataset, one sequence per input, named ``<sequence>_<part>_alpha<α>``.
+    """
+    _check_model(model)
+    _check_part(part)
+    alpha = _check_alpha(alpha)
+    rows, names, desc, amp = [], [], [], []
+    chosen = _sequences(aligned, sequence)
+    for s in chosen:
+        k = _check_sequence(aligned, s)
+        new_l, new_x, t_changed, a_changed = manipulated_dynamics(model, aligned, s, alpha, part, modes)
+        rows.append(_one_output(aligned, k, new_l, new_x, t_changed, a_changed, trajectories))
+        names.append(f"{s}_{part}_alpha{alpha:g}")
+        on = "all modes" if modes is None else "modes " + ",".join(str(int(m)) for m in np.atleast_1d(modes))
+        desc.append(f"exaggerate {'timing+amplitude' if part == 'both' else part} alpha={alpha:g} ({on})")
+        amp.append(a_changed)
+    return _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
+
+
+def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None):
+    """The mean dynamics, rendered on one sequence's face (default: the reference).
+
+    The same as ``exaggerate(..., alpha=0)``: mean timing (the group's mean time base, of mean
+    duration) and mean amplitude, shown with the frames (or appearance model) of ``sequence``.
+    """
+    _check_model(model)
+    if sequence is None:
+        sequence = str(aligned.attrs.get("reference", "")) or str(aligned[D.SEQUENCE].values[0])
+    out = exaggerate(model, aligned, sequence, 0.0, part=part, trajectories=trajectories)
+    label = {"both": "timing and amplitude", "timing": "timing", "amplitude": "amplitude"}[part]
+    out["manipulation"] = ((D.SEQUENCE,), np.array([f"mean dynamics ({label}) on {sequence}"]))
+    return out.assign_coords({D.SEQUENCE: [f"mean_{part}_on_{sequence}"]})
+
+
+def transfer_timing(aligned, content, timing, trajectories=None):
+    """Sequence ``content``'s movement played with sequence ``timing``'s timing.
+
+    The paper's "s7 warped to s2": output frame ``f`` is ``timing``'s frame ``f``; it shows
+    ``content`` at the source time ``h_content(h_timing⁻¹(f))``, so the output has ``timing``'s
+    length (when both alignments start and end at the corners) and ``content``'s frames and
+    audio, warped.
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+    content, timing : str
+        Sequence names in ``aligned``.
+    trajectories : xarray.Dataset, optional
+        Original trajectories (exact source values at the new source times).
+
+    Returns
+    -------
+    xarray.Dataset
+        A ``manipulated`` dataset with one sequence, ``<content>_timing_of_<timing>``.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=4, seed=5)
+    >>> out = transfer_timing(aligned, content="s2", timing="s3")
+    >>> int(out.n_frames[0]) == int(aligned.n_frames.sel(sequence="s3"))
+    True
+    """
+    k = _check_sequence(aligned, content, "content")
+    m = _check_sequence(aligned, timing, "timing")
+    validate(aligned, "aligned")
+    h_all = aligned["time_map"].transpose(D.SEQUENCE, D.REF_FRAME).values.astype(float)
+    x = aligned["trajectory"].transpose(D.SEQUENCE, D.REF_FRAME, D.MODE).values[k].astype(float)
+    n_m = int(aligned[D.N_FRAMES].values[m])
+    row = _one_output(aligned, k, None, x, True, False, trajectories,
+                      target=(h_all[m], _leads(h_all[m], n_m)))
+    return _assemble(aligned, [row], [f"{content}_timing_of_{timing}"], [content],
+                     [f"transfer timing of {timing} onto {content}"], [False], aligned.attrs.get("space", "unknown"))

@@ -1,0 +1,381 @@
+"""The statistical model of dynamics: mean timing and amplitude and their principal modes.
+
+On an ``aligned`` dataset (every sequence on the reference's frames, see
+``data_schema/aligned.toml``) sequence ``k`` has
+
+- **timing**: its time map ``h_k`` (source time at each reference frame), stored as its
+  *log rate* ``l_k = log Δh_k`` (one value per reference interval) plus its start ``h_k(0)``.
+  Any linear combination of log rates exponentiates to a positive rate, so every time map the
+  model produces -- mean, mode curve, exaggeration -- is strictly increasing;
+- **amplitude**: its trajectory ``x_k`` on the common time base.
+
+**Re-centring (the reference is not privileged).** The mean timing is the mean log rate
+``l̄`` (the reference counts as one sequence among K, with log rate 0), whose time map
+``h̄ = h̄(0) + Σ exp l̄`` runs on the group's *mean* time base, of mean duration. Deviations
+``l_k - l̄`` are exactly the log rates of ``h_k ∘ h̄⁻¹`` (each sequence relative to the mean time
+map). Distances are measured in mean time: every reference frame is weighted by the length it
+has on the mean time base (``exp l̄``, normalised to mean 1), so a stretch where the reference
+happened to be slow gets no more weight than on the mean time base. Changing the reference
+changes neither the deviations nor the weights (up to resampling), hence neither the modes nor
+the scores (a test checks this).
+
+**Balance.** Timing and amplitude are in different units. Each block is scaled to unit total
+variance and the joint PCA gives the timing block the share ``timing_weight`` of the total
+(0.5: equal). The share each mode takes from timing is reported (``timing_share_``).
+
+Examples
+--------
+>>> from dynmodel.dynamics.simulate import simulate_aligned
+>>> aligned, _ = simulate_aligned(n_sequences=8, seed=2)
+>>> model = DynamicsModel(n_modes=3).fit(aligned)
+>>> model.n_modes_, model.transform(aligned).dims
+(3, ('sequence', 'dynamics_mode'))
+>>> full = DynamicsModel(n_modes=7).fit(aligned)
+>>> back = full.inverse_transform(full.transform(aligned))
+>>> bool(abs(back["time_map"] - aligned["time_map"]).max() < 1e-9)
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from .. import _dims as D
+from ..schema import validate
+
+__all__ = ["DynamicsModel", "NotFittedError", "PARTS"]
+
+PARTS = ("both", "timing", "amplitude")
+
+
+class NotFittedError(ValueError, AttributeError):
+    """A model was used before ``fit`` (same bases as scikit-learn's ``NotFittedError``)."""
+
+
+def _check_part(part, name="part"):
+    if part not in PARTS:
+        raise ValueError(f"Invalid value for '{name}': allowed are {list(PARTS)}, got {part!r}.")
+    return part
+
+
+def _log_rate(time_map: np.ndarray) -> np.ndarray:
+    step = np.diff(time_map, axis=-1)
+    if not (step > 0).all():
+        raise ValueError("'time_map' must be strictly increasing along 'ref_frame' for every sequence.")
+    return np.log(step)
+
+
+def _frame_weights(interval_weights: np.ndarray) -> np.ndarray:
+    """Trapezoid weights of the frames from the weights of the intervals, mean 1."""
+    w = np.zeros(len(interval_weights) + 1)
+    w[:-1] += 0.5 * interval_weights
+    w[1:] += 0.5 * interval_weights
+    return w / w.mean()
+
+
+class DynamicsModel:
+    """PCA of the timing and amplitude of sequences on a common time base.
+
+    Parameters
+    ----------
+    n_modes : int, optional
+        Number of modes to keep. By default as many as explain ``variance``.
+    variance : float
+        Fraction of the variance the kept modes must explain when ``n_modes`` is None.
+    part : {"both", "timing", "amplitude"}
+        What the modes describe: timing and amplitude jointly, or one of them.
+    timing_weight : float
+        In the joint model (``part="both"``), the share of the total variance given to timing
+        (each block is first scaled to unit total variance); 0.5 weighs the two equally.
+
+    Attributes
+    ----------
+    mean_amplitude_ : xarray.DataArray (ref_frame, mode)
+        Mean trajectory on the common time base.
+    mean_log_rate_ : xarray.DataArray (ref_frame,)
+        Mean log rate of the time maps (one per reference interval; the last is NaN).
+    mean_time_map_ : xarray.DataArray (ref_frame,)
+        The mean time map ``h̄``: time on the group's mean time base at each reference frame.
+    components_ : xarray.DataArray (dynamics_mode, feature)
+        Unit-norm modes in the model's feature space.
+    explained_variance_, explained_variance_ratio_ : xarray.DataArray (dynamics_mode,)
+    timing_share_ : xarray.DataArray (dynamics_mode,)
+        Fraction of each mode's (squared) loading that lies in timing.
+    n_modes_, n_sequences_ : int
+    block_scale_ : dict
+        The factor that scales each block to unit total variance, times the balance.
+
+    References
+    ----------
+    Cootes, Edwards & Taylor (2001), Active appearance models (PCA of stacked, scaled blocks).
+    """
+
+    def __init__(self, n_modes=None, variance=0.95, part="both", timing_weight=0.5):
+        self.n_modes = n_modes
+        self.variance = variance
+        self.part = part
+        self.timing_weight = timing_weight
+
+    # -- scikit-learn contract ---------------------------------------------------------------
+    def get_params(self, deep=True):
+        return {"n_modes": self.n_modes, "variance": self.variance, "part": self.part,
+                "timing_weight": self.timing_weight}
+
+    def set_params(self, **params):
+        for key, value in params.items():
+            if key not in self.get_params():
+                raise ValueError(f"Invalid parameter {key!r} for DynamicsModel; allowed are {list(self.get_params())}.")
+            setattr(self, key, value)
+        return self
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"DynamicsModel({args})"
+
+    def _check_fitted(self, what):
+        if not hasattr(self, "components_"):
+            raise NotFittedError(f"This DynamicsModel is not fitted yet: call 'fit' before '{what}'.")
+
+    # -- validation ------------------------------------------------------------------------
+    def _check_params(self, n_sequences):
+        _check_part(self.part)
+        if self.n_modes is not None:
+            if not isinstance(self.n_modes, int | np.integer) or isinstance(self.n_modes, bool) or self.n_modes < 1:
+                raise ValueError(f"Invalid value for 'n_modes': allowed are None or an integer >= 1, got {self.n_modes!r}.")
+        elif not (isinstance(self.variance, float | int) and 0 < self.variance <= 1):
+            raise ValueError(f"Invalid value for 'variance': allowed is a number in (0, 1], got {self.variance!r}.")
+        if not (isinstance(self.timing_weight, float | int) and 0 < self.timing_weight < 1):
+            raise ValueError(f"Invalid value for 'timing_weight': allowed is a number in (0, 1), got {self.timing_weight!r}.")
+        if n_sequences < 3:
+            raise ValueError(f"'aligned' must have at least 3 sequences to model their variation, got {n_sequences}.")
+
+    @staticmethod
+    def _check_aligned(aligned, what="aligned"):
+        if not isinstance(aligned, xr.Dataset):
+            raise TypeError(f"'{what}' must be an xarray.Dataset ('aligned' kind), got {type(aligned).__name__}.")
+        for name in ("trajectory", "time_map"):
+            if name not in aligned:
+                raise ValueError(f"'{what}' has no variable '{name}'; expected an 'aligned' dataset (data_schema/aligned.toml).")
+        x = aligned["trajectory"].transpose(D.SEQUENCE, D.REF_FRAME, D.MODE)
+        h = aligned["time_map"].transpose(D.SEQUENCE, D.REF_FRAME)
+        if x.sizes[D.REF_FRAME] < 3:
+            raise ValueError(f"'{what}' must have at least 3 reference frames, got {x.sizes[D.REF_FRAME]}.")
+        if not (np.isfinite(x.values).all() and np.isfinite(h.values).all()):
+            raise ValueError(f"'{what}' has NaN or infinite values in 'trajectory' or 'time_map'.")
+        return x.values.astype(float), h.values.astype(float)
+
+    # -- features --------------------------------------------------------------------------
+    def _blocks(self, x, h):
+        """Centred, weighted (not yet scaled) timing and amplitude blocks."""
+        l = _log_rate(h)
+        timing = np.concatenate([(l - self._mean_log_rate) * self._sqrt_wi, (h[:, :1] - self._mean_start)], axis=1)
+        amplitude = ((x - self._mean_amplitude) * self._sqrt_wf[None, :, None]).reshape(len(x), -1)
+        return timing, amplitude
+
+    def _features(self, x, h):
+        timing, amplitude = self._blocks(x, h)
+        parts = []
+        if self.part in ("both", "timing"):
+            parts.append(timing * self.block_scale_["timing"])
+        if self.part in ("both", "amplitude"):
+            parts.append(amplitude * self.block_scale_["amplitude"])
+        return np.concatenate(parts, axis=1)
+
+    def _split(self, features):
+        """Feature rows -> (timing block or None, amplitude block or None), unscaled."""
+        n_t = self._n_timing if self.part in ("both", "timing") else 0
+        timing = amplitude = None
+        if n_t:
+            timing = features[:, :n_t] / self.block_scale_["timing"]
+        if self.part in ("both", "amplitude"):
+            amplitude = features[:, n_t:] / self.block_scale_["amplitude"]
+        return timing, amplitude
+
+    def _physical(self, features):
+        """Feature rows -> (time maps (n, R), trajectories (n, R, M)) with the means added."""
+        timing, amplitude = self._split(features)
+        n = len(features)
+        R, M = self._mean_amplitude.shape
+        h = x = None
+        if timing is not None:
+            l = timing[:, :-1] / self._sqrt_wi + self._mean_log_rate
+            start = timing[:, -1:] + self._mean_start
+            h = np.concatenate([start, start + np.cumsum(np.exp(l), axis=1)], axis=1)
+        if amplitude is not None:
+            x = amplitude.reshape(n, R, M) / self._sqrt_wf[None, :, None] + self._mean_amplitude
+        return h, x
+
+    # -- fit / transform -------------------------------------------------------------------
+    def fit(self, aligned, y=None):
+        """Learn the mean dynamics and the modes from an ``aligned`` dataset; returns ``self``."""
+        x, h = self._check_aligned(aligned)
+        self._check_params(len(x))
+        if D.SEQUENCE in aligned.dims and len(aligned.attrs):
+            pass
+        l = _log_rate(h)
+        self._mean_log_rate = l.mean(0)
+        self._mean_start = float(h[:, 0].mean())
+        wi = np.exp(self._mean_log_rate)
+        wi = wi / wi.mean()
+        self._sqrt_wi = np.sqrt(wi)
+        self._sqrt_wf = np.sqrt(_frame_weights(wi))
+        self._mean_amplitude = x.mean(0)
+        self.block_scale_ = {"timing": 1.0, "amplitude": 1.0}
+        timing, amplitude = self._blocks(x, h)
+        self._n_timing = timing.shape[1]
+        total = {"timing": float((timing ** 2).sum() / (len(x) - 1)),
+                 "amplitude": float((amplitude ** 2).sum() / (len(x) - 1))}
+        share = {"both": {"timing": self.timing_weight, "amplitude": 1 - self.timing_weight},
+                 "timing": {"timing": 1.0, "amplitude": 0.0},
+                 "amplitude": {"timing": 0.0, "amplitude": 1.0}}[self.part]
+        for block in ("timing", "amplitude"):
+            if share[block] > 0 and total[block] <= 1e-24:
+                raise ValueError(
+                    f"the {block} of the sequences does not vary (all sequences are the same), so it "
+                    f"has no modes; fit part={'amplitude' if block == 'timing' else 'timing'!r} instead."
+                )
+            self.block_scale_[block] = float(np.sqrt(share[block] / total[block])) if share[block] > 0 else 0.0
+        self.total_variance_ = total
+        features = self._features(x, h)
+        _, s, vt = np.linalg.svd(features, full_matrices=False)
+        ev = s ** 2 / (len(x) - 1)
+        rank = int((ev > ev[0] * 1e-20).sum()) if ev[0] > 0 else 0
+        ev, vt = ev[:rank], vt[:rank]
+        # a sign convention: the largest loading of each mode is positive (reproducible signs)
+        signs = np.sign(vt[np.arange(rank), np.abs(vt).argmax(1)])
+        vt = vt * signs[:, None]
+        ratio = ev / ev.sum()
+        if self.n_modes is not None:
+            q = min(int(self.n_modes), rank)
+        else:
+            q = int(np.searchsorted(np.cumsum(ratio), self.variance - 1e-12) + 1)
+            q = min(q, rank)
+        modes = np.arange(1, q + 1)
+        self.n_modes_ = q
+        self.n_sequences_ = len(x)
+        self.components_ = xr.DataArray(vt[:q], dims=(D.DYNAMICS_MODE, "feature"), coords={D.DYNAMICS_MODE: modes})
+        self.explained_variance_ = xr.DataArray(ev[:q], dims=D.DYNAMICS_MODE, coords={D.DYNAMICS_MODE: modes})
+        self.explained_variance_ratio_ = xr.DataArray(ratio[:q], dims=D.DYNAMICS_MODE, coords={D.DYNAMICS_MODE: modes})
+        n_t = self._n_timing if self.part in ("both", "timing") else 0
+        self.timing_share_ = xr.DataArray((vt[:q, :n_t] ** 2).sum(1), dims=D.DYNAMICS_MODE,
+                                          coords={D.DYNAMICS_MODE: modes})
+        ref = aligned[D.REF_FRAME] if D.REF_FRAME in aligned.coords else None
+        coords = {D.MODE: aligned[D.MODE].values}
+        if D.TIME in aligned.coords:
+            coords[D.TIME] = (D.REF_FRAME, aligned[D.TIME].values)
+        self._coords = coords
+        self._n_ref, self._n_face_modes = x.shape[1], x.shape[2]
+        del ref
+        self.mean_amplitude_ = xr.DataArray(self._mean_amplitude, dims=(D.REF_FRAME, D.MODE), coords=coords)
+        self.mean_log_rate_ = xr.DataArray(np.append(self._mean_log_rate, np.nan), dims=D.REF_FRAME,
+                                           coords={k: v for k, v in coords.items() if k != D.MODE})
+        h_mean = self._mean_start + np.concatenate([[0.0], np.cumsum(np.exp(self._mean_log_rate))])
+        self.mean_time_map_ = self.mean_log_rate_.copy(data=h_mean)
+        self.fps_ = float(aligned.attrs.get("fps", 25.0))
+        self.reference_ = str(aligned.attrs.get("reference", ""))
+        self.sequences_ = [str(s) for s in aligned[D.SEQUENCE].values]
+        return self
+
+    def _check_same_base(self, aligned):
+        x, h = self._check_aligned(aligned)
+        if x.shape[1:] != (self._n_ref, self._n_face_modes) or not np.array_equal(aligned[D.MODE].values, self._coords[D.MODE]):
+            raise ValueError(
+                f"feature coordinates differ from those seen in fit: the model was fitted on "
+                f"{self._n_ref} reference frames and modes {self._coords[D.MODE].tolist()}, got "
+                f"{x.shape[1]} reference frames and modes {aligned[D.MODE].values.tolist()}."
+            )
+        return x, h
+
+    def transform(self, aligned):
+        """Scores of every sequence on the kept modes, ``(sequence, dynamics_mode)``."""
+        self._check_fitted("transform")
+        x, h = self._check_same_base(aligned)
+        scores = self._features(x, h) @ self.components_.values.T
+        return xr.DataArray(scores, dims=(D.SEQUENCE, D.DYNAMICS_MODE), name="score",
+                            coords={D.SEQUENCE: aligned[D.SEQUENCE].values,
+                                    D.DYNAMICS_MODE: self.components_[D.DYNAMICS_MODE].values},
+                            attrs={"description": "score of each sequence on each mode of dynamics"})
+
+    def fit_transform(self, aligned, y=None):
+        return self.fit(aligned).transform(aligned)
+
+    def residual(self, aligned):
+        """Squared norm of what the kept modes do not explain, per sequence (model units)."""
+        self._check_fitted("residual")
+        x, h = self._check_same_base(aligned)
+        f = self._features(x, h)
+        z = f @ self.components_.values.T
+        r = f - z @ self.components_.values
+        return xr.DataArray((r ** 2).sum(1), dims=D.SEQUENCE, coords={D.SEQUENCE: aligned[D.SEQUENCE].values},
+                            name="residual")
+
+    def inverse_transform(self, scores):
+        """Time maps and/or trajectories on the common time base from scores.
+
+        Parameters
+        ----------
+        scores : xarray.DataArray (..., dynamics_mode)
+            Any leading dims (e.g. ``sequence``) are kept.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``time_map (..., ref_frame)`` when the model describes timing and
+            ``trajectory (..., ref_frame, mode)`` when it describes amplitude.
+        """
+        self._check_fitted("inverse_transform")
+        if not isinstance(scores, xr.DataArray) or D.DYNAMICS_MODE not in scores.dims:
+            raise TypeError(f"'scores' must be an xarray.DataArray with a '{D.DYNAMICS_MODE}' dimension.")
+        if scores.sizes[D.DYNAMICS_MODE] != self.n_modes_:
+            raise ValueError(f"'scores' has {scores.sizes[D.DYNAMICS_MODE]} modes, the model keeps {self.n_modes_}.")
+        scores = scores.transpose(..., D.DYNAMICS_MODE)
+        lead = scores.dims[:-1]
+        z = scores.values.reshape(-1, self.n_modes_)
+        h, x = self._physical(z @ self.components_.values)
+        shape = tuple(scores.sizes[d] for d in lead)
+        coords = {k: v for k, v in scores.coords.items() if D.DYNAMICS_MODE not in v.dims}
+        coords.update(self._coords)
+        out = xr.Dataset(coords=coords)
+        if h is not None:
+            out["time_map"] = ((*lead, D.REF_FRAME), h.reshape(*shape, -1))
+        if x is not None:
+            out["trajectory"] = ((*lead, D.REF_FRAME, D.MODE), x.reshape(*shape, *x.shape[1:]))
+        return out
+
+    def mode_curves(self, sd=(-2.0, 2.0), modes=None):
+        """Dynamics at ``sd`` standard deviations along each mode (the mean at 0).
+
+        Returns a dataset with dims ``(dynamics_mode, sd, ref_frame[, mode])`` holding
+        ``time_map`` and/or ``trajectory``, for display.
+        """
+        self._check_fitted("mode_curves")
+        sd = np.atleast_1d(np.asarray(sd, dtype=float))
+        modes = self.components_[D.DYNAMICS_MODE].values if modes is None else np.atleast_1d(modes)
+        bad = [m for m in modes if m not in self.components_[D.DYNAMICS_MODE].values]
+        if bad:
+            raise ValueError(f"Invalid value for 'modes': allowed are 1..{self.n_modes_}, got {bad}.")
+        z = np.zeros((len(modes), len(sd), self.n_modes_))
+        for i, m in enumerate(modes):
+            z[i, :, m - 1] = sd * np.sqrt(float(self.explained_variance_.sel({D.DYNAMICS_MODE: m})))
+        scores = xr.DataArray(z, dims=(D.DYNAMICS_MODE + "_shown", "sd", D.DYNAMICS_MODE),
+                              coords={D.DYNAMICS_MODE + "_shown": modes, "sd": sd})
+        out = self.inverse_transform(scores)
+        return out.rename({D.DYNAMICS_MODE + "_shown": D.DYNAMICS_MODE})
+
+    # -- summary ---------------------------------------------------------------------------
+    def modes_table(self):
+        """One row per kept mode: variance explained, cumulative, timing share (plain words)."""
+        import pandas as pd
+
+        self._check_fitted("modes_table")
+        ratio = self.explained_variance_ratio_.values
+        return pd.DataFrame({"mode": self.components_[D.DYNAMICS_MODE].values,
+                             "variance explained (%)": 100 * ratio,
+                             "cumulative (%)": 100 * np.cumsum(ratio),
+                             "share from timing (%)": 100 * self.timing_share_.values}).set_index("mode")
+
+    def provenance(self):
+        return {"model": "dynmodel.dynamics.DynamicsModel", "dynmodel_version": __version__,
+                **{k: ("" if v is None else v) for k, v in self.get_params().items()}}

@@ -1,0 +1,223 @@
+"""Results for people who are not programmers: text and HTML summaries, tables, datasets.
+
+Like statsmodels' ``Summary``: ``summary()`` returns an object that prints as text
+(``as_text``) and renders as HTML in a notebook or report (``as_html``, ``_repr_html_``).
+
+Examples
+--------
+>>> from dynmodel.dynamics.simulate import simulate_aligned
+>>> aligned, _ = simulate_aligned(n_sequences=7, seed=7)
+>>> result = fit_dynamics(aligned, n_modes=2, n_bootstrap=99)
+>>> print(result.summary().as_text().splitlines()[0])
+Dynamics model of 7 sequences (timing and amplitude)
+>>> "typicality p-value" in result.to_dataframe().columns
+True
+"""
+
+from __future__ import annotations
+
+import html
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from .. import __version__
+from .. import _dims as D
+from .model import DynamicsModel
+
+__all__ = ["Summary", "TypicalityResults", "DynamicsResults", "fit_dynamics"]
+
+
+class Summary:
+    """A titled list of notes and tables, as text or HTML."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self.parts: list[tuple[str, object]] = []
+
+    def add_text(self, text: str) -> "Summary":
+        self.parts.append(("text", text))
+        return self
+
+    def add_table(self, table: pd.DataFrame, caption: str = "", float_format="{:.3g}") -> "Summary":
+        self.parts.append(("table", (table, caption, float_format)))
+        return self
+
+    @staticmethod
+    def _formatted(table, float_format):
+        out = table.copy()
+        for col in out.columns:
+            if out[col].dtype.kind == "f":
+                out[col] = [float_format.format(v) if np.isfinite(v) else "" for v in out[col]]
+            elif out[col].dtype.kind == "b":
+                out[col] = np.where(out[col], "yes", "no")
+        return out
+
+    def as_text(self) -> str:
+        lines = [self.title, "=" * len(self.title)]
+        for kind, item in self.parts:
+            if kind == "text":
+                lines += [item, ""]
+            else:
+                table, caption, fmt = item
+                if caption:
+                    lines.append(caption)
+                lines += [self._formatted(table, fmt).to_string(), ""]
+        return "\n".join(lines).rstrip() + "\n"
+
+    def as_html(self) -> str:
+        out = [f"<h3>{html.escape(self.title)}</h3>"]
+        for kind, item in self.parts:
+            if kind == "text":
+                out.append(f"<p>{html.escape(item)}</p>")
+            else:
+                table, caption, fmt = item
+                if caption:
+                    out.append(f"<h4>{html.escape(caption)}</h4>")
+                body = self._formatted(table, fmt).to_html(escape=True, border=0)
+                out.append(body)
+        return "\n".join(out)
+
+    def __str__(self):
+        return self.as_text()
+
+    def __repr__(self):
+        return self.as_text()
+
+    def _repr_html_(self):
+        return self.as_html()
+
+
+@dataclass
+class TypicalityResults:
+    """Leave-one-out typicality of every sequence (see :func:`dynmodel.dynamics.typicality.typicality`)."""
+
+    table: pd.DataFrame
+    level: float
+    correction: str
+    n_bootstrap: int
+    random_state: object
+    params: dict
+    reference: str = ""
+
+    @property
+    def flag_column(self) -> str:
+        return f"atypical at {100 * self.level:g} %"
+
+    def atypical(self) -> list[str]:
+        """Names of the sequences flagged atypical."""
+        return [str(s) for s in self.table.index[self.table[self.flag_column]]]
+
+    def to_dataframe(self) -> pd.DataFrame:
+        return self.table.copy()
+
+    def to_dataset(self) -> xr.Dataset:
+        t = self.table
+        ds = xr.Dataset(coords={D.SEQUENCE: t.index.values.astype(str)})
+        for col in t.columns:
+            ds[_var_name(col)] = ((D.SEQUENCE,), t[col].values)
+            ds[_var_name(col)].attrs["long_name"] = col
+        ds.attrs.update(self.provenance())
+        return ds
+
+    def provenance(self) -> dict:
+        return {"analysis": "dynmodel.dynamics.typicality", "dynmodel_version": __version__,
+                "level": self.level, "correction": self.correction, "n_bootstrap": self.n_bootstrap,
+                "random_state": str(self.random_state), "reference": self.reference,
+                **{f"model_{k}": ("" if v is None else v) for k, v in self.params.items()}}
+
+    def _notes(self) -> str:
+        corr = {"holm": "Holm", "bonferroni": "Bonferroni", "fdr_bh": "Benjamini-Hochberg (false discovery rate)",
+                "none": "no"}[self.correction]
+        flagged = self.atypical()
+        return (
+            f"Each sequence is judged by a model fitted without it (leave-one-out). The typicality "
+            f"p-value combines its distance in the kept modes and its residual; the null distribution "
+            f"is simulated ({self.n_bootstrap} bootstrap draws per sequence, seed {self.random_state}). "
+            f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
+            f"{', '.join(flagged) if flagged else 'none'}."
+        )
+
+    def summary(self) -> Summary:
+        s = Summary(f"Typicality of {len(self.table)} sequences")
+        s.add_text(self._notes())
+        s.add_table(self.table[_SHOWN + [self.flag_column]], "Leave-one-out typicality")
+        return s
+
+
+_SHOWN = ["distance (Mahalanobis)", "residual", "distance p-value", "residual p-value",
+          "typicality p-value", "corrected p-value"]
+
+
+def _var_name(column: str) -> str:
+    keep = "".join(ch if ch.isalnum() else "_" for ch in column.lower())
+    while "__" in keep:
+        keep = keep.replace("__", "_")
+    return keep.strip("_")
+
+
+@dataclass
+class DynamicsResults:
+    """A fitted dynamics model, the scores of its sequences and their typicality."""
+
+    model: DynamicsModel
+    scores: xr.DataArray
+    typicality: TypicalityResults | None = None
+    sequences: list = field(default_factory=list)
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One row per sequence: scores on every mode, then the typicality columns."""
+        t = self.scores.to_pandas()
+        t.columns = [f"score on mode {m}" for m in t.columns]
+        t.index = t.index.astype(str)
+        if self.typicality is not None:
+            t = t.join(self.typicality.to_dataframe())
+        return t
+
+    def to_dataset(self) -> xr.Dataset:
+        """Scores, mean dynamics, modes table and typicality as one labelled dataset."""
+        from .storage import model_to_dataset
+
+        ds = model_to_dataset(self.model)
+        ds["score"] = self.scores
+        if self.typicality is not None:
+            ds = ds.merge(self.typicality.to_dataset(), compat="override")
+        ds.attrs.update(self.model.provenance())
+        return ds
+
+    def summary(self) -> Summary:
+        m = self.model
+        what = {"both": "timing and amplitude", "timing": "timing", "amplitude": "amplitude"}[m.part]
+        s = Summary(f"Dynamics model of {m.n_sequences_} sequences ({what})")
+        mean_duration = float(m.mean_time_map_.values[-1] - m.mean_time_map_.values[0]) / m.fps_
+        ref_duration = (len(m.mean_time_map_) - 1) / m.fps_
+        text = (
+            f"Timing is the log rate of each sequence's time map, amplitude its trajectory on the common "
+            f"time base of {len(m.mean_time_map_)} reference frames ({m.reference_ or 'reference'}). "
+            f"The mean timing runs on the group's mean time base: {mean_duration:.2f} s, against "
+            f"{ref_duration:.2f} s for the reference. {m.n_modes_} modes kept, explaining "
+            f"{100 * float(m.explained_variance_ratio_.sum()):.1f} % of the variance."
+        )
+        if m.part == "both":
+            text += (f" Balance: each block scaled to unit total variance, then timing given "
+                     f"{100 * m.timing_weight:g} % and amplitude {100 * (1 - m.timing_weight):g} % of the total.")
+        s.add_text(text)
+        s.add_table(m.modes_table(), "Modes of dynamics", float_format="{:.1f}")
+        if self.typicality is not None:
+            s.add_text(self.typicality._notes())
+            s.add_table(self.typicality.table[_SHOWN + [self.typicality.flag_column]], "Leave-one-out typicality")
+        return s
+
+
+def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, level=0.05,
+                 correction="holm", n_bootstrap=999, random_state=0, typicality=True) -> DynamicsResults:
+    """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call."""
+    from .typicality import typicality as judge
+
+    model = DynamicsModel(n_modes=n_modes, variance=variance, part=part, timing_weight=timing_weight).fit(aligned)
+    typ = judge(model, aligned, level=level, correction=correction, n_bootstrap=n_bootstrap,
+                random_state=random_state) if typicality else None
+    return DynamicsResults(model=model, scores=model.transform(aligned), typicality=typ,
+                           sequences=[str(s) for s in aligned[D.SEQUENCE].values])

@@ -1,0 +1,156 @@
+"""Seeded populations of aligned sequences with known timing and amplitude: ground truth.
+
+Every sequence says the same content (a smooth multivariate movement of "content time"
+``u`` in ``[0, 1]``) at its own pace and with its own amplitude:
+
+- timing: the log rate of sequence ``k`` is ``λ_k(u) = speed_k + Σ_j b_kj σ_j cos(π j u)``;
+  its source time is ``w_k(u) ∝ ∫ exp λ_k`` scaled to end at its last frame;
+- amplitude: ``x_k(u) = base(u) + Σ_j a_kj τ_j ψ_j(u)`` with fixed smooth patterns ``ψ_j``;
+- frames: ``trajectory_k(f) = x_k(w_k⁻¹(f)) + noise``.
+
+The sequences are put on the time base of one of them (the reference) with the true time maps
+``h_k = w_k ∘ w_ref⁻¹`` and resampled there, which gives an ``aligned`` dataset exactly as
+:mod:`dynmodel.align` would, plus the original ``trajectories``. The coefficients ``b`` and
+``a`` are standard normal, so the population is homogeneous; ``plant`` makes one sequence
+atypical by adding ``size`` standard deviations to each of its timing or amplitude
+coefficients.
+
+Examples
+--------
+>>> from dynmodel import schema
+>>> aligned, trajectories = simulate_aligned(n_sequences=5, seed=1)
+>>> _ = schema.validate(aligned, "aligned")
+>>> dict(aligned.sizes)
+{'sequence': 5, 'ref_frame': 49, 'mode': 3}
+>>> aligned.attrs["reference"]
+'s1'
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from .. import _dims as D
+from ..datasets import trajectories_dataset
+
+__all__ = ["simulate_aligned"]
+
+_FINE = 4001
+
+
+def _patterns(rng, n_modes, n_patterns, grid):
+    """Fixed smooth amplitude patterns (pattern, u, mode): a few bumps each."""
+    out = np.zeros((n_patterns, len(grid), n_modes))
+    for j in range(n_patterns):
+        for m in range(n_modes):
+            c = rng.uniform(0.1, 0.9, 2)
+            w = rng.uniform(0.06, 0.15, 2)
+            h = rng.normal(size=2)
+            out[j, :, m] = (h[:, None] * np.exp(-0.5 * ((grid[None] - c[:, None]) / w[:, None]) ** 2)).sum(0)
+        out[j] /= np.sqrt((out[j] ** 2).mean()) + 1e-12
+    return out
+
+
+def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3,
+                     timing_modes: int = 3, amplitude_modes: int = 3, timing_sd: float = 0.25,
+                     speed_sd: float = 0.1, amplitude_sd: float = 0.3, noise: float = 0.02,
+                     reference: int = 0, plant: tuple | None = None, fps: float = 25.0,
+                     seed: int = 0) -> tuple[xr.Dataset, xr.Dataset]:
+    """Simulate a homogeneous population (optionally one planted outlier) on a common time base.
+
+    Parameters
+    ----------
+    n_sequences, n_frames, n_modes : int
+        Number of sequences, typical length in frames, face-space modes of the trajectories.
+    timing_modes, amplitude_modes : int
+        Number of random timing (cosine) and amplitude (pattern) coefficients per sequence.
+    timing_sd, speed_sd, amplitude_sd, noise : float
+        Standard deviation of the first timing coefficient's log-rate effect (the ``j``-th has
+        ``timing_sd / j``), of the overall log speed, of the first amplitude pattern
+        (the ``j``-th has ``amplitude_sd / j``) and of white noise on every frame.
+    reference : int
+        Index of the sequence whose frames are the common time base.
+    plant : (int, {"timing", "amplitude"}, float), optional
+        Make sequence ``index`` atypical: add ``size`` standard deviations to each of its
+        coefficients of that part.
+    fps : float
+    seed : int
+        Seed of :func:`numpy.random.default_rng`.
+
+    Returns
+    -------
+    aligned : xarray.Dataset
+        An ``aligned`` dataset (true time maps, trajectories resampled on the reference's frames).
+    trajectories : xarray.Dataset
+        The original ``trajectories`` dataset of the same sequences.
+    """
+    if not isinstance(n_sequences, int | np.integer) or n_sequences < 2:
+        raise ValueError(f"'n_sequences' must be an integer of at least 2, got {n_sequences!r}.")
+    if not 0 <= reference < n_sequences:
+        raise ValueError(f"'reference' must be in [0, {n_sequences - 1}], got {reference!r}.")
+    rng = np.random.default_rng(seed)
+    grid = np.linspace(0.0, 1.0, _FINE)
+    patterns = _patterns(rng, n_modes, amplitude_modes, grid)
+    base = _patterns(rng, n_modes, 1, grid)[0]
+    cosines = np.array([np.cos(np.pi * (j + 1) * grid) for j in range(timing_modes)])
+    t_sd = timing_sd / np.arange(1, timing_modes + 1)
+    a_sd = amplitude_sd / np.arange(1, amplitude_modes + 1)
+    names = [f"s{k + 1}" for k in range(n_sequences)]
+    warps, contents, frames = [], [], {}
+    for k in range(n_sequences):
+        b = rng.normal(size=timing_modes)
+        a = rng.normal(size=amplitude_modes)
+        speed = speed_sd * rng.normal()
+        if plant is not None and plant[0] == k:
+            if plant[1] == "timing":
+                b = b + plant[2] * np.sign(b + 1e-12)
+            elif plant[1] == "amplitude":
+                a = a + plant[2] * np.sign(a + 1e-12)
+            else:
+                raise ValueError(f"Invalid value for 'plant[1]': allowed are 'timing', 'amplitude', got {plant[1]!r}.")
+        log_rate = (b * t_sd) @ cosines
+        n_k = max(8, int(round(n_frames * np.exp(speed))))
+        w = np.concatenate([[0.0], np.cumsum(0.5 * (np.exp(log_rate[1:]) + np.exp(log_rate[:-1])))])
+        w *= (n_k - 1) / w[-1]
+        x = base + np.tensordot(a * a_sd, patterns, axes=1)
+        u_of_frame = np.interp(np.arange(n_k, dtype=float), w, grid)
+        traj = np.stack([np.interp(u_of_frame, grid, x[:, m]) for m in range(n_modes)], axis=1)
+        frames[names[k]] = traj + noise * rng.normal(size=traj.shape)
+        warps.append(w)
+        contents.append(x)
+    trajectories = trajectories_dataset(frames, fps=fps, space="synthetic",
+                                        attrs={"generator": "dynmodel.dynamics.simulate", "seed": int(seed)})
+    w_ref = warps[reference]
+    n_ref = int(trajectories[D.N_FRAMES].values[reference])
+    u_ref = np.interp(np.arange(n_ref, dtype=float), w_ref, grid)
+    time_map = np.stack([np.interp(u_ref, grid, w) for w in warps])
+    time_map[reference] = np.arange(n_ref, dtype=float)
+    aligned_traj = np.empty((n_sequences, n_ref, n_modes))
+    for k, name in enumerate(names):
+        f = frames[name]
+        aligned_traj[k] = np.stack([np.interp(time_map[k], np.arange(len(f)), f[:, m]) for m in range(n_modes)], 1)
+    aligned = xr.Dataset(
+        {
+            "trajectory": ((D.SEQUENCE, D.REF_FRAME, D.MODE), aligned_traj),
+            "time_map": ((D.SEQUENCE, D.REF_FRAME), time_map),
+            "path": ((D.SEQUENCE,), np.array([f"{n} → {names[reference]}" if n != names[reference] else n for n in names])),
+            "cost": ((D.SEQUENCE,), np.zeros(n_sequences)),
+            "frozen_fraction": ((D.SEQUENCE,), np.zeros(n_sequences)),
+            D.N_FRAMES: ((D.SEQUENCE,), trajectories[D.N_FRAMES].values.astype(np.int64)),
+        },
+        coords={
+            D.SEQUENCE: (D.SEQUENCE, np.array(names)),
+            D.SPEAKER: (D.SEQUENCE, np.array(names)),
+            D.UTTERANCE: (D.SEQUENCE, np.array(["same content"] * n_sequences)),
+            D.SOURCE: (D.SEQUENCE, np.array([f"{n}.mpg" for n in names])),
+            D.TIME: (D.REF_FRAME, np.arange(n_ref) / float(fps)),
+            D.MODE: (D.MODE, np.arange(1, n_modes + 1)),
+        },
+        attrs={"fps": float(fps), "reference": names[reference], "space": "synthetic",
+               "method": "true time maps (dynmodel.dynamics.simulate)", "seed": int(seed),
+               "planted": "" if plant is None else f"{names[plant[0]]} {plant[1]} +{plant[2]:g} SD",
+               "dynmodel_version": __version__},
+    )
+    return aligned, trajectories

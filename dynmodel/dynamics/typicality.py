@@ -1,0 +1,209 @@
+"""How typical is each sequence's dynamics? Leave-one-out distances, residuals and p-values.
+
+For sequence ``k`` the model is refitted **without** it (same hyperparameters, the same number
+of modes ``q``), so a sequence never shapes the model that judges it. Two numbers describe how
+far it lies from the others, in the refitted model's units:
+
+- **distance**: the Mahalanobis distance ``D² = Σ_{j≤q} z_j² / λ_j`` in the kept modes;
+- **residual**: ``Q = ‖f - Σ_{j≤q} z_j e_j‖²``, what the kept modes do not describe.
+
+**Reference distribution.** With ten or so sequences and hundreds of features, the textbook
+references are wrong: Hotelling's prediction form ``T² ~ q(n+1)(n-1)/(n(n-q)) F(q, n-q)``
+assumes modes fixed in advance, but the kept modes are the directions in which the training
+sequences happen to vary most, so their variances are overestimated and the F test is
+conservative; Box's ``g·χ²_h`` from the training residual eigenvalues misses all the variation
+outside the span of the training sequences and flags far too often (the calibration script
+``benchmarks/calibrate_typicality.py`` measures both). Instead the null distribution is
+simulated, the way the statistic is computed:
+
+1. *inside the span of the training sequences*: a parametric bootstrap from their empirical
+   Gaussian (``n + 1`` draws ``C·F`` with ``C`` standard normal / ``√(n-1)``), refitting the PCA
+   for every draw, gives ``D²`` and the in-span part of ``Q`` -- small ``n`` and the choice of
+   modes are accounted for;
+2. *outside the span*: the part of a new sequence no training sequence spans is estimated by a
+   leave-one-out inside the training set (each training sequence against the span of the
+   others), summarised by a scaled chi-square ``g·χ²_h`` whose mean ``θ₁`` and effective
+   dimension ``h = θ₁²/θ₂`` come from the leave-one-out residual vectors (``θ₂`` from their
+   cross products, an unbiased estimate of ``tr Σ²`` for independent vectors), rescaled from
+   ``n - 1`` to ``n`` training sequences by ``(1 + 1/n)/(1 + 1/(n-1))``;
+3. the **typicality statistic** combines the two, each in units of its null median
+   (``D²/med + Q/med``), and its p-value is the bootstrap tail ``(1 + #{≥})/(B + 1)``.
+
+The p-values of all sequences are then corrected for testing many
+(:func:`statsmodels.stats.multitest.multipletests`, Holm by default) and a sequence is flagged
+"atypical" when its corrected p-value is at most ``level``.
+
+Examples
+--------
+>>> from dynmodel.dynamics.simulate import simulate_aligned
+>>> from dynmodel.dynamics import DynamicsModel
+>>> aligned, _ = simulate_aligned(n_sequences=8, seed=6, plant=(2, "amplitude", 6.0))
+>>> result = typicality(DynamicsModel(n_modes=2), aligned, n_bootstrap=199, random_state=0)
+>>> result.to_dataframe()["atypical at 5 %"].idxmax()
+'s3'
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import scipy.stats as st
+from statsmodels.stats.multitest import multipletests
+
+from .. import _dims as D
+from .model import DynamicsModel
+
+__all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
+
+CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
+
+
+def _span(features):
+    """Mean, orthonormal basis of the centred span and eigenvalues of a set of rows."""
+    mu = features.mean(0)
+    u, s, vt = np.linalg.svd(features - mu, full_matrices=False)
+    keep = s > max(s[0], 1e-300) * 1e-9 if s.size else np.zeros(0, bool)
+    return mu, u[:, keep] * s[keep], vt[keep], s[keep] ** 2 / (len(features) - 1)
+
+
+def _in_span_stats(coords_train, coords_new, q):
+    """D² and in-span residual of new rows against training rows, batched.
+
+    ``coords_train`` (B, n, d), ``coords_new`` (B, d): coordinates in a common basis of the span.
+    """
+    mu = coords_train.mean(1, keepdims=True)
+    _, s, vt = np.linalg.svd(coords_train - mu, full_matrices=False)
+    lam = s[:, :q] ** 2 / (coords_train.shape[1] - 1)
+    y = coords_new - mu[:, 0]
+    z = np.einsum("bjd,bd->bj", vt[:, :q], y)
+    d2 = (z ** 2 / lam).sum(1)
+    q_in = (y ** 2).sum(1) - (z ** 2).sum(1)
+    return d2, np.maximum(q_in, 0.0)
+
+
+def _outside_null(train):
+    """(g, h) of the scaled chi-square of the out-of-span residual of a new row (see module doc)."""
+    n = len(train)
+    residuals = []
+    for i in range(n):
+        others = np.delete(train, i, 0)
+        mu, _, vt, _ = _span(others)
+        y = train[i] - mu
+        residuals.append(y - vt.T @ (vt @ y))
+    r = np.array(residuals)
+    gram = r @ r.T
+    theta1 = float(np.mean(np.diag(gram)))
+    off = gram[~np.eye(n, dtype=bool)]
+    theta2 = float(np.mean(off ** 2)) if off.size else 0.0
+    if theta1 <= 1e-300:
+        return 0.0, 1.0
+    h = theta1 ** 2 / theta2 if theta2 > 0 else 1e6
+    theta1 *= (1 + 1 / n) / (1 + 1 / (n - 1))
+    return theta1 / h, h
+
+
+def loo_statistics(model, aligned, n_bootstrap=999, random_state=0):
+    """Leave-one-out distance, residual and bootstrap p-values of every sequence.
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        Hyperparameters to use (fitted or not); it is refitted without each sequence. The
+        number of modes is that of a fit on all sequences, at most ``K - 3``.
+    aligned : xarray.Dataset
+        ``aligned`` dataset with at least 5 sequences.
+    n_bootstrap : int
+        Bootstrap draws per sequence (p-values are multiples of ``1/(n_bootstrap + 1)``).
+    random_state : int or numpy.random.Generator
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sequence (columns in plain words).
+    """
+    if not isinstance(model, DynamicsModel):
+        raise TypeError(f"'model' must be a DynamicsModel, got {type(model).__name__}.")
+    if not isinstance(n_bootstrap, int | np.integer) or n_bootstrap < 19:
+        raise ValueError(f"Invalid value for 'n_bootstrap': allowed is an integer >= 19, got {n_bootstrap!r}.")
+    names = [str(s) for s in aligned[D.SEQUENCE].values]
+    K = len(names)
+    if K < 5:
+        raise ValueError(f"typicality needs at least 5 sequences (4 to judge each one), got {K}.")
+    rng = np.random.default_rng(random_state)
+    full = DynamicsModel(**model.get_params()).fit(aligned)
+    q = int(min(full.n_modes_, K - 3))
+    rows = []
+    for k, name in enumerate(names):
+        others = aligned.isel({D.SEQUENCE: [i for i in range(K) if i != k]})
+        loo = DynamicsModel(**{**model.get_params(), "n_modes": q}).fit(others)
+        qk = loo.n_modes_
+        x, h = loo._check_same_base(aligned.isel({D.SEQUENCE: [k]}))
+        xt, ht = loo._check_same_base(others)
+        f = loo._features(x, h)[0]
+        train = loo._features(xt, ht)
+        n = len(train)
+        mu, coords, vt, _ = _span(train)
+        y = f - mu
+        c = vt @ y
+        outside = max(float(y @ y - c @ c), 0.0)
+        d2, q_in = _in_span_stats(coords[None], c[None], qk)
+        d2, residual = float(d2[0]), float(q_in[0]) + outside
+        g, hh = _outside_null(train)
+        draws = rng.standard_normal((n_bootstrap, n + 1, n)) / np.sqrt(n - 1)
+        sim = draws @ (coords - coords.mean(0))
+        d2_b, q_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk)
+        q_b = q_b + (g * rng.chisquare(hh, n_bootstrap) if g > 0 else 0.0)
+        m_d, m_q = np.median(d2_b), np.median(q_b)
+        m_q = m_q if m_q > 0 else 1.0
+        comb_b = d2_b / m_d + q_b / m_q
+        comb = d2 / m_d + residual / m_q
+
+        def tail(value, null):
+            return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
+
+        F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
+        rows.append({
+            "sequence": name,
+            "distance (Mahalanobis)": np.sqrt(d2),
+            "residual": residual,
+            "distance p-value": tail(d2, d2_b),
+            "residual p-value": tail(residual, q_b),
+            "typicality p-value": tail(comb, comb_b),
+            "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
+            "modes used": qk,
+        })
+    return pd.DataFrame(rows).set_index("sequence")
+
+
+def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0):
+    """Typicality of every sequence's dynamics, with a correction for testing many.
+
+    Parameters
+    ----------
+    model : DynamicsModel
+    aligned : xarray.Dataset
+    level : float
+        Flag a sequence as atypical when its corrected p-value is at most ``level``.
+    correction : {"holm", "bonferroni", "fdr_bh", "none"}
+        Family-wise (Holm, Bonferroni) or false-discovery-rate (Benjamini-Hochberg) correction.
+    n_bootstrap : int
+    random_state : int
+
+    Returns
+    -------
+    dynmodel.dynamics.results.TypicalityResults
+    """
+    from .results import TypicalityResults
+
+    if not (isinstance(level, float | int) and 0 < level < 1):
+        raise ValueError(f"Invalid value for 'level': allowed is a number in (0, 1), got {level!r}.")
+    if correction not in CORRECTIONS:
+        raise ValueError(f"Invalid value for 'correction': allowed are {list(CORRECTIONS)}, got {correction!r}.")
+    table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state)
+    p = table["typicality p-value"].values
+    corrected = p if correction == "none" else multipletests(p, alpha=level, method=correction)[1]
+    table["corrected p-value"] = corrected
+    table[f"atypical at {100 * level:g} %"] = corrected <= level
+    return TypicalityResults(table=table, level=float(level), correction=correction,
+                             n_bootstrap=int(n_bootstrap), random_state=random_state,
+                             params=model.get_params(), reference=str(aligned.attrs.get("reference", "")))
