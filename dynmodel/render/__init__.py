@@ -12,12 +12,13 @@
 from .audio import sample_time_map, warp_audio
 from .retime import FrameInterpolator, retime_frames
 from .sequence import RenderedSequence, choose_mode, manipulated_dataset, render_dataset, render_sequence
-from .synthesis import as_synthesiser, synthesise_frames
+from .synthesis import aam_synthesiser, as_synthesiser, synthesise_frames
 from .sync import detect_clicks, envelope_lag, mouth_opening, speech_envelope
 
 __all__ = [
     "FrameInterpolator",
     "RenderedSequence",
+    "aam_synthesiser",
     "as_synthesiser",
     "choose_mode",
     "detect_clicks",

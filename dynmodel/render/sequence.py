@@ -52,7 +52,7 @@ from ..io import media
 from ..schema import validate
 from .audio import warp_audio
 from .retime import FrameInterpolator
-from .synthesis import synthesise_frames
+from .synthesis import POSE_NAMES, aam_synthesiser, synthesise_frames
 
 __all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence",
            "render_dataset"]
@@ -174,8 +174,12 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     mode : {'auto', 'retime', 'synthesis'}
         How the frames are drawn (see the module docstring); ``'auto'`` follows the
         ``manipulation`` text.
-    synthesiser : callable, face model, or mapping speaker -> either, optional
-        Needed for ``'synthesis'``; see :func:`dynmodel.render.synthesis.as_synthesiser`.
+    synthesiser : callable, AppearanceModel, or mapping speaker -> either, optional
+        Needed for ``'synthesis'``; see :func:`dynmodel.render.synthesis.as_synthesiser`. A
+        :class:`dynmodel.face.AppearanceModel` is used through
+        :func:`~dynmodel.render.synthesis.aam_synthesiser` with the dataset's ``space``; head
+        poses are taken from the dataset's ``scale``, ``rotation``, ``translation_x`` and
+        ``translation_y`` variables when it has them, else the model's typical pose.
     source_frames, source_audio : optional
         The source video's frames and audio if already decoded (default: read from the
         sequence's ``source``).
@@ -221,8 +225,13 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         frames = np.stack([interpolator.frame_at(t) for t in tm])
     else:
         synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
+        if type(synth).__name__ == "AppearanceModel":
+            synth = aam_synthesiser(synth, space=str(ds.attrs.get("space", "appearance")))
+        poses = None
+        if all(name in ds for name in POSE_NAMES):
+            poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
         frames = synthesise_frames(_row(ds, sequence, "trajectory"), synth,
-                                   backgrounds=lambda k: interpolator.frame_at(tm[k]))
+                                   backgrounds=lambda k: interpolator.frame_at(tm[k]), poses=poses)
     warped = None
     if audio:
         if source_audio is None and source and media.probe(source).has_audio:

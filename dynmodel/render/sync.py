@@ -12,8 +12,9 @@ Examples
 >>> x = np.zeros(16000, dtype=np.float32); x[[4000, 12000]] = 1.0
 >>> detect_clicks(Audio(x, 16000))
 array([0.25, 0.75])
->>> t = np.arange(100)
->>> mouth = np.sin(t / 5.0); speech = np.sin((t - 2) / 5.0)   # speech 2 frames after the mouth
+>>> t = np.arange(100.0)
+>>> syllables = lambda u: sum(np.exp(-0.5 * ((u - c) / 3) ** 2) for c in (15, 32, 50, 61, 80))
+>>> mouth, speech = syllables(t), syllables(t - 2)        # speech 2 frames after the mouth
 >>> round(envelope_lag(mouth, speech), 2)
 2.0
 """
@@ -23,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 from scipy import signal
+from scipy.ndimage import uniform_filter1d
 
 from .. import _dims as D
 from ..io.media import Audio
@@ -125,12 +127,14 @@ def mouth_opening(landmarks, upper: int = 62, lower: int = 66) -> xr.DataArray |
     return np.linalg.norm(lm[:, lower] - lm[:, upper], axis=-1)
 
 
-def envelope_lag(mouth, speech, max_lag: float = 5.0) -> float:
+def envelope_lag(mouth, speech, max_lag: float = 5.0, detrend: int | None = 13) -> float:
     """Lag in frames of the speech envelope behind the mouth opening (cross-correlation peak).
 
-    Both signals are z-scored (NaN frames dropped by linear interpolation); the peak of their
-    normalised cross-correlation within ``±max_lag`` frames is refined to a fraction of a frame
-    with a parabola through its neighbours. Positive: the sound follows the mouth.
+    NaN frames are bridged by linear interpolation; each signal loses its slow trend (its moving
+    average over ``detrend`` frames, about half a second at 25 fps: the slow rise and fall of a
+    whole sentence otherwise decides the peak) and is z-scored; the peak of their normalised
+    cross-correlation within ``±max_lag`` frames is refined to a fraction of a frame with a
+    parabola through its neighbours. Positive: the sound follows the mouth.
 
     Parameters
     ----------
@@ -138,14 +142,16 @@ def envelope_lag(mouth, speech, max_lag: float = 5.0) -> float:
         Signals sampled at the same frames.
     max_lag : float
         Largest lag searched, in frames.
+    detrend : int or None
+        Width in frames of the moving average removed first (None: none).
 
     Returns
     -------
     float
         Lag in frames.
     """
-    a = _prepare(mouth, "mouth")
-    b = _prepare(speech, "speech")
+    a = _prepare(mouth, "mouth", detrend)
+    b = _prepare(speech, "speech", detrend)
     if a.size != b.size:
         raise ValueError(f"'mouth' and 'speech' must have the same number of frames, got "
                          f"{a.size} and {b.size}.")
@@ -176,7 +182,7 @@ def _corr_at(a: np.ndarray, b: np.ndarray, lag: int) -> float:
     return float((x * y).sum() / denom) if denom > 0 else 0.0
 
 
-def _prepare(x, name: str) -> np.ndarray:
+def _prepare(x, name: str, detrend: int | None = None) -> np.ndarray:
     x = np.asarray(x, dtype=float).ravel()
     ok = np.isfinite(x)
     if ok.sum() < 3:
@@ -186,4 +192,9 @@ def _prepare(x, name: str) -> np.ndarray:
         x = np.interp(idx, idx[ok], x[ok])
     if np.ptp(x) == 0:
         raise ValueError(f"Invalid value for {name!r}: the signal is constant, so it has no lag.")
+    if detrend:
+        if not 1 < int(detrend) < x.size:
+            raise ValueError(f"Invalid value for 'detrend': allowed is None or 1 < detrend < "
+                             f"{x.size} frames, got {detrend!r}.")
+        x = x - uniform_filter1d(x, int(detrend), mode="nearest")
     return (x - x.mean()) / x.std()

@@ -28,7 +28,46 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["as_synthesiser", "synthesise_frames"]
+__all__ = ["as_synthesiser", "aam_synthesiser", "synthesise_frames"]
+
+POSE_NAMES = ("scale", "rotation", "translation_x", "translation_y")  #: as in dynmodel.face
+
+
+def aam_synthesiser(model, space: str = "appearance"):
+    """A synthesiser ``f(params, background, pose=None)`` over a fitted :class:`dynmodel.face.AppearanceModel`.
+
+    Parameters
+    ----------
+    model : dynmodel.face.AppearanceModel
+        The speaker's fitted appearance model.
+    space : {'appearance', 'shape'}
+        What the parameters are: appearance parameters, or shape parameters of the model's shape
+        model (the texture then follows from the shape, as in :func:`dynmodel.face.synthesis.synthesize`).
+        Motion-space trajectories must be taken to a speaker's own space first
+        (:func:`dynmodel.face.synthesis.render_motion` does both).
+
+    Returns
+    -------
+    callable
+        ``f(params, background=None, pose=None) -> uint8 (height, width, 3)``; without a pose the
+        model's typical pose, without a background the model's.
+    """
+    from ..face import AppearanceModel
+    from ..face import synthesis as face_synthesis
+
+    if not isinstance(model, AppearanceModel):
+        raise TypeError(f"'model' must be a fitted dynmodel.face.AppearanceModel, got {type(model).__name__}.")
+    if space not in ("appearance", "shape"):
+        raise ValueError(f"Invalid value for 'space': allowed are ['appearance', 'shape'], got {space!r}; "
+                         "render motion-space trajectories with dynmodel.face.synthesis.render_motion.")
+
+    def synthesise(params, background=None, pose=None):
+        params = np.asarray(params, dtype=float)
+        c = params if space == "appearance" else model.appearance_from_shape(params)[0]
+        return face_synthesis.render(model, c, pose=pose, background=background)
+
+    synthesise.takes_pose = True
+    return synthesise
 
 
 def as_synthesiser(model) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
@@ -60,7 +99,11 @@ def as_synthesiser(model) -> Callable[[np.ndarray, np.ndarray | None], np.ndarra
             )
     takes_background = _accepts_two(fn)
 
-    def synthesise(params, background=None):
+    takes_pose = bool(getattr(fn, "takes_pose", False))
+
+    def synthesise(params, background=None, pose=None):
+        if pose is not None and takes_pose:
+            return fn(params, background, pose=pose)
         return fn(params, background) if takes_background else fn(params)
 
     return synthesise
@@ -76,7 +119,7 @@ def _accepts_two(fn) -> bool:
     return len(params) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in params)
 
 
-def synthesise_frames(trajectory, synthesiser, backgrounds=None) -> np.ndarray:
+def synthesise_frames(trajectory, synthesiser, backgrounds=None, poses=None) -> np.ndarray:
     """Synthesise every frame of a sequence from its parameters.
 
     Parameters
@@ -87,6 +130,9 @@ def synthesise_frames(trajectory, synthesiser, backgrounds=None) -> np.ndarray:
         See :func:`as_synthesiser`.
     backgrounds : ndarray uint8 (frame, height, width, 3) or callable, optional
         Background of each output frame, or ``k -> background``; ``None`` gives none.
+    poses : array (frame, 4), optional
+        Head pose (scale, rotation, translation x, y) of each frame, for synthesisers that take
+        one (:func:`aam_synthesiser`); others ignore it.
 
     Returns
     -------
@@ -112,7 +158,8 @@ def synthesise_frames(trajectory, synthesiser, backgrounds=None) -> np.ndarray:
             bg = backgrounds(k)
         else:
             bg = backgrounds[k]
-        img = np.asarray(synth(traj[k], bg))
+        pose = None if poses is None else np.asarray(poses[k], dtype=float)
+        img = np.asarray(synth(traj[k], bg, pose))
         if img.ndim != 3 or img.shape[-1] != 3:
             raise ValueError(f"the synthesiser returned shape {img.shape} for frame {k}; expected "
                              "(height, width, 3).")
