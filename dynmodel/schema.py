@@ -42,10 +42,20 @@ class SchemaError(ValueError):
         )
 
 
+def _schema_root():
+    """The folder of schema files: installed as ``dynmodel._schemas``, or ``data_schema/`` of a
+    source checkout (when dynmodel is imported from the checkout rather than site-packages)."""
+    try:
+        return resources.files("dynmodel._schemas")
+    except ModuleNotFoundError:
+        from pathlib import Path
+
+        return Path(__file__).resolve().parent.parent / "data_schema"
+
+
 def kinds() -> list[str]:
     """Names of the dataset kinds that have a schema."""
-    root = resources.files("dynmodel._schemas")
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    return sorted(p.name[:-5] for p in _schema_root().iterdir() if p.name.endswith(".toml"))
 
 
 @cache
@@ -54,7 +64,7 @@ def load_schema(kind: str) -> dict:
     available = kinds()
     if kind not in available:
         raise ValueError(f"Invalid value for 'kind': allowed are {available}, got {kind!r}.")
-    text = (resources.files("dynmodel._schemas") / f"{kind}.toml").read_text()
+    text = (_schema_root() / f"{kind}.toml").read_text()
     return tomllib.loads(text)
 
 
