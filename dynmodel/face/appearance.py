@@ -138,7 +138,8 @@ class AppearanceModel(BaseEstimator):
         frame = self.texture_model_.frame_
         inside = scipy.ndimage.distance_transform_edt(frame.mask)
         alpha = np.clip((inside - 0.5) / max(float(self.feather), 1e-6), 0.0, 1.0)
-        self._alpha = (alpha * alpha * (3 - 2 * alpha)).astype(np.float32)  # smooth step
+        alpha = (alpha * alpha * (3 - 2 * alpha)).astype(np.float32)  # smooth step
+        self._alpha_pixels = np.ascontiguousarray(alpha[frame.pixel_rows, frame.pixel_cols])
 
     @property
     def shape_components_(self) -> xr.DataArray:

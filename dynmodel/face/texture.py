@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numba
 import numpy as np
 import xarray as xr
 from sklearn.base import BaseEstimator
@@ -28,6 +29,26 @@ __all__ = ["TextureModel", "PIXEL", "CHANNEL"]
 
 PIXEL = "pixel"  #: a texture pixel of the reference frame (dimension of texture models only)
 CHANNEL = "channel"  #: a colour channel, r g b (dimension of texture models only)
+
+
+# Single-threaded kernels: a texture is a few tens of thousands of values and a few tens of modes,
+# where a threaded BLAS call on a busy machine costs ten times more than one core's loop.
+@numba.njit(cache=True, fastmath=True)
+def _texture_kernel(mean, P, b, out):
+    out[:] = mean
+    for k in range(P.shape[0]):
+        bk = b[k]
+        for d in range(P.shape[1]):
+            out[d] += bk * P[k, d]
+
+
+@numba.njit(cache=True, fastmath=True)
+def _project_kernel(mean, P, t, out):
+    for k in range(P.shape[0]):
+        acc = 0.0
+        for d in range(P.shape[1]):
+            acc += P[k, d] * (t[d] - mean[d])
+        out[k] = acc
 
 
 class TextureModel(BaseEstimator):
@@ -101,9 +122,9 @@ class TextureModel(BaseEstimator):
         k = C.pick_modes(var, self.variance, self.n_modes)
         modes = np.arange(1, k + 1)
         n_pix, n_ch = textures.shape[1:]
-        self.mean_ = xr.DataArray(mean.reshape(n_pix, n_ch), dims=(PIXEL, CHANNEL),
+        self.mean_ = xr.DataArray(mean.reshape(n_pix, n_ch).astype(np.float32), dims=(PIXEL, CHANNEL),
                                   coords={CHANNEL: ["r", "g", "b"][:n_ch]})
-        self.components_ = xr.DataArray(comps[:k].reshape(k, n_pix, n_ch), dims=(D.MODE, PIXEL, CHANNEL),
+        self.components_ = xr.DataArray(comps[:k].reshape(k, n_pix, n_ch).astype(np.float32), dims=(D.MODE, PIXEL, CHANNEL),
                                         coords={D.MODE: modes, CHANNEL: ["r", "g", "b"][:n_ch]})
         self.explained_variance_ = xr.DataArray(var[:k], dims=D.MODE, coords={D.MODE: modes})
         self.explained_variance_ratio_ = xr.DataArray(var[:k] / total, dims=D.MODE, coords={D.MODE: modes})
@@ -136,13 +157,19 @@ class TextureModel(BaseEstimator):
         return sample_texture(image, shape, self.frame_)
 
     def _project(self, textures: np.ndarray) -> np.ndarray:
-        flat = np.asarray(textures, dtype=np.float32).reshape(len(textures), -1)
-        return ((flat - self._mean) @ self._P.T).astype(np.float64)
+        flat = np.ascontiguousarray(np.asarray(textures, dtype=np.float32).reshape(len(textures), -1))
+        out = np.empty((len(flat), self.n_modes_), dtype=np.float64)
+        for i in range(len(flat)):
+            _project_kernel(self._mean, self._P, flat[i], out[i])
+        return out
 
     def _textures(self, params: np.ndarray) -> np.ndarray:
         """Textures ``(n, pixel, channel)`` float32 of parameters ``(n, mode)``."""
         params = np.atleast_2d(np.asarray(params, dtype=np.float32))
-        return (self._mean + params @ self._P).reshape(len(params), *self.mean_.shape)
+        out = np.empty((len(params), self._mean.size), dtype=np.float32)
+        for i in range(len(params)):
+            _texture_kernel(self._mean, self._P, np.ascontiguousarray(params[i]), out[i])
+        return out.reshape(len(params), *self.mean_.shape)
 
     # -- labelled API ------------------------------------------------------------------------
     def transform(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> xr.Dataset:

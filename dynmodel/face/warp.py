@@ -49,6 +49,7 @@ __all__ = [
     "texture_image",
     "warp_to_shape",
     "piecewise_affine_warp",
+    "frame_from_points",
 ]
 
 _EPS = 1e-9
@@ -152,6 +153,7 @@ class ReferenceFrame:
     pixel_cols: np.ndarray = field(repr=False)
     sampler: scipy.sparse.csr_matrix = field(repr=False)
     fill_index: np.ndarray = field(repr=False)
+    pad: int = 2
 
     @property
     def n_pixels(self) -> int:
@@ -184,7 +186,13 @@ def reference_frame(shape: np.ndarray, triangles: np.ndarray | None = None, scal
     if not scale > 0:
         raise ValueError(f"Invalid value for 'scale': must be positive, got {scale!r}.")
     pts = shape * float(scale)
-    pts = pts - pts.min(axis=0) + pad
+    return frame_from_points(pts - pts.min(axis=0) + pad, triangles, pad)
+
+
+def frame_from_points(points: np.ndarray, triangles: np.ndarray, pad: int = 2) -> ReferenceFrame:
+    """The reference frame of points already in reference-frame pixels (as stored by a saved model)."""
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    triangles = np.ascontiguousarray(triangles, dtype=np.int32)
     width = int(np.ceil(pts[:, 0].max())) + pad + 1
     height = int(np.ceil(pts[:, 1].max())) + pad + 1
     tri_index = np.full((height, width), -1, dtype=np.int32)
@@ -202,7 +210,7 @@ def reference_frame(shape: np.ndarray, triangles: np.ndarray | None = None, scal
     _, (ir, ic) = scipy.ndimage.distance_transform_edt(~mask, return_indices=True)
     fill_index = order[ir, ic].ravel()
     return ReferenceFrame(shape=pts, triangles=triangles, height=height, width=width, mask=mask,
-                          pixel_rows=rows, pixel_cols=cols, sampler=sampler, fill_index=fill_index)
+                          pixel_rows=rows, pixel_cols=cols, sampler=sampler, fill_index=fill_index, pad=int(pad))
 
 
 def _check_image(image: np.ndarray) -> np.ndarray:
