@@ -21,8 +21,13 @@ Gaussian regularisation below it recovers smooth known deformations to well unde
 (``tests/landmarks/test_groupwise.py``). A groupwise run registers every frame several times, so
 a 25-60x faster registration is what makes the method usable on a whole corpus.
 
-Sharpness is the variance of the Laplacian (3x3 kernel) of the grey mean image: registration
-that aligns edges makes them add up rather than blur, and the Laplacian's variance rises.
+Sharpness is the variance of the Laplacian of Gaussian (standard deviation 1 px, then the 3x3
+Laplacian) of the grey mean image: registration that aligns edges makes them add up rather than
+blur, and the variance rises. The Gaussian keeps pixel noise and the slight blur that any
+bilinear resampling adds from outweighing the alignment of the face's edges (with the bare 3x3
+Laplacian, warping a static textured background by a fraction of a pixel lowered the score more
+than aligning the face raised it). The first rounds match blurred copies of mean and frame
+(Gaussians of 2, 1 and 0.5 px in rounds 1-3), since the early means are blurred: coarse to fine.
 
 Examples
 --------
@@ -368,7 +373,7 @@ def register_groupwise(
             "fps": float(fps),
             "method": f"groupwise registration, flow={flow}, smoothing={smoothing} px, "
                       f"n_iterations<={n_iterations}, tol={tol}",
-            "sharpness_measure": "variance of the 3x3 Laplacian of the grey mean image",
+            "sharpness_measure": "variance of the Laplacian of Gaussian (1 px) of the grey mean image",
             "best_iteration": int(np.argmax(scores)),
             "dynmodel_version": __version__,
         },
