@@ -102,220 +102,337 @@ def transpose_window(row_lo, row_hi, n_cols):
     return col_lo, col_hi
 
 
+# ---------------------------------------------------------------------------------------------
+# Inner loops over one diagonal. Each is its own function (LLVM vectorises it on its own; inlined
+# into the diagonal loop it does not). They take whole 2-D arrays and row numbers rather than
+# views (making a view per diagonal costs more than a short diagonal's arithmetic) and index
+# with unsigned integers (no negative-index wraparound test in the loop). Every loop runs over a
+# multiple of _LANES cells: the few cells computed past the end of a diagonal land in padding
+# and are never read (the guard cells are written afterwards), which spares the scalar
+# remainder loop on short diagonals.
+#
+# Buffers: ``c`` (4, size) holds the accumulated cost of diagonals d, d-1, d-2, d-3 in rows
+# ``r0..r3``; ``w`` (3, size) holds local costs of diagonals d and d-1 (rows ``l0``, ``l1``) and a
+# scratch row (``_TMP``). Position ``i + 2`` of a row is row ``i`` of the matrix.
+
+_LANES = 8
+_U1 = np.uint64(1)
+_U2 = np.uint64(2)
+_TMP = 2
+
+
 @nb.njit(cache=True)
-def _local_costs(out, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi):
-    """``out[i + PAD]`` = local cost of cell ``(i, d - i)`` for ``i`` in ``[lo, hi]``."""
-    off = yr.shape[1] - 1 - d
-    n_groups = group_weight.shape[0]
-    for i in range(lo, hi + 1):
-        out[i + _PAD] = 0.0
-    for g in range(n_groups):
+def _padded(n_len):
+    return np.uint64((n_len + _LANES - 1) // _LANES * _LANES)
+
+
+@nb.njit(cache=True)
+def _sq_diff(w, r, o_w, x, yr, f, o_x, o_y, n):
+    for k in range(n):
+        t = x[f, o_x + k] - yr[f, o_y + k]
+        w[r, o_w + k] = t * t
+
+
+@nb.njit(cache=True)
+def _sq_diff_add(w, r, o_w, x, yr, f, o_x, o_y, n):
+    for k in range(n):
+        t = x[f, o_x + k] - yr[f, o_y + k]
+        w[r, o_w + k] += t * t
+
+
+@nb.njit(cache=True)
+def _sq_diff_add4(w, r, o_w, x, yr, f, o_x, o_y, n):
+    # same summation order as one feature at a time (bitwise equal to scipy's cdist)
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        w[r, o_w + k] = (((w[r, o_w + k] + t0 * t0) + t1 * t1) + t2 * t2) + t3 * t3
+
+
+@nb.njit(cache=True)
+def _scale(w, r, o_w, g, n):
+    for k in range(n):
+        w[r, o_w + k] *= g
+
+
+@nb.njit(cache=True)
+def _fill(w, r, o_w, v, n):
+    for k in range(n):
+        w[r, o_w + k] = v
+
+
+@nb.njit(cache=True)
+def _add_weighted(w, r, o_w, g, take_sqrt, n):
+    if take_sqrt:
+        for k in range(n):
+            w[r, o_w + k] += g * np.sqrt(w[_TMP, k])
+    else:
+        for k in range(n):
+            w[r, o_w + k] += g * w[_TMP, k]
+
+
+@nb.njit(cache=True)
+def _symmetric1(c, r0, r1, r2, w, l0, lo, n):
+    for k in range(n):
+        i = lo + k
+        a = c[r2, i + _U1]
+        b = c[r1, i + _U2]
+        e = c[r1, i + _U1]
+        a = b if b < a else a
+        a = e if e < a else a
+        c[r0, i + _U2] = w[l0, i + _U2] + a
+
+
+@nb.njit(cache=True)
+def _symmetric2(c, r0, r1, r2, w, l0, lo, n):
+    for k in range(n):
+        i = lo + k
+        ll = w[l0, i + _U2]
+        a = c[r2, i + _U1] + 2.0 * ll
+        b = c[r1, i + _U2] + ll
+        e = c[r1, i + _U1] + ll
+        a = b if b < a else a
+        a = e if e < a else a
+        c[r0, i + _U2] = a
+
+
+@nb.njit(cache=True)
+def _univariate_symmetric1(c, r0, r1, r2, x, yr, g, lo, off, n):
+    for k in range(n):
+        i = lo + k
+        t = x[0, i] - yr[0, off + k]
+        a = c[r2, i + _U1]
+        b = c[r1, i + _U2]
+        e = c[r1, i + _U1]
+        a = b if b < a else a
+        a = e if e < a else a
+        c[r0, i + _U2] = g * (t * t) + a
+
+
+@nb.njit(cache=True)
+def _univariate_symmetric2(c, r0, r1, r2, x, yr, g, lo, off, n):
+    for k in range(n):
+        i = lo + k
+        t = x[0, i] - yr[0, off + k]
+        ll = g * (t * t)
+        a = c[r2, i + _U1] + 2.0 * ll
+        b = c[r1, i + _U2] + ll
+        e = c[r1, i + _U1] + ll
+        a = b if b < a else a
+        a = e if e < a else a
+        c[r0, i + _U2] = a
+
+
+@nb.njit(cache=True)
+def _symmetric_p1(c, r0, r2, r3, w, l0, l1, lo, n):
+    # C(i-1, j-2) = c[r3, i-1], l(i, j-1) = w[l1, i], C(i-1, j-1) = c[r2, i-1],
+    # C(i-2, j-1) = c[r3, i-2], l(i-1, j) = w[l1, i-1]   (positions shifted by 2 guard cells)
+    for k in range(n):
+        i = lo + k
+        ll = w[l0, i + _U2]
+        a = (c[r3, i + _U1] + 2.0 * w[l1, i + _U2]) + ll
+        b = c[r2, i + _U1] + 2.0 * ll
+        e = (c[r3, i] + 2.0 * w[l1, i + _U1]) + ll
+        a = b if b < a else a
+        a = e if e < a else a
+        c[r0, i + _U2] = a
+
+
+@nb.njit(cache=True)
+def _symmetric_steps(c, r0, r1, r2, w, l0, lo, n, steps, o_steps, wd):
+    # first strict minimum wins: diagonal (1), then (i, j-1) (2), then (i-1, j) (3)
+    for k in range(n):
+        i = lo + k
+        ll = w[l0, i + _U2]
+        a = c[r2, i + _U1] + wd * ll
+        b = c[r1, i + _U2] + ll
+        e = c[r1, i + _U1] + ll
+        s = np.int8(1)
+        if b < a:
+            s = np.int8(2)
+        a = b if b < a else a
+        if e < a:
+            s = np.int8(3)
+        a = e if e < a else a
+        c[r0, i + _U2] = a
+        steps[o_steps + k] = s
+
+
+@nb.njit(cache=True)
+def _symmetric_p1_steps(c, r0, r2, r3, w, l0, l1, lo, n, steps, o_steps):
+    for k in range(n):
+        i = lo + k
+        ll = w[l0, i + _U2]
+        a = (c[r3, i + _U1] + 2.0 * w[l1, i + _U2]) + ll
+        b = c[r2, i + _U1] + 2.0 * ll
+        e = (c[r3, i] + 2.0 * w[l1, i + _U1]) + ll
+        s = np.int8(1)
+        if b < a:
+            s = np.int8(2)
+        a = b if b < a else a
+        if e < a:
+            s = np.int8(3)
+        a = e if e < a else a
+        c[r0, i + _U2] = a
+        steps[o_steps + k] = s
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def _local_costs(w, l0, x, yr, n_cols, group_start, group_weight, take_sqrt, d, lo, hi):
+    """``w[l0, i + 2]`` = local cost of cell ``(i, d - i)`` for ``i`` in ``[lo, hi]`` (and junk
+    up to the next multiple of the vector width)."""
+    if hi < lo:
+        return
+    n = _padded(hi - lo + 1)
+    o_y = np.uint64(n_cols - 1 - d + lo)
+    o_x = np.uint64(lo)
+    o_w = np.uint64(lo + _PAD)
+    z = np.uint64(0)
+    for g in range(group_weight.shape[0]):
         k0 = group_start[g]
-        xk = x[k0]
-        yk = yr[k0]
-        for i in range(lo, hi + 1):
-            t = xk[i] - yk[off + i]
-            tmp[i] = t * t
-        for k in range(k0 + 1, group_start[g + 1]):
-            xk = x[k]
-            yk = yr[k]
-            for i in range(lo, hi + 1):
-                t = xk[i] - yk[off + i]
-                tmp[i] += t * t
-        w = group_weight[g]
-        if take_sqrt:
-            for i in range(lo, hi + 1):
-                out[i + _PAD] += w * np.sqrt(tmp[i])
+        k1 = group_start[g + 1]
+        gw = group_weight[g]
+        direct = g == 0 and not take_sqrt
+        r = l0 if direct else _TMP
+        o_r = o_w if direct else z
+        _sq_diff(w, r, o_r, x, yr, k0, o_x, o_y, n)
+        f = k0 + 1
+        while f + 4 <= k1:
+            _sq_diff_add4(w, r, o_r, x, yr, f, o_x, o_y, n)
+            f += 4
+        while f < k1:
+            _sq_diff_add(w, r, o_r, x, yr, f, o_x, o_y, n)
+            f += 1
+        if direct:
+            if gw != 1.0:
+                _scale(w, l0, o_w, gw, n)
         else:
-            for i in range(lo, hi + 1):
-                out[i + _PAD] += w * tmp[i]
+            if g == 0:
+                _fill(w, l0, o_w, 0.0, n)
+            _add_weighted(w, l0, o_w, gw, take_sqrt, n)
 
 
 @nb.njit(cache=True)
-def _guard(buf, lo, hi):
-    buf[lo] = np.inf
-    buf[lo + 1] = np.inf
-    buf[hi + _PAD + 1] = np.inf
-    buf[hi + _PAD + 2] = np.inf
+def _guard(c, r, lo, hi):
+    c[r, lo] = np.inf
+    c[r, lo + 1] = np.inf
+    c[r, hi + _PAD + 1] = np.inf
+    c[r, hi + _PAD + 2] = np.inf
 
 
 @nb.njit(cache=True)
-def _local_extended(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi, m, n):
+def _local_extended(w, l0, x, yr, group_start, group_weight, take_sqrt, d, lo, hi, m, n):
     """Local costs of diagonal ``d`` on ``[lo - 1, hi + 1]`` within the matrix, +inf around."""
-    vlo = max(0, d - n + 1)
-    vhi = min(m - 1, d)
-    elo = max(lo - 1, vlo)
-    ehi = min(hi + 1, vhi)
-    for i in range(lo - _PAD, hi + _PAD + 1):
-        if i + _PAD >= 0 and i + _PAD < lcur.shape[0]:
-            lcur[i + _PAD] = np.inf
-    _local_costs(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, elo, ehi)
+    elo = max(lo - 1, max(0, d - n + 1))
+    ehi = min(hi + 1, min(m - 1, d))
+    _local_costs(w, l0, x, yr, n, group_start, group_weight, take_sqrt, d, elo, ehi)
+    w[l0, lo] = np.inf  # row lo - 2
+    if elo > lo - 1:
+        w[l0, lo + 1] = np.inf
+    if ehi < hi + 1:
+        w[l0, hi + _PAD + 1] = np.inf
+    w[l0, hi + _PAD + 2] = np.inf
 
 
 @nb.njit(cache=True)
-def _univariate_sq_distance(x, yr, w, pattern, dlo, dhi):
-    """Fast path: one feature, squared difference, symmetric1/2; returns ``C(M-1, N-1)``."""
-    m = x.shape[0]
-    n = yr.shape[0]
-    c2 = np.full(m + 2 * _PAD, np.inf)
-    c1 = np.full(m + 2 * _PAD, np.inf)
-    c0 = np.full(m + 2 * _PAD, np.inf)
-    t = x[0] - yr[n - 1]
-    c0[_PAD] = w * (t * t)
-    _guard(c0, 0, 0)
-    for d in range(1, m + n - 1):
-        c2, c1, c0 = c1, c0, c2
+def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps, offsets):
+    """The diagonal sweep over padded inputs; fills ``steps`` (packed by diagonal) if given.
+
+    ``x`` is (features, M + _LANES) and ``yr`` (features, N + _LANES), the last _LANES columns
+    being padding (any finite value).
+    """
+    m = x.shape[1] - _LANES
+    n = yr.shape[1] - _LANES
+    nf = x.shape[0]
+    with_steps = steps.shape[0] > 0
+    size = m + 2 * _PAD + 2 * _LANES
+    c = np.full((4, size), np.inf)
+    w = np.full((3, size), np.inf)
+    univariate = nf == 1 and not take_sqrt and pattern != SYMMETRIC_P1 and not with_steps
+    g0 = group_weight[0]
+    for d in range(m + n - 1):
+        r0 = d % 4
+        r1 = (d + 3) % 4
+        r2 = (d + 2) % 4
+        r3 = (d + 1) % 4
+        l0 = d % 2
+        l1 = (d + 1) % 2
         lo = dlo[d]
         hi = dhi[d]
-        off = n - 1 - d
-        if pattern == SYMMETRIC1:
-            for i in range(lo, hi + 1):
-                t = x[i] - yr[off + i]
-                a = c2[i + 1]
-                b = c1[i + 2]
-                c = c1[i + 1]
-                a = b if b < a else a
-                a = c if c < a else a
-                c0[i + 2] = w * (t * t) + a
+        if d == 0:
+            if pattern == SYMMETRIC_P1:
+                _local_extended(w, l0, x, yr, group_start, group_weight, take_sqrt, 0, 0, 0, m, n)
+            else:
+                _local_costs(w, l0, x, yr, n, group_start, group_weight, take_sqrt, 0, 0, 0)
+            c[r0, _PAD] = w[l0, _PAD]
+            _guard(c, r0, 0, 0)
+            continue
+        ulo = np.uint64(lo)
+        npad = _padded(hi - lo + 1)
+        if univariate:
+            off = np.uint64(n - 1 - d + lo)
+            if pattern == SYMMETRIC1:
+                _univariate_symmetric1(c, r0, r1, r2, x, yr, g0, ulo, off, npad)
+            else:
+                _univariate_symmetric2(c, r0, r1, r2, x, yr, g0, ulo, off, npad)
+        elif pattern == SYMMETRIC_P1:
+            _local_extended(w, l0, x, yr, group_start, group_weight, take_sqrt, d, lo, hi, m, n)
+            if with_steps:
+                _symmetric_p1_steps(c, r0, r2, r3, w, l0, l1, ulo, npad, steps, np.uint64(offsets[d]))
+            else:
+                _symmetric_p1(c, r0, r2, r3, w, l0, l1, ulo, npad)
         else:
-            for i in range(lo, hi + 1):
-                t = x[i] - yr[off + i]
-                ll = w * (t * t)
-                a = c2[i + 1] + 2.0 * ll
-                b = c1[i + 2] + ll
-                c = c1[i + 1] + ll
-                a = b if b < a else a
-                a = c if c < a else a
-                c0[i + 2] = a
-        _guard(c0, lo, hi)
-    return c0[m - 1 + _PAD]
+            _local_costs(w, l0, x, yr, n, group_start, group_weight, take_sqrt, d, lo, hi)
+            if with_steps:
+                wd = 1.0 if pattern == SYMMETRIC1 else 2.0
+                _symmetric_steps(c, r0, r1, r2, w, l0, ulo, npad, steps, np.uint64(offsets[d]), wd)
+            elif pattern == SYMMETRIC1:
+                _symmetric1(c, r0, r1, r2, w, l0, ulo, npad)
+            else:
+                _symmetric2(c, r0, r1, r2, w, l0, ulo, npad)
+        _guard(c, r0, lo, hi)
+    return c[(m + n - 2) % 4, m - 1 + _PAD]
+
+
+@nb.njit(cache=True)
+def pad_features(a):
+    """``a`` (features, frames) with _LANES zero columns appended (input layout of the kernels)."""
+    out = np.zeros((a.shape[0], a.shape[1] + _LANES))
+    out[:, : a.shape[1]] = a
+    return out
 
 
 @nb.njit(cache=True, nogil=True)
 def distance(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi):
-    """Accumulated cost ``C(M-1, N-1)`` in O(M) memory (``+inf`` if no path reaches it)."""
-    nf, m = x.shape
-    n = yr.shape[1]
-    if nf == 1 and not take_sqrt and pattern != SYMMETRIC_P1:
-        return _univariate_sq_distance(x[0], yr[0], group_weight[0], pattern, dlo, dhi)
-    size = m + 2 * _PAD
-    c3 = np.full(size, np.inf)
-    c2 = np.full(size, np.inf)
-    c1 = np.full(size, np.inf)
-    c0 = np.full(size, np.inf)
-    lcur = np.full(size, np.inf)
-    lprev = np.full(size, np.inf)
-    tmp = np.empty(m)
-    if pattern == SYMMETRIC_P1:
-        _local_extended(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, 0, 0, 0, m, n)
-    else:
-        _local_costs(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, 0, 0, 0)
-    c0[_PAD] = lcur[_PAD]
-    _guard(c0, 0, 0)
-    for d in range(1, m + n - 1):
-        c3, c2, c1, c0 = c2, c1, c0, c3
-        lo = dlo[d]
-        hi = dhi[d]
-        if pattern == SYMMETRIC1:
-            _local_costs(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi)
-            for i in range(lo, hi + 1):
-                a = c2[i + 1]
-                b = c1[i + 2]
-                c = c1[i + 1]
-                a = b if b < a else a
-                a = c if c < a else a
-                c0[i + 2] = lcur[i + 2] + a
-        elif pattern == SYMMETRIC2:
-            _local_costs(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi)
-            for i in range(lo, hi + 1):
-                ll = lcur[i + 2]
-                a = c2[i + 1] + 2.0 * ll
-                b = c1[i + 2] + ll
-                c = c1[i + 1] + ll
-                a = b if b < a else a
-                a = c if c < a else a
-                c0[i + 2] = a
-        else:
-            lprev, lcur = lcur, lprev
-            _local_extended(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi, m, n)
-            for i in range(lo, hi + 1):
-                ll = lcur[i + 2]
-                a = (c3[i + 1] + 2.0 * lprev[i + 2]) + ll
-                b = c2[i + 1] + 2.0 * ll
-                c = (c3[i] + 2.0 * lprev[i + 1]) + ll
-                a = b if b < a else a
-                a = c if c < a else a
-                c0[i + 2] = a
-        _guard(c0, lo, hi)
-    return c0[m - 1 + _PAD]
+    """Accumulated cost ``C(M-1, N-1)`` in O(M) memory (``+inf`` if no path reaches it).
+
+    ``x`` (features, M + _LANES) and ``yr`` (features, N + _LANES) as made by
+    :func:`pad_features` (``yr`` from ``y`` reversed in time).
+    """
+    return _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi,
+                  np.empty(0, np.int8), np.empty(0, np.int64))
 
 
 @nb.njit(cache=True, nogil=True)
 def distance_and_path(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi):
     """Accumulated cost and the optimal warping path ``(K, 2)`` from ``(0, 0)`` to the corner."""
-    nf, m = x.shape
-    n = yr.shape[1]
+    m = x.shape[1] - _LANES
+    n = yr.shape[1] - _LANES
     nd = m + n - 1
     offsets = np.empty(nd + 1, np.int64)
     offsets[0] = 0
     for d in range(nd):
         offsets[d + 1] = offsets[d] + max(0, dhi[d] - dlo[d] + 1)
-    steps = np.zeros(offsets[nd], np.int8)
-    size = m + 2 * _PAD
-    c3 = np.full(size, np.inf)
-    c2 = np.full(size, np.inf)
-    c1 = np.full(size, np.inf)
-    c0 = np.full(size, np.inf)
-    lcur = np.full(size, np.inf)
-    lprev = np.full(size, np.inf)
-    tmp = np.empty(m)
-    if pattern == SYMMETRIC_P1:
-        _local_extended(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, 0, 0, 0, m, n)
-    else:
-        _local_costs(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, 0, 0, 0)
-    c0[_PAD] = lcur[_PAD]
-    _guard(c0, 0, 0)
-    for d in range(1, nd):
-        c3, c2, c1, c0 = c2, c1, c0, c3
-        lo = dlo[d]
-        hi = dhi[d]
-        base = offsets[d] - lo
-        if pattern == SYMMETRIC_P1:
-            lprev, lcur = lcur, lprev
-            _local_extended(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi, m, n)
-            for i in range(lo, hi + 1):
-                ll = lcur[i + 2]
-                a = (c3[i + 1] + 2.0 * lprev[i + 2]) + ll
-                b = c2[i + 1] + 2.0 * ll
-                c = (c3[i] + 2.0 * lprev[i + 1]) + ll
-                s = 1
-                if b < a:
-                    a = b
-                    s = 2
-                if c < a:
-                    a = c
-                    s = 3
-                c0[i + 2] = a
-                steps[base + i] = s
-        else:
-            _local_costs(lcur, tmp, x, yr, group_start, group_weight, take_sqrt, d, lo, hi)
-            wd = 1.0 if pattern == SYMMETRIC1 else 2.0
-            for i in range(lo, hi + 1):
-                ll = lcur[i + 2]
-                a = c2[i + 1] + wd * ll
-                b = c1[i + 2] + ll
-                c = c1[i + 1] + ll
-                s = 1
-                if b < a:
-                    a = b
-                    s = 2
-                if c < a:
-                    a = c
-                    s = 3
-                c0[i + 2] = a
-                steps[base + i] = s
-        _guard(c0, lo, hi)
-    cost = c0[m - 1 + _PAD]
+    steps = np.empty(offsets[nd] + _LANES, np.int8)
+    cost = _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps, offsets)
     path = np.empty((nd, 2), np.int64)
     if not np.isfinite(cost):
         return cost, path[:0]
@@ -364,7 +481,8 @@ def pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, 
                        pair_weights, take_sqrt, pattern, window, band):
     """Accumulated costs of the pairs ``(a, b)`` of sequences stored end to end in ``flat``.
 
-    Sequence ``s`` is the C-contiguous ``(n_features, lengths[s])`` block starting at
+    Sequence ``s`` is the C-contiguous ``(n_features, lengths[s] + _LANES)`` block (see
+    :func:`pad_features`) starting at
     ``starts[s]`` of ``flat``; ``flat_reversed`` holds each block reversed in time at the same
     place. Each pair is aligned with the shorter sequence first (memory linear in it); the window
     is built in the ``(a, b)`` orientation and transposed when the pair is swapped, so the result
@@ -380,12 +498,12 @@ def pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, 
         mb = lengths[b]
         row_lo, row_hi = window_rows(window, ma, mb, band)
         if ma <= mb:
-            x = flat[starts[a] : starts[a] + n_features * ma].reshape((n_features, ma))
-            yr = flat_reversed[starts[b] : starts[b] + n_features * mb].reshape((n_features, mb))
+            x = flat[starts[a] : starts[a] + n_features * (ma + _LANES)].reshape((n_features, ma + _LANES))
+            yr = flat_reversed[starts[b] : starts[b] + n_features * (mb + _LANES)].reshape((n_features, mb + _LANES))
             dlo, dhi = diagonal_bounds(row_lo, row_hi, mb)
         else:
-            x = flat[starts[b] : starts[b] + n_features * mb].reshape((n_features, mb))
-            yr = flat_reversed[starts[a] : starts[a] + n_features * ma].reshape((n_features, ma))
+            x = flat[starts[b] : starts[b] + n_features * (mb + _LANES)].reshape((n_features, mb + _LANES))
+            yr = flat_reversed[starts[a] : starts[a] + n_features * (ma + _LANES)].reshape((n_features, ma + _LANES))
             col_lo, col_hi = transpose_window(row_lo, row_hi, mb)
             dlo, dhi = diagonal_bounds(col_lo, col_hi, ma)
         out[p] = distance(x, yr, group_start, pair_weights[p], take_sqrt, pattern, dlo, dhi)

@@ -277,7 +277,7 @@ def dtw(
         lo, hi = K.window_rows(kind, m, n, band)
         dlo, dhi = K.diagonal_bounds(lo, hi, n)
         cost, path = K.distance_and_path(
-            np.ascontiguousarray(fx.T), np.ascontiguousarray(fy[::-1].T),
+            K.pad_features(fx.T), K.pad_features(fy[::-1].T),
             group_start, group_weight, take_sqrt, pattern, dlo, dhi,
         )
     else:
@@ -289,7 +289,7 @@ def dtw(
             m_, n_ = m, n
         dlo, dhi = K.diagonal_bounds(lo, hi, n_)
         cost = K.distance(
-            np.ascontiguousarray(fx.T), np.ascontiguousarray(fy[::-1].T),
+            K.pad_features(fx.T), K.pad_features(fy[::-1].T),
             group_start, group_weight, take_sqrt, pattern, dlo, dhi,
         )
     cost = float(cost)

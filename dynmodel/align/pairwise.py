@@ -111,13 +111,14 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
     arrays, names = _as_list(sequences, names)
     n = len(arrays)
     pairs = _check_pairs(None, n)
-    kinds = [check_window(window, window_size, len(arrays[a]), len(arrays[b]), (names[a], names[b]))
-             for a, b in pairs]
+    lengths = [len(a) for a in arrays]
+    kinds = [check_window(window, window_size, lengths[a], lengths[b], (names[a], names[b]))
+             for a, b in pairs.tolist()]
     kind, band = kinds[0] if kinds else (K.NO_WINDOW, -1)
     auto = isinstance(weights, str)
     if auto:
         pair_weights = np.array([check_weights(weights, metric, arrays[a], arrays[b], weights_method, seed,
-                                               (names[a], names[b])) for a, b in pairs]).reshape(-1, 3)
+                                               (names[a], names[b])) for a, b in pairs.tolist()]).reshape(-1, 3)
         w_for_groups = (1.0, 1.0, 1.0)
     else:
         w_for_groups = check_weights(weights, metric, None, None, weights_method, seed, None)
@@ -125,18 +126,18 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
     feats = []
     for a, nm in zip(arrays, names):
         f, group_start, group_weight = feature_groups(a, w_for_groups, nm)
-        feats.append(np.ascontiguousarray(f.T))
+        feats.append(f.T)
     used = np.array([q for q, w in enumerate(w_for_groups) if w != 0])
     pair_weights = np.ascontiguousarray(pair_weights[:, used])
     n_features = feats[0].shape[0]
     lengths = np.array([f.shape[1] for f in feats], np.int64)
-    starts = np.concatenate([[0], np.cumsum(lengths * n_features)[:-1]]).astype(np.int64)
-    flat = np.concatenate([f.ravel() for f in feats])
-    flat_reversed = np.concatenate([f[:, ::-1].ravel() for f in feats])
+    starts = np.concatenate([[0], np.cumsum((lengths + K._LANES) * n_features)[:-1]]).astype(np.int64)
+    flat = np.concatenate([K.pad_features(f).ravel() for f in feats])
+    flat_reversed = np.concatenate([K.pad_features(f[:, ::-1]).ravel() for f in feats])
     costs = K.pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, group_start,
                                  pair_weights, metric == "euclidean", STEP_PATTERNS[step_pattern], kind, band)
     out = np.zeros((n, n))
-    for (a, b), c in zip(pairs, costs):
+    for (a, b), c in zip(pairs.tolist(), costs.tolist()):
         if not np.isfinite(c):
             raise ValueError(
                 f"no warping path joins the corners of sequences {names[a]!r} ({lengths[a]} frames) and "
