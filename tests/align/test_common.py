@@ -134,3 +134,47 @@ def test_bad_arguments(family):
     with pytest.raises(ValueError, match="'graph' has sequences"):
         g = G.alignment_graph({"a": np.arange(5.0), "b": np.arange(6.0)}, weights=(1, 0, 0))
         align_to_common_time_base(ds, graph=g)
+
+
+def _standin_motion(landmarks, n_modes=3):
+    """Stand-in face space for the real clips (no dependency on dynmodel.face): per-sequence
+    centred, scale-normalised mouth+jaw+brow landmarks, identity (mean shape) removed, pooled PCA."""
+    from sklearn.decomposition import PCA
+
+    from dynmodel.datasets import iter_sequences
+
+    keep = np.isin(landmarks["region"].values, ("mouth", "jaw", "brows"))
+    moves = {}
+    for name, x in iter_sequences(landmarks, "landmarks"):
+        x = x[:, keep]
+        x = x - x.mean(axis=1, keepdims=True)  # NaN frames stay NaN
+        mean = np.nanmean(x, axis=0)
+        moves[name] = ((x - mean) / np.sqrt((mean**2).sum(axis=1).mean())).reshape(len(x), -1)
+    pooled = np.concatenate([m[np.isfinite(m).all(axis=1)] for m in moves.values()])
+    pca = PCA(n_components=n_modes, svd_solver="full").fit(pooled)
+    out = {}
+    for name, m in moves.items():
+        t = np.full((len(m), n_modes), np.nan)
+        ok = np.isfinite(m).all(axis=1)
+        t[ok] = pca.transform(m[ok])
+        out[name] = t
+    return trajectories_dataset(out, fps=float(landmarks.attrs["fps"]), space="stand-in motion")
+
+
+def test_the_eleven_grid_clips_on_one_time_base(tmp_path):
+    from dynmodel.landmarks.formats import load_grid_landmarks
+
+    trajectories = _standin_motion(load_grid_landmarks())
+    aligned = align_to_common_time_base(trajectories)  # graph DTW, automatic weights, medoid
+    ref = aligned.attrs["reference"]
+    assert aligned.sizes["sequence"] == 11 and aligned.sizes["ref_frame"] == 75
+    assert aligned.attrs["filled_frames"] == 1  # the one frame dlib missed
+    assert all(p.endswith(ref) for p in aligned.path.values)
+    assert (np.diff(aligned.time_map.values, axis=1) > 0).all()
+    # after alignment the first mode agrees across speakers better than under linear stretching
+    linear = align_to_common_time_base(trajectories, reference=ref, method="linear")
+    def spread(ds):
+        return float(ds.trajectory.sel(mode=1).std("sequence").mean())
+    assert spread(aligned) < 0.9 * spread(linear)
+    store.save_dataset(aligned, tmp_path / "grid.nc", kind="aligned")
+    xr.testing.assert_identical(store.open_dataset(tmp_path / "grid.nc"), aligned)
