@@ -12,6 +12,8 @@ AXIS = "axis"  #: x, y (and z where a tracker gives it)
 MODE = "mode"  #: a model parameter, numbered 1..n as PCA modes usually are
 REF_FRAME = "ref_frame"  #: a frame of the common time base
 DYNAMICS_MODE = "dynamics_mode"  #: a mode of the statistical model of dynamics, numbered 1..n
+STEP = "step"  #: a cell of a warping path, in order from (0, 0)
+PEER = "peer"  #: the second sequence of a pair, in a (sequence, peer) matrix of pairwise costs
 
 # coordinates
 SPEAKER = "speaker"
