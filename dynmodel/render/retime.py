@@ -42,7 +42,8 @@ class FrameInterpolator:
     method : {'dis', 'farneback'}
         Dense optical flow: OpenCV's DIS (Kroeger et al. 2016) or Farnebäck (2003).
     preset : {'ultrafast', 'fast', 'medium'}
-        DIS quality preset (ignored by Farnebäck).
+        DIS quality preset (ignored by Farnebäck). ``'fast'`` is as good as ``'medium'`` on the
+        GRID clips' held-out frames and 3.5 times faster (``benchmarks/bench_render.py``).
 
     Attributes
     ----------
@@ -50,7 +51,7 @@ class FrameInterpolator:
         Number of frame pairs whose flow has been computed so far (each once).
     """
 
-    def __init__(self, frames: np.ndarray, method: str = "dis", preset: str = "medium"):
+    def __init__(self, frames: np.ndarray, method: str = "dis", preset: str = "fast"):
         frames = np.asarray(frames)
         if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
             raise ValueError("Invalid value for 'frames': expected uint8 (frame, height, width, 3), "
@@ -119,7 +120,7 @@ class FrameInterpolator:
         return cv2.addWeighted(w0, 1.0 - a, w1, a, 0.0)
 
 
-def retime_frames(frames, source_times, method: str = "dis", preset: str = "medium",
+def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast",
                   interpolator: FrameInterpolator | None = None) -> np.ndarray:
     """Render a video at fractional source times by optical-flow frame interpolation.
 

@@ -162,7 +162,7 @@ def _row(ds: xr.Dataset, sequence: str, var: str) -> np.ndarray:
 def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
                     source_frames: np.ndarray | None = None, source_audio: media.Audio | None = None,
                     interpolator: FrameInterpolator | None = None, flow: str = "dis",
-                    flow_preset: str = "medium", audio: bool = True) -> RenderedSequence:
+                    flow_preset: str = "fast", audio: bool = True) -> RenderedSequence:
     """Render one sequence of a manipulated dataset: frames and the speech warped in sync.
 
     Parameters
