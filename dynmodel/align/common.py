@@ -280,7 +280,15 @@ def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gw
     content, timing = str(content), str(timing)
     fps = float(ds.attrs.get("fps", 25.0))
     modes = ds[D.MODE].values
-    if D.REF_FRAME in ds.dims:  # an aligned dataset
+    if D.REF_FRAME in ds.dims and content == timing:
+        n = int(ds[D.N_FRAMES].sel({D.SEQUENCE: content}))
+        h = np.arange(n, dtype=float)
+        h_content = np.asarray(ds["time_map"].sel({D.SEQUENCE: content}).values, dtype=float)
+        traj = tm.resample(np.asarray(ds["trajectory"].sel({D.SEQUENCE: content}).values),
+                           tm.invert(h_content, n))
+        path = [content]
+        how = "identity"
+    elif D.REF_FRAME in ds.dims:  # an aligned dataset
         h_content = np.asarray(ds["time_map"].sel({D.SEQUENCE: content}).values, dtype=float)
         h_timing = np.asarray(ds["time_map"].sel({D.SEQUENCE: timing}).values, dtype=float)
         n_timing = int(ds[D.N_FRAMES].sel({D.SEQUENCE: timing}))

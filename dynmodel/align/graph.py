@@ -212,7 +212,10 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
     normalized : bool
         Use the length-normalised cost as the edge weight (default: the paper's total cost).
     pairs : sequence of (str, str), optional
-        Align only these pairs (a sparse graph); by default all ``n (n - 1) / 2``.
+        Align only these pairs (a sparse graph); by default all ``n (n - 1) / 2``. Pairs that
+        the window or step pattern leaves without a warping path (e.g. ``symmetricP1`` when one
+        sequence is more than about twice as long as the other) get no edge; they are listed in
+        ``parameters["unaligned_pairs"]`` and the shortest paths go around them.
     **dtw_kwargs
         Passed to :func:`dynmodel.align.pairwise.pairwise_alignments` and on to
         :func:`dynmodel.align.dtw.dtw` (``metric``, ``step_pattern``, ``window``, ...).
@@ -238,8 +241,24 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
                 index_pairs.append((min(where[a], where[b]), max(where[a], where[b])))
         index_pairs = sorted(set(index_pairs))
     arrays = [seqs[name] for name in names]
-    results = pairwise_alignments(arrays, pairs=index_pairs, names=names, weights=weights, return_path=True,
-                                  **dtw_kwargs)
+    try:
+        results = pairwise_alignments(arrays, pairs=index_pairs, names=names, weights=weights,
+                                      return_path=True, **dtw_kwargs)
+        unaligned = []
+    except ValueError as err:
+        if not _no_path(err):
+            raise
+        # a window or step pattern leaves some pairs without a path: align the others one by one
+        # and leave these out of the graph (no edge); the graph's paths go around them
+        results, unaligned = {}, []
+        for pair in index_pairs:
+            try:
+                results.update(pairwise_alignments(arrays, pairs=[pair], names=names, weights=weights,
+                                                   return_path=True, **{**dtw_kwargs, "n_jobs": 1}))
+            except ValueError as err_pair:
+                if not _no_path(err_pair):
+                    raise
+                unaligned.append((names[pair[0]], names[pair[1]]))
     cost = np.full((n, n), np.inf)
     np.fill_diagonal(cost, 0.0)
     for (i, j), res in results.items():
@@ -251,8 +270,13 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
             raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {c!r}.")
         cost[i, j] = cost[j, i] = c
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
-              **dtw_kwargs}
+              **dtw_kwargs, "unaligned_pairs": unaligned}
     return AlignmentGraph(names, [len(a) for a in arrays], cost, dict(results), bool(normalized), params)
+
+
+def _no_path(err: ValueError) -> bool:
+    text = str(err)
+    return "no warping path" in text or "window too narrow" in text
 
 
 def _distances_and_predecessors(graph: AlignmentGraph, source: int) -> tuple[np.ndarray, np.ndarray]:

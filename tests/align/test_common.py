@@ -100,8 +100,16 @@ def test_transfer_timing_has_the_timing_length(family, aligned):
     x = family.trajectories.trajectory.sel(sequence="s1").values[: int(family.trajectories.n_frames[0])]
     np.testing.assert_allclose(direct.trajectory.values[0], tm.resample(x, direct.time_map.values[0]))
     # a sequence on its own timing is itself
+    n3 = int(family.trajectories.n_frames[2])
+    x3 = family.trajectories.trajectory.sel(sequence="s3").values[:n3]
     same = transfer_timing(family.trajectories, content="s3", timing="s3")
-    np.testing.assert_allclose(same.time_map.values[0], np.arange(int(family.trajectories.n_frames[2])))
+    np.testing.assert_allclose(same.time_map.values[0], np.arange(n3))
+    np.testing.assert_allclose(same.trajectory.values[0], x3)
+    # through an aligned dataset: the content comes back from the common time base
+    same = transfer_timing(aligned, content="s3", timing="s3")
+    np.testing.assert_allclose(same.time_map.values[0], np.arange(n3))
+    back = tm.invert(aligned.time_map.sel(sequence="s3").values, n3)
+    np.testing.assert_allclose(same.trajectory.values[0], tm.resample(aligned.trajectory.sel(sequence="s3").values, back))
 
 
 def test_missing_frames_are_filled_and_counted():

@@ -155,3 +155,16 @@ def test_missing_frames_of_a_dataset_are_filled():
     seqs, filled = G.sequences_from_dataset(trajectories_dataset({"x": x, "y": y}, fps=25.0))
     assert filled == 1
     np.testing.assert_allclose(seqs["y"], x)
+
+
+def test_pairs_without_a_path_get_no_edge_and_paths_go_around():
+    """symmetricP1 cannot join a 25-frame and a 70-frame sequence: the 45-frame one bridges them."""
+    seqs = {f"n{n}": np.sin(np.linspace(0, 3, n))[:, None] for n in (25, 45, 70)}
+    g = G.alignment_graph(seqs, weights=(1, 0, 0), step_pattern="symmetricP1")
+    assert g.parameters["unaligned_pairs"] == [("n25", "n70")]
+    assert np.isinf(g.cost[0, 2]) and np.isfinite(g.cost[0, 1]) and np.isfinite(g.cost[1, 2])
+    assert G.shortest_path(g, "n25", "n70") == ["n25", "n45", "n70"]
+    w = G.warp_along_path(g, ["n25", "n45", "n70"])
+    assert len(w.time_map) == 70 and w.time_map[-1] == 24
+    with pytest.raises(ValueError, match="not aligned"):
+        G.warp_along_path(g, ["n25", "n70"])
