@@ -259,7 +259,7 @@ class DynamicsModel:
         self.explained_variance_ = xr.DataArray(ev[:q], dims=D.DYNAMICS_MODE, coords={D.DYNAMICS_MODE: modes})
         self.explained_variance_ratio_ = xr.DataArray(ratio[:q], dims=D.DYNAMICS_MODE, coords={D.DYNAMICS_MODE: modes})
         n_t = self._n_timing if self.part in ("both", "timing") else 0
-        self.timing_share_ = xr.DataArray((vt[:q, :n_t] ** 2).sum(1), dims=D.DYNAMICS_MODE,
+        self.timing_share_ = xr.DataArray(np.clip((vt[:q, :n_t] ** 2).sum(1), 0.0, 1.0), dims=D.DYNAMICS_MODE,
                                           coords={D.DYNAMICS_MODE: modes})
         ref = aligned[D.REF_FRAME] if D.REF_FRAME in aligned.coords else None
         coords = {D.MODE: aligned[D.MODE].values}

@@ -133,9 +133,9 @@ class TypicalityResults:
                 "none": "no"}[self.correction]
         flagged = self.atypical()
         return (
-            f"Each sequence is judged by a model fitted without it (leave-one-out). The typicality "
-            f"p-value combines its distance in the kept modes and its residual; the null distribution "
-            f"is simulated ({self.n_bootstrap} bootstrap draws per sequence, seed {self.random_state}). "
+            f"Each sequence is judged by a model fitted without it (leave-one-out).  the null distribution "
+            f"is simulated ({self.n_bootstrap} bootstrap draws per sequence, seed {self.random_state}). The residual (what the kept modes miss) is shown with an "
+            f"approximate p-value that is not used for flagging. "
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
             f"{', '.join(flagged) if flagged else 'none'}."
         )
@@ -147,8 +147,8 @@ class TypicalityResults:
         return s
 
 
-_SHOWN = ["distance (Mahalanobis)", "residual", "distance p-value", "residual p-value",
-          "typicality p-value", "corrected p-value"]
+_SHOWN = ["distance (Mahalanobis)", "typicality p-value", "corrected p-value", "residual",
+          "residual p-value (approximate)"]
 
 
 def _var_name(column: str) -> str:

@@ -26,8 +26,12 @@ simulated, the way the statistic is computed:
    dimension ``h = θ₁²/θ₂`` come from the leave-one-out residual vectors (``θ₂`` from their
    cross products, an unbiased estimate of ``tr Σ²`` for independent vectors), rescaled from
    ``n - 1`` to ``n`` training sequences by ``(1 + 1/n)/(1 + 1/(n-1))``;
-3. the **typicality statistic** combines the two, each in units of its null median
-   (``D²/med + Q/med``), and its p-value is the bootstrap tail ``(1 + #{≥})/(B + 1)``.
+3. the **typicality p-value** is the bootstrap tail ``(1 + #{≥})/(B + 1)`` of the distance.
+   The residual gets a p-value too, from the same bootstrap plus the out-of-span part, but it is
+   *approximate*: on simulated homogeneous populations it flags far more than its level (the
+   few residual directions of ten sequences are too poorly estimated, and resampling onto the
+   common time base smooths the noise of every sequence but the reference differently), so it
+   is reported, not used for flagging. ``benchmarks/calibrate_typicality.py`` measures both.
 
 The p-values of all sequences are then corrected for testing many
 (:func:`statsmodels.stats.multitest.multipletests`, Holm by default) and a sequence is flagged
@@ -102,7 +106,7 @@ def _outside_null(train):
     return theta1 / h, h
 
 
-def loo_statistics(model, aligned, n_bootstrap=999, random_state=0):
+def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model"):
     """Leave-one-out distance, residual and bootstrap p-values of every sequence.
 
     Parameters
@@ -115,6 +119,10 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0):
     n_bootstrap : int
         Bootstrap draws per sequence (p-values are multiples of ``1/(n_bootstrap + 1)``).
     random_state : int or numpy.random.Generator
+    modes : "model", "all" or int
+        Modes in which the distance is measured: as many as the model keeps when fitted on all
+        sequences ("model"), every mode the leave-one-out fit can estimate ("all", ``K - 3``),
+        or a number. Each is capped at ``K - 3``.
 
     Returns
     -------
@@ -131,7 +139,15 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0):
         raise ValueError(f"typicality needs at least 5 sequences (4 to judge each one), got {K}.")
     rng = np.random.default_rng(random_state)
     full = DynamicsModel(**model.get_params()).fit(aligned)
-    q = int(min(full.n_modes_, K - 3))
+    if modes == "model":
+        q = full.n_modes_
+    elif modes == "all":
+        q = K - 3
+    elif isinstance(modes, int | np.integer) and not isinstance(modes, bool) and modes >= 1:
+        q = int(modes)
+    else:
+        raise ValueError(f"Invalid value for 'modes': allowed are 'model', 'all' or an integer >= 1, got {modes!r}.")
+    q = int(min(q, K - 3))
     rows = []
     for k, name in enumerate(names):
         others = aligned.isel({D.SEQUENCE: [i for i in range(K) if i != k]})
@@ -153,11 +169,6 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0):
         sim = draws @ (coords - coords.mean(0))
         d2_b, q_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk)
         q_b = q_b + (g * rng.chisquare(hh, n_bootstrap) if g > 0 else 0.0)
-        m_d, m_q = np.median(d2_b), np.median(q_b)
-        m_q = m_q if m_q > 0 else 1.0
-        comb_b = d2_b / m_d + q_b / m_q
-        comb = d2 / m_d + residual / m_q
-
         def tail(value, null):
             return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
 
@@ -166,16 +177,15 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0):
             "sequence": name,
             "distance (Mahalanobis)": np.sqrt(d2),
             "residual": residual,
-            "distance p-value": tail(d2, d2_b),
-            "residual p-value": tail(residual, q_b),
-            "typicality p-value": tail(comb, comb_b),
+            "residual p-value (approximate)": tail(residual, q_b),
+            "typicality p-value": tail(d2, d2_b),
             "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
             "modes used": qk,
         })
     return pd.DataFrame(rows).set_index("sequence")
 
 
-def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0):
+def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model"):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters
@@ -188,6 +198,9 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         Family-wise (Holm, Bonferroni) or false-discovery-rate (Benjamini-Hochberg) correction.
     n_bootstrap : int
     random_state : int
+    modes : "model", "all" or int
+        Modes of the distance (see :func:`loo_statistics`); by default the model's. A sequence
+        atypical in a direction the kept modes miss shows in the residual instead.
 
     Returns
     -------
@@ -199,7 +212,7 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         raise ValueError(f"Invalid value for 'level': allowed is a number in (0, 1), got {level!r}.")
     if correction not in CORRECTIONS:
         raise ValueError(f"Invalid value for 'correction': allowed are {list(CORRECTIONS)}, got {correction!r}.")
-    table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state)
+    table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes)
     p = table["typicality p-value"].values
     corrected = p if correction == "none" else multipletests(p, alpha=level, method=correction)[1]
     table["corrected p-value"] = corrected

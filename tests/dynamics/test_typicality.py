@@ -1,0 +1,108 @@
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.stats as st
+
+from dynmodel import _dims as D
+from dynmodel.dynamics import DynamicsModel, fit_dynamics, loo_statistics, simulate_aligned, typicality
+from dynmodel.dynamics.typicality import _in_span_stats, _span
+
+
+def test_in_span_statistics_against_a_direct_computation():
+    rng = np.random.default_rng(0)
+    train = rng.normal(size=(8, 30)) * np.linspace(3, 0.1, 30)
+    new = rng.normal(size=30)
+    q = 3
+    mu = train.mean(0)
+    cov = np.cov(train, rowvar=False)
+    lam, vec = np.linalg.eigh(cov)
+    lam, vec = lam[::-1][:q], vec[:, ::-1][:, :q]
+    z = vec.T @ (new - mu)
+    d2_direct = np.sum(z ** 2 / lam)
+    resid_direct = np.sum((new - mu - vec @ z) ** 2)
+    m, coords, vt, _ = _span(train)
+    c = vt @ (new - m)
+    d2, q_in = _in_span_stats(coords[None], c[None], q)
+    outside = (new - m) @ (new - m) - c @ c
+    assert d2[0] == pytest.approx(d2_direct, rel=1e-8)
+    assert q_in[0] + outside == pytest.approx(resid_direct, rel=1e-8)
+
+
+def test_a_sequence_does_not_shape_the_model_that_judges_it():
+    aligned, _ = simulate_aligned(n_sequences=8, seed=21)
+    base = loo_statistics(DynamicsModel(n_modes=2), aligned, n_bootstrap=99, random_state=1)
+    moved = aligned.copy(deep=True)
+    moved["trajectory"][3] = moved["trajectory"][3] * 1.5 + 0.3  # change sequence s4 only
+    again = loo_statistics(DynamicsModel(n_modes=2), moved, n_bootstrap=99, random_state=1)
+    assert base.loc["s4", "distance (Mahalanobis)"] != again.loc["s4", "distance (Mahalanobis)"]
+
+
+def test_planted_amplitude_outlier_is_flagged():
+    aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "amplitude", 6.0))
+    res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0)
+    table = res.to_dataframe()
+    assert res.atypical() == ["s5"], table
+    assert table["typicality p-value"].idxmin() == "s5"
+
+
+def test_planted_timing_outlier_shows_in_the_residual():
+    """Planted on every timing coefficient, the outlier leaves the few kept joint modes: its
+    distance is ordinary but its residual is by far the largest (documented limitation)."""
+    aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 6.0))
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=199, random_state=0).to_dataframe()
+    assert table["residual"].idxmax() == "s5"
+    assert table["residual"]["s5"] > 5 * table["residual"].drop("s5").max()
+    # a timing-only model sees it in its distance
+    res = typicality(DynamicsModel(part="timing"), aligned, n_bootstrap=999, random_state=0)
+    assert res.to_dataframe()["typicality p-value"].idxmin() == "s5"
+
+
+def test_homogeneous_population_is_rarely_flagged():
+    flagged = 0
+    pvals = []
+    for seed in range(12):
+        aligned, _ = simulate_aligned(n_sequences=11, seed=100 + seed)
+        table = typicality(DynamicsModel(), aligned, n_bootstrap=99, random_state=seed).to_dataframe()
+        flagged += int(table["atypical at 5 %"].sum())
+        pvals += table["typicality p-value"].tolist()
+    assert flagged <= 2  # Holm keeps the family-wise rate at 5 % (or below)
+    # no pile-up of small p-values (the full calibration is benchmarks/calibrate_typicality.py)
+    assert np.mean(np.array(pvals) <= 0.05) < 0.12
+
+
+def test_results_in_plain_words():
+    aligned, _ = simulate_aligned(n_sequences=7, seed=41)
+    result = fit_dynamics(aligned, n_modes=2, n_bootstrap=99, level=0.1, correction="fdr_bh")
+    text = result.summary().as_text()
+    assert "typicality p-value" in text and "atypical at 10 %" in text and "Balance" in text
+    html = result.summary().as_html()
+    assert html.startswith("<h3>") and "<table" in html and "typicality p-value" in html
+    df = result.to_dataframe()
+    assert list(df.index) == [str(s) for s in aligned.sequence.values]
+    assert {"score on mode 1", "typicality p-value", "corrected p-value", "atypical at 10 %"} <= set(df.columns)
+    ds = result.to_dataset()
+    assert "typicality_p_value" in ds and ds["typicality_p_value"].attrs["long_name"] == "typicality p-value"
+    assert ds.attrs["model"] == "dynmodel.dynamics.DynamicsModel"
+
+
+def test_multiple_testing_matches_statsmodels():
+    from statsmodels.stats.multitest import multipletests
+
+    aligned, _ = simulate_aligned(n_sequences=9, seed=51, plant=(0, "amplitude", 4.0))
+    res = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=99, correction="bonferroni").to_dataframe()
+    expected = np.minimum(res["typicality p-value"].values * len(res), 1.0)
+    np.testing.assert_allclose(res["corrected p-value"].values, expected)
+    assert multipletests(res["typicality p-value"].values, method="bonferroni")[1] == pytest.approx(expected)
+
+
+def test_errors():
+    aligned, _ = simulate_aligned(n_sequences=4, seed=1)
+    with pytest.raises(ValueError, match="at least 5 sequences"):
+        typicality(DynamicsModel(), aligned)
+    aligned, _ = simulate_aligned(n_sequences=6, seed=1)
+    with pytest.raises(ValueError, match="'correction'"):
+        typicality(DynamicsModel(), aligned, correction="sidak!")
+    with pytest.raises(ValueError, match="'level'"):
+        typicality(DynamicsModel(), aligned, level=5)
+    with pytest.raises(ValueError, match="'n_bootstrap'"):
+        typicality(DynamicsModel(), aligned, n_bootstrap=3)
