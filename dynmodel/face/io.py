@@ -51,6 +51,7 @@ def _params_attr(model) -> str:
 def _shape_vars(m: ShapeModel, prefix: str, mode_dim: str) -> tuple[dict, dict, dict]:
     data = {
         f"{prefix}mean": ((D.LANDMARK, D.AXIS), m.mean_.values),
+        f"{prefix}reference": ((D.LANDMARK, D.AXIS), m.reference_.values),
         f"{prefix}components": ((mode_dim, D.LANDMARK, D.AXIS), m.components_.values),
         f"{prefix}explained_variance": ((mode_dim,), m.explained_variance_.values),
         f"{prefix}explained_variance_ratio": ((mode_dim,), m.explained_variance_ratio_.values),
@@ -68,6 +69,7 @@ def _shape_from(ds: xr.Dataset, prefix: str) -> ShapeModel:
     mode_dim = ds[f"{prefix}components"].dims[0]
     modes = _modes(ds.sizes[mode_dim])
     m.mean_ = xr.DataArray(ds[f"{prefix}mean"].values, dims=(D.LANDMARK, D.AXIS), coords={D.AXIS: ["x", "y"]})
+    m.reference_ = xr.DataArray(ds[f"{prefix}reference"].values, dims=(D.LANDMARK, D.AXIS), coords={D.AXIS: ["x", "y"]})
     m.components_ = xr.DataArray(ds[f"{prefix}components"].values, dims=(D.MODE, D.LANDMARK, D.AXIS),
                                  coords={D.MODE: modes, D.AXIS: ["x", "y"]})
     for name in ("explained_variance", "explained_variance_ratio"):

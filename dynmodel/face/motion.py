@@ -71,7 +71,7 @@ class MotionSpace(BaseEstimator):
         frame_speaker = np.broadcast_to(speakers[:, None], ok.shape)[ok]
         _, mean, pose = generalized_procrustes(shapes)
         aligned, _ = similarity_align(shapes, mean)
-        names = sorted(set(frame_speaker))
+        names = sorted({str(s) for s in frame_speaker})
         means = np.stack([aligned[frame_speaker == s].mean(axis=0) for s in names])
         residuals = aligned - means[np.searchsorted(names, frame_speaker)]
         n, p, _ = residuals.shape

@@ -42,8 +42,11 @@ class ShapeModel(BaseEstimator):
 
     Attributes
     ----------
+    reference_ : xarray.DataArray (landmark, axis)
+        The generalised Procrustes mean, centred and of unit size (root sum of squares): every
+        shape is aligned to it.
     mean_ : xarray.DataArray (landmark, axis)
-        Mean shape, centred, unit size (root sum of squares).
+        Mean of the aligned training shapes (centre of the PCA; very close to ``reference_``).
     components_ : xarray.DataArray (mode, landmark, axis)
         Orthonormal modes of variation.
     explained_variance_ : xarray.DataArray (mode,)
@@ -72,8 +75,10 @@ class ShapeModel(BaseEstimator):
         """Fit on every valid frame of every sequence of a landmarks dataset."""
         C.check_landmarks_ds(landmarks)
         shapes = C.valid_shapes(landmarks)
-        _, mean, pose = generalized_procrustes(shapes)
-        aligned, _ = similarity_align(shapes, mean)
+        _, reference, pose = generalized_procrustes(shapes)
+        aligned, _ = similarity_align(shapes, reference)
+        mean = aligned.mean(axis=0)
+        self.reference_ = xr.DataArray(reference, dims=(D.LANDMARK, D.AXIS), coords={D.AXIS: ["x", "y"]})
         self._fit_aligned(aligned - mean, mean)
         self.mean_scale_ = float(np.mean(pose[:, 0]))
         self.landmark_names_ = [str(n) for n in landmarks[D.LANDMARK_NAME].values]
@@ -99,10 +104,9 @@ class ShapeModel(BaseEstimator):
     # -- numpy kernels (used by the texture, appearance and synthesis code) ------------------
     def _project(self, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(params (n, mode), pose (n, 4))`` of image shapes ``(n, landmark, 2)``."""
-        mean = self.mean_.values
-        aligned, pose = similarity_align(shapes, mean)
+        aligned, pose = similarity_align(shapes, self.reference_.values)
         P = self.components_.values.reshape(self.n_modes_, -1)
-        return (aligned - mean).reshape(len(aligned), -1) @ P.T, pose
+        return (aligned - self.mean_.values).reshape(len(aligned), -1) @ P.T, pose
 
     def _shapes(self, params: np.ndarray) -> np.ndarray:
         """Model-frame shapes ``(n, landmark, 2)`` of parameters ``(n, mode)``."""
