@@ -41,12 +41,15 @@ from tqdm.auto import tqdm
 from .. import _dims as D
 from ..datasets import landmarks_dataset
 from ..io import media, store
+from ..io.store import atomic_path
 from . import corrections as corr
 from .registration import ROW, COLUMN, jacobian_determinant, register_groupwise, _sample, _grid, _gray
 from .schemes import scheme as named_scheme
 
 __all__ = [
     "landmark_video",
+    "register_video",
+    "save_mean_image",
     "propagate_landmarks",
     "landmarks_to_mean_space",
     "flag_frames",
@@ -256,8 +259,8 @@ def _mean_landmarks_from(mean_landmarks, mean_image, progress):
         except ImportError:
             raise ValueError(
                 "Invalid value for 'mean_landmarks': None needs the automatic tracker "
-                "(dynmodel.landmarks.tracker), which is not available; give a .pts or CSV file "
-                "of the mean image's landmarks instead."
+                "(dynmodel.landmarks.tracker), which is not available; landmark the mean image "
+                "(register_video, then save_mean_image) and give the .pts or CSV file instead."
             ) from None
         detect = getattr(tracker, "detect_image", None) or getattr(tracker, "track_image", None)
         if detect is None:
@@ -266,6 +269,47 @@ def _mean_landmarks_from(mean_landmarks, mean_image, progress):
     if isinstance(mean_landmarks, str | os.PathLike):
         return corr.read_landmarks_file(mean_landmarks), str(mean_landmarks)
     return np.asarray(mean_landmarks, dtype=np.float64), "array"
+
+
+def register_video(video_path: str | os.PathLike, n_iterations: int = 8, flow: str = "dis",
+                   progress: bool = True, max_frames: int | None = None) -> xr.Dataset:
+    """Groupwise registration of the frames of a video (step 1 of :func:`landmark_video`).
+
+    Returns the ``deformations`` dataset of
+    :func:`~dynmodel.landmarks.registration.register_groupwise`, with the video's path in the
+    ``source`` attribute. Save it (``store.save_dataset(ds, path, kind="deformations")``) and
+    pass it back as ``registration`` so that later runs skip the registration.
+    """
+    video_path = Path(video_path)
+    video = media.read_video(video_path, max_frames=max_frames)
+    if len(video) < 2:
+        raise ValueError(
+            f"Invalid value for 'video_path': {str(video_path)!r} has {len(video)} frame; "
+            "groupwise registration needs at least 2."
+        )
+    ds = register_groupwise(video.frames, n_iterations=n_iterations, flow=flow, fps=video.fps, progress=progress)
+    ds.attrs["source"] = str(video_path)
+    return ds
+
+
+def save_mean_image(registration: xr.Dataset, path: str | os.PathLike, iteration: int | None = None) -> Path:
+    """Write the mean image (by default the sharpest iteration's) as a PNG to landmark by hand.
+
+    Its pixels are the mean-space grid of the deformation maps: landmarks placed on this image
+    (x to the right, y down, origin at the centre of the top-left pixel) are what
+    ``mean_landmarks`` expects.
+    """
+    if iteration is None:
+        iteration = int(np.argmax(registration["sharpness"].values))
+    image = np.clip(np.rint(registration["mean_image"].values[iteration]), 0, 255).astype(np.uint8)
+    image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR) if image.shape[-1] == 3 else image[..., 0]
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"Invalid value for 'path': the mean image is written as .png, got {str(path)!r}.")
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), image):
+            raise ValueError(f"could not write {str(path)!r}")
+    return path
 
 
 def landmark_video(
@@ -288,8 +332,8 @@ def landmark_video(
     This is what ``dynmodel landmarks VIDEO --method groupwise [--mean-landmarks FILE]
     [--corrections FILE]`` runs. The usual workflow:
 
-    1. Run once with no landmarks to get the mean image (``registration["mean_image"]``, the
-       last iteration), or with landmarks of the mean image if you already have them.
+    1. :func:`register_video` gives the mean image; :func:`save_mean_image` writes it as PNG.
+       (With ``mean_landmarks=None`` the automatic tracker landmarks it, when installed.)
     2. Place the landmarks on the mean image and save them as ``.pts`` or CSV
        (:mod:`dynmodel.landmarks.corrections` documents both).
     3. Run with ``mean_landmarks=FILE``: every frame gets landmarks; unreliable frames are
@@ -351,6 +395,10 @@ def landmark_video(
             "groupwise registration needs at least 2."
         )
     frames = video.frames
+    points = origin = None
+    if mean_landmarks is not None:  # read and check before the (long) registration
+        points, origin = _mean_landmarks_from(mean_landmarks, None, progress)
+        points = _check_landmarks_inside(points, frames.shape[1:3], "mean_landmarks")
     if registration is None:
         registration = register_groupwise(frames, n_iterations=n_iterations, flow=flow,
                                           fps=video.fps, progress=progress)
@@ -363,8 +411,9 @@ def landmark_video(
             f"{registration.sizes[COLUMN]}x{registration.sizes[ROW]}, the video "
             f"{len(frames)} of {frames.shape[2]}x{frames.shape[1]}."
         )
-    final_mean = registration["mean_image"].isel(iteration=int(registration.attrs.get("best_iteration", -1))).values
-    points, origin = _mean_landmarks_from(mean_landmarks, final_mean, progress)
+    if points is None:
+        best = int(np.argmax(registration["sharpness"].values))
+        points, origin = _mean_landmarks_from(None, registration["mean_image"].values[best], progress)
     if method == "groupwise":
         lms = propagate_landmarks(registration, points)
     else:

@@ -250,3 +250,19 @@ def test_bad_parameters_name_themselves(synthetic):
         R.register_groupwise(frames[..., :2], progress=False)
     with pytest.raises(ValueError, match="'method'"):
         G.landmark_video("x.mp4", method="aam")
+
+
+def test_register_video_and_the_mean_image_to_landmark(clip, tmp_path):
+    import cv2
+
+    reg = G.register_video(clip["path"], n_iterations=1, progress=False, max_frames=4)
+    assert reg.sizes["frame"] == 4 and reg.attrs["source"] == str(clip["path"])
+    path = G.save_mean_image(reg, tmp_path / "mean.png")
+    image = cv2.imread(str(path))[..., ::-1]
+    best = int(np.argmax(reg["sharpness"].values))
+    assert np.abs(image.astype(float) - reg["mean_image"].values[best]).max() <= 0.5
+    import importlib.util
+
+    if importlib.util.find_spec("dynmodel.landmarks.tracker") is None:
+        with pytest.raises(ValueError, match="mean_landmarks"):
+            G.landmark_video(clip["path"], mean_landmarks=None, registration=clip["reg"], progress=False)
