@@ -307,13 +307,21 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     >>> int(out.n_frames[0]) == int(aligned.n_frames.sel(sequence="s3"))
     True
     """
-    k = _check_sequence(aligned, content, "content")
-    m = _check_sequence(aligned, timing, "timing")
+    from ..align.common import transfer_timing as _transfer_on_common_time_base
+
+    _check_sequence(aligned, content, "content")
+    _check_sequence(aligned, timing, "timing")
     validate(aligned, "aligned")
-    h_all = aligned["time_map"].transpose(D.SEQUENCE, D.REF_FRAME).values.astype(float)
-    x = aligned["trajectory"].transpose(D.SEQUENCE, D.REF_FRAME, D.MODE).values[k].astype(float)
-    n_m = int(aligned[D.N_FRAMES].values[m])
-    row = _one_output(aligned, k, None, x, True, False, trajectories,
-                      target=(h_all[m], _leads(h_all[m], n_m)))
-    return _assemble(aligned, [row], [f"{content}_timing_of_{timing}"], [content],
-                     [f"transfer timing of {timing} onto {content}"], [False], aligned.attrs.get("space", "unknown"))
+    # the warp h_content ∘ h_timing⁻¹ through the common time base is dynmodel.align's
+    out = _transfer_on_common_time_base(aligned, content=content, timing=timing)
+    if trajectories is not None:
+        n = int(out[D.N_FRAMES].values[0])
+        tau = out["time_map"].values[0, :n]
+        out["trajectory"][0, :n] = resample(_source_trajectory(trajectories, aligned, content), tau)
+    out = out.assign({"amplitude_changed": ((D.SEQUENCE,), np.array([False])),
+                      "source_sequence": ((D.SEQUENCE,), np.array([content])),
+                      "manipulation": ((D.SEQUENCE,), np.array([f"transfer timing of {timing} onto {content}"]))})
+    out["amplitude_changed"].attrs["description"] = "True: render by synthesis from the trajectory; False: retime the real frames at time_map"
+    out = out.assign_coords({D.SEQUENCE: [f"{content}_timing_of_{timing}"]})
+    out.attrs["reference"] = str(aligned.attrs.get("reference", ""))
+    return validate(out, "manipulated")
