@@ -133,7 +133,8 @@ class TypicalityResults:
                 "none": "no"}[self.correction]
         flagged = self.atypical()
         return (
-            f"Each sequence is judged by a model fitted without it (leave-one-out).  the null distribution "
+            f"Each sequence is judged by a model fitted without it (leave-one-out). The typicality p-value is "
+            f"that of its Mahalanobis distance in the kept modes, whose null distribution "
             f"is simulated ({self.n_bootstrap} bootstrap draws per sequence, seed {self.random_state}). The residual (what the kept modes miss) is shown with an "
             f"approximate p-value that is not used for flagging. "
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
