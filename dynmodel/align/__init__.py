@@ -8,6 +8,7 @@ datasets (:func:`align_trajectories`, :func:`pairwise_cost_matrix`).
 
 from .derivatives import derivative
 from .dtw import DTWResult, dtw
+from .labelled import align_trajectories, alignment_dataset, pairwise_cost_matrix
 from .pairwise import pairwise_alignments, pairwise_costs
 from .weights import automatic_weights
 
@@ -18,4 +19,7 @@ __all__ = [
     "automatic_weights",
     "pairwise_costs",
     "pairwise_alignments",
+    "align_trajectories",
+    "pairwise_cost_matrix",
+    "alignment_dataset",
 ]

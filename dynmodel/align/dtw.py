@@ -15,16 +15,18 @@ Step patterns (names and conventions of dtw-python; ``C`` accumulated, ``d`` loc
 
 - ``"symmetric1"`` (paper eq. 3): ``C(i,j) = d(i,j) + min(C(i-1,j-1), C(i-1,j), C(i,j-1))``.
 - ``"symmetric2"`` (default): as ``symmetric1`` but the diagonal step counts ``2 d(i,j)``, so
-  every path's step weights sum to ``M + N``.
+  the step weights of every path sum to the same ``M + N - 1`` (the cost is a weighted sum of
+  local costs whose weights do not depend on the path).
 - ``"symmetricP1"``: Sakoe & Chiba's slope constraint P = 1: a horizontal or vertical move must
   be followed by a diagonal one, so no frame of one sequence is matched to more than two
   consecutive frames of the other (no runs that freeze a face); moves
   ``C(i-1,j-2) + 2d(i,j-1) + d(i,j)``, ``C(i-1,j-1) + 2d(i,j)``, ``C(i-2,j-1) + 2d(i-1,j) + d(i,j)``;
-  step weights also sum to ``M + N``. It needs ``max(M, N) <= 2 min(M, N)`` (roughly).
+  step weights also sum to ``M + N - 1``. It needs ``max(M, N) <= 2 min(M, N)`` (roughly).
 
-``normalized_cost`` is ``cost / (M + N)`` for ``symmetric2`` and ``symmetricP1`` (a weighted
-mean of the local costs along the path) and NaN for ``symmetric1``, whose sum of step weights
-depends on the path (dtw-python also leaves it undefined).
+``normalized_cost`` is ``cost / (M + N)`` for ``symmetric2`` and ``symmetricP1`` (dtw-python's
+``normalizedDistance``; nearly a weighted mean of the local costs along the path) and NaN for
+``symmetric1``, whose sum of step weights depends on the path (dtw-python also leaves it
+undefined).
 
 Windows: ``"sakoechiba"`` keeps cells with ``|i - j| <= window_size`` (a band of half-width
 ``window_size`` frames around the main diagonal, not rescaled for unequal lengths, as in
