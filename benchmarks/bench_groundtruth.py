@@ -17,16 +17,17 @@ true time map between any two members is known. Three scenarios:
 - ``strong amplitude``: gain spread 1.0, offsets 0.5, drift 0.6, noise 0.05.
 
 Every sequence is put on the time base of ``s1`` (an arbitrary member: the same reference for
-every method) with :func:`dynmodel.align.align_to_common_time_base`, monotone-spline time maps
-(``smooth=True``), the squared Euclidean metric and the ``symmetric2`` step pattern unless the
-row says otherwise. The error of a sequence is the mean absolute difference, in the source's
+every method) with :func:`dynmodel.align.common.align_to_common_time_base`, monotone-spline time
+maps (``smooth=True``), the squared Euclidean metric and the ``symmetric1`` step pattern (the
+paper's eq. 3, the default of the common time base) unless the row says otherwise; "graph
+derivative DTW" is the graph with weights ``(0, 1, 0)``. The error of a sequence is the mean absolute difference, in the source's
 frames, between its time map and the true one over all reference frames; the table gives the
 mean over sequences and families (and the 90th percentile of the per-sequence errors), the
 frozen-frame fraction of the raw DTW correspondence (what frame-by-frame playback of the path
 would freeze; 0 for linear stretching; the time maps themselves never freeze), and the ratio of
 the error to linear stretching's.
 
-Peers measured in the same run: dtw-python (classic DTW, ``symmetric2``) and tslearn's
+Peers measured in the same run: dtw-python (classic DTW, ``symmetric1``) and tslearn's
 ``dtw_path`` (classic DTW, symmetric1 recursion, Euclidean local cost), their paths turned into
 time maps by the same function as ours. Their rows check that our DTW finds paths of the same
 quality; the seconds column gives the whole alignment of one family (time maps, resampling and,
@@ -51,18 +52,18 @@ SCENARIOS = {
 }
 
 METHODS = [
-    # (row label, method, weights, extra dtw keywords)
+    # (row label, method, weights, extra dtw keywords); step pattern symmetric1 unless named
     ("linear stretching", "linear", None, {}),
     ("DTW", "dtw", None, {}),
-    ("DTW, symmetric1", "dtw", None, {"step_pattern": "symmetric1"}),
+    ("DTW, symmetric2", "dtw", None, {"step_pattern": "symmetric2"}),
     ("derivative DTW", "ddtw", None, {}),
     ("weighted DTW, w = 1", "wddtw", (1.0, 1.0, 1.0), {}),
     ("weighted DTW, auto w", "wddtw", "auto", {}),
     ("graph DTW, w = 1", "gwddtw", (1.0, 1.0, 1.0), {}),
     ("graph DTW, auto w", "gwddtw", "auto", {}),
-    ("graph DTW, auto w, symmetric1", "gwddtw", "auto", {"step_pattern": "symmetric1"}),
+    ("graph DTW, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
     ("graph DTW, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
-    ("graph DTW, w = (0, 1, 0)", "gwddtw", (0.0, 1.0, 0.0), {}),
+    ("graph derivative DTW", "gwddtw", (0.0, 1.0, 0.0), {}),
 ]
 
 
@@ -77,7 +78,7 @@ def _peer_maps(fam, reference, peer):
         if peer == "dtw-python":
             import dtw as dtwpy
 
-            a = dtwpy.dtw(x, y, step_pattern=dtwpy.symmetric2, dist_method="sqeuclidean")
+            a = dtwpy.dtw(x, y, step_pattern=dtwpy.symmetric1, dist_method="sqeuclidean")
             path = np.c_[a.index1, a.index2]
         else:
             from tslearn.metrics import dtw_path
@@ -149,7 +150,7 @@ def standin_trajectories(landmarks, n_modes=4):
     for name, x in iter_sequences(landmarks, "landmarks"):
         x = x[:, keep, :]
         ok = np.isfinite(x).all(axis=(1, 2))
-        x = x - np.nanmean(x, axis=1, keepdims=True)
+        x = x - x.mean(axis=1, keepdims=True)  # NaN frames stay NaN
         mean = np.nanmean(x[ok], axis=0)
         size = np.sqrt((mean**2).sum(axis=1).mean())
         moves[name] = ((x - mean) / size).reshape(len(x), -1)
@@ -195,7 +196,9 @@ def grid_run(figdir, space):
     results = {}
     reference = None  # the medoid of the first (graph) row's graph, then the same for every row
     for label, method, weights, extra in (("graph DTW, auto w", "gwddtw", "auto", {}),
+                                          ("graph DTW, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
                                           ("graph DTW, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
+                                          ("graph derivative DTW", "gwddtw", (0.0, 1.0, 0.0), {}),
                                           ("linear stretching", "linear", None, {}), ("DTW", "dtw", None, {}),
                                           ("derivative DTW", "ddtw", None, {}),
                                           ("weighted DTW, auto w", "wddtw", "auto", {})):
@@ -209,7 +212,7 @@ def grid_run(figdir, space):
         print(f"| {label} | {ds.attrs['reference']} | {_spread(ds):.4f} | "
               f"{float(ds.frozen_fraction.mean()):.3f} | {via:.0%} | {seconds:.2f} |")
     graph = results["graph DTW, auto w"]
-    print("\npaths chosen (graph DTW, auto weights, reference = medoid):")
+    print("\npaths chosen (graph DTW, auto weights, symmetric1, reference = medoid):")
     for p, c, f in zip(graph.path.values, graph.cost.values, graph.frozen_fraction.values):
         print(f"  {p:40s} cost {c:9.4g}  frozen {f:.0%}")
     # transfers between every ordered pair (k's content on m's timing) through the same graph

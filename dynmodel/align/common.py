@@ -91,6 +91,7 @@ def align_to_common_time_base(
     smooth: bool = True,
     normalized: bool = False,
     graph: AlignmentGraph | None = None,
+    step_pattern: str = "symmetric1",
     **dtw_kwargs,
 ) -> xr.Dataset:
     """Put every sequence of a trajectories dataset on the time base of one reference.
@@ -115,9 +116,13 @@ def align_to_common_time_base(
     graph : AlignmentGraph, optional
         A graph already computed with the same weights and DTW parameters (saves the pairwise
         alignments; its sequences must be those of ``trajectories``).
+    step_pattern : {"symmetric1", "symmetric2", "symmetricP1"}
+        DTW step pattern. Default ``"symmetric1"``, the paper's eq. 3: on the ground-truth
+        benchmark (``benchmarks/bench_groundtruth.py``) it erred less and froze fewer frames
+        than ``"symmetric2"`` whenever the sequences' amplitudes differed.
     **dtw_kwargs
-        Passed to :func:`dynmodel.align.dtw.dtw` (``metric``, ``step_pattern``, ``window``,
-        ``window_size``, ``seed``).
+        Passed to :func:`dynmodel.align.dtw.dtw` (``metric``, ``window``, ``window_size``,
+        ``weights_method``, ``seed``).
 
     Returns
     -------
@@ -129,6 +134,8 @@ def align_to_common_time_base(
         DTW methods (NaN for pairs not aligned); provenance in ``attrs``.
     """
     w = _check_method(method, weights)
+    if method != "linear":
+        dtw_kwargs["step_pattern"] = step_pattern
     seqs, filled = sequences_from_dataset(trajectories)
     names = list(seqs)
     if len(names) < 1:
@@ -246,7 +253,8 @@ def _label(ds, coord, name):
 
 
 def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gwddtw", weights=None,
-                    smooth: bool = True, graph: AlignmentGraph | None = None, **dtw_kwargs) -> xr.Dataset:
+                    smooth: bool = True, graph: AlignmentGraph | None = None, step_pattern: str = "symmetric1",
+                    **dtw_kwargs) -> xr.Dataset:
     """Sequence ``content``'s movement on sequence ``timing``'s time base.
 
     The paper's "s7 warped to s2" is ``transfer_timing(ds, content="s7", timing="s2")``: the
@@ -262,7 +270,7 @@ def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gw
         common time base, so it is interpolated twice).
     content, timing : str
         Sequence names.
-    method, weights, smooth, graph, **dtw_kwargs
+    method, weights, smooth, graph, step_pattern, **dtw_kwargs
         As for :func:`align_to_common_time_base` (ignored for an aligned dataset).
 
     Returns
@@ -301,6 +309,8 @@ def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gw
         how = f"through the common time base of {ds.attrs.get('reference', '?')} ({ds.attrs.get('method', '?')})"
     else:
         w = _check_method(method, weights)
+        if method != "linear":
+            dtw_kwargs["step_pattern"] = step_pattern
         seqs, _ = sequences_from_dataset(ds)
         if method == "linear" or content == timing:
             h = tm.linear_time_map(len(seqs[timing]), len(seqs[content]))

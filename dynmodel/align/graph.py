@@ -200,7 +200,7 @@ def _as_sequences(sequences) -> dict:
 
 
 def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=None,
-                    **dtw_kwargs) -> AlignmentGraph:
+                    step_pattern: str = "symmetric1", **dtw_kwargs) -> AlignmentGraph:
     """Align every pair of sequences (in parallel) and build the complete graph.
 
     Parameters
@@ -211,6 +211,11 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
         estimates them for every pair (eqs. 5-10). ``(1, 0, 0)`` is plain DTW.
     normalized : bool
         Use the length-normalised cost as the edge weight (default: the paper's total cost).
+        Needs a step pattern with a normalised cost (``"symmetric2"`` or ``"symmetricP1"``).
+    step_pattern : str
+        DTW step pattern; default ``"symmetric1"``, the paper's eq. 3 (on the ground-truth
+        benchmark it freezes fewer frames and errs less than ``"symmetric2"`` when amplitudes
+        differ; see ``benchmarks/README.md``).
     pairs : sequence of (str, str), optional
         Align only these pairs (a sparse graph); by default all ``n (n - 1) / 2``. Pairs that
         the window or step pattern leaves without a warping path (e.g. ``symmetricP1`` when one
@@ -226,6 +231,9 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
     """
     from .pairwise import pairwise_alignments
 
+    if normalized and step_pattern == "symmetric1":
+        raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
+                         "('symmetric2', 'symmetricP1'); got step_pattern='symmetric1'.")
     seqs = _as_sequences(sequences)
     names = list(seqs)
     n = len(names)
@@ -243,7 +251,7 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
     arrays = [seqs[name] for name in names]
     try:
         results = pairwise_alignments(arrays, pairs=index_pairs, names=names, weights=weights,
-                                      return_path=True, **dtw_kwargs)
+                                      return_path=True, step_pattern=step_pattern, **dtw_kwargs)
         unaligned = []
     except ValueError as err:
         if not _no_path(err):
@@ -254,7 +262,8 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
         for pair in index_pairs:
             try:
                 results.update(pairwise_alignments(arrays, pairs=[pair], names=names, weights=weights,
-                                                   return_path=True, **{**dtw_kwargs, "n_jobs": 1}))
+                                                   return_path=True, step_pattern=step_pattern,
+                                                   **{**dtw_kwargs, "n_jobs": 1}))
             except ValueError as err_pair:
                 if not _no_path(err_pair):
                     raise
@@ -270,7 +279,7 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
             raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {c!r}.")
         cost[i, j] = cost[j, i] = c
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
-              **dtw_kwargs, "unaligned_pairs": unaligned}
+              "step_pattern": step_pattern, **dtw_kwargs, "unaligned_pairs": unaligned}
     return AlignmentGraph(names, [len(a) for a in arrays], cost, dict(results), bool(normalized), params)
 
 

@@ -92,7 +92,7 @@ def test_edges_are_the_pairwise_dtw():
     np.testing.assert_allclose(raw20, tm.raw_time_map(res.path, reference_axis=1))
     h02, _ = g.edge("x0", "x2", smooth=False)
     assert len(h20) == 26 and len(h02) == 20
-    gn = G.alignment_graph(seqs, weights=(1, 1, 0), normalized=True)
+    gn = G.alignment_graph(seqs, weights=(1, 1, 0), normalized=True, step_pattern="symmetric2")
     assert gn.cost[0, 2] == pytest.approx(res.cost / (20 + 26))
     da = g.to_dataarray()
     assert da.dims == ("sequence", "peer") and float(da.sel(sequence="x2", peer="x0")) == g.cost[2, 0]

@@ -57,18 +57,23 @@ def test_raw_time_map_matches_slow_reference(path):
     np.testing.assert_allclose(tm.raw_time_map(path[:, ::-1], reference_axis=0), _slow_raw_time_map(path))
 
 
-@given(warping_paths())
-def test_time_map_stays_near_the_path(path):
-    """Away from the pinned ends, the map stays within a frame of the source frames matched."""
+@given(warping_paths(), st.booleans())
+def test_time_map_stays_between_neighbouring_runs_of_the_path(path, smooth):
+    """At a reference frame, the map lies between the source times of the runs before and after.
+
+    The first and last runs are replaced by the pinned corners (0, 0) and (N - 1, M - 1), so
+    next to them the bound is the corner.
+    """
     if path[-1, 0] == 0 or path[-1, 1] == 0:
         return
-    h = tm.time_map_from_path(path, smooth=False)
+    h = tm.time_map_from_path(path, smooth=smooth)
     raw = tm.raw_time_map(path)
-    first = int(np.sum(raw == raw[0]))  # the first and last runs are replaced by the pinned ends
-    last = len(raw) - int(np.sum(raw == raw[-1]))
-    for j in range(first + 1, last - 1):
-        matched = path[path[:, 1] == j, 0]
-        assert matched.min() - 1 - 1e-9 <= h[j] <= matched.max() + 1 + 1e-9
+    values = np.unique(raw)  # one value per run of equal source time, increasing
+    g = len(values)
+    lower = np.array([values[k - 1] if 1 <= k - 1 <= g - 2 else 0.0 for k in range(g)])
+    upper = np.array([values[k + 1] if 1 <= k + 1 <= g - 2 else float(path[-1, 0]) for k in range(g)])
+    run = np.searchsorted(values, raw)
+    assert (h >= lower[run] - 1e-9).all() and (h <= upper[run] + 1e-9).all()
 
 
 def test_diagonal_path_gives_identity():
@@ -95,9 +100,9 @@ def test_compose_with_inverse_is_identity(h):
     m = int(round(h[-1])) + 1
     g = tm.invert(h, m)
     assert (np.diff(g) > 0).all()
-    # errors come only from sampling g at integer source frames; slopes are within [0.3, 3] x
-    np.testing.assert_allclose(tm.compose(h, g), np.arange(len(h)), atol=0.5 * len(h) / m + 0.5)
-    np.testing.assert_allclose(tm.compose(g, h), np.arange(m), atol=0.5 * m / len(h) + 0.5)
+    # the only error is from sampling each map at whole frames: at most one frame's step of the other
+    np.testing.assert_allclose(tm.compose(h, g), np.arange(len(h)), atol=np.diff(g).max() + 1e-9)
+    np.testing.assert_allclose(tm.compose(g, h), np.arange(m), atol=np.diff(h).max() + 1e-9)
 
 
 def test_compose_of_affine_maps_is_exact():
