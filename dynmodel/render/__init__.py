@@ -12,18 +12,37 @@
 from .audio import sample_time_map, warp_audio
 from .retime import FrameInterpolator, retime_frames
 from .sequence import RenderedSequence, choose_mode, manipulated_dataset, render_dataset, render_sequence
-from .synthesis import aam_synthesiser, as_synthesiser, synthesise_frames
+from .stimuli import (
+    StimulusPlan,
+    StimulusSet,
+    StimulusSpec,
+    balanced_latin_square,
+    latin_square,
+    make_stimulus_set,
+    presentation_orders,
+    read_plan,
+)
+from .synthesis import aam_synthesiser, as_synthesiser, motion_synthesiser, synthesise_frames
 from .sync import detect_clicks, envelope_lag, mouth_opening, speech_envelope
 
 __all__ = [
     "FrameInterpolator",
     "RenderedSequence",
+    "StimulusPlan",
+    "StimulusSet",
+    "StimulusSpec",
+    "balanced_latin_square",
+    "latin_square",
+    "make_stimulus_set",
+    "presentation_orders",
+    "read_plan",
     "aam_synthesiser",
     "as_synthesiser",
     "choose_mode",
     "detect_clicks",
     "envelope_lag",
     "manipulated_dataset",
+    "motion_synthesiser",
     "mouth_opening",
     "render_dataset",
     "render_sequence",

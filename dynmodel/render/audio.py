@@ -7,12 +7,14 @@ WSOLA (waveform-similarity overlap-add, Verhelst & Roelands 1993) then builds th
 short windows of the source taken at those anchor points, each window shifted by at most a few
 milliseconds so that it continues the waveform of the previous one (no phasiness, pitch kept).
 A speech event at source frame ``f`` lands at the output time where the time map reaches ``f``,
-within the search tolerance (5 ms by default) — so audio and video stay in sync by construction.
+within the search tolerance plus a fraction of the hop (under 10 ms by default) — so audio and
+video stay in sync by construction.
 
 Why our own WSOLA rather than a library (checked when this module was written):
 
-- ``librosa.effects.time_stretch`` (phase vocoder) and ``audiotsm`` (last release 2017) offer only
-  a constant rate; a time map of changing slope needs anchor points.
+- ``librosa.effects.time_stretch`` (phase vocoder) takes one constant rate, and ``audiotsm``
+  (last release 2017) a speed set chunk by chunk; neither takes a time map (anchor points), which
+  is what keeps every sound at the time of its frame.
 - ``pytsmod`` does accept anchor points but has had no release since 2023 and is not a
   dependency of dynmodel.
 - ``pyrubberband`` wraps the ``rubberband`` command-line program (``--timemap``); it is well
@@ -190,8 +192,9 @@ def warp_audio(
         WSOLA window length in seconds (24 ms: two to five pitch periods of speech).
     tolerance : float
         Largest shift in seconds of a window from its anchor (4 ms: about half the period of a
-        low voice); with the window it bounds the sync error (at most ``tolerance`` plus an
-        eighth of the window times ``|1 - 1/rate|``, under 8 ms at a rate of 2).
+        low voice). With the window it bounds the sync error: a click comes out at most
+        ``tolerance`` plus a fraction of the hop from its mapped time (measured: under 9 ms at
+        rates from 0.5 to 2, ``tests/render/test_audio.py``).
     overlap : int
         Windows overlapping each output sample (4: a hop of a quarter window). More overlap
         keeps short events (plosives, clicks) that a speed-up would otherwise drop.

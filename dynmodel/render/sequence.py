@@ -11,8 +11,9 @@ to turn it into pictures:
   (:mod:`dynmodel.render.synthesis`), on the retimed real frame as background. Needed when the
   amplitude changed.
 
-``mode="auto"`` (the default) reads what was manipulated from the sequence's ``manipulation``
-text: if it names ``amplitude`` the frames are synthesised, otherwise retimed. The speech is
+``mode="auto"`` (the default) follows what was manipulated: the ``amplitude_changed`` variable
+that :mod:`dynmodel.dynamics` writes, or else the ``manipulation`` text (if it names
+``amplitude``, the frames are synthesised; otherwise retimed). The speech is
 always warped by the same time map (:mod:`dynmodel.render.audio`), so audio and video stay in
 sync whichever mode draws the frames.
 
@@ -162,7 +163,8 @@ def _row(ds: xr.Dataset, sequence: str, var: str) -> np.ndarray:
 def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
                     source_frames: np.ndarray | None = None, source_audio: media.Audio | None = None,
                     interpolator: FrameInterpolator | None = None, flow: str = "dis",
-                    flow_preset: str = "fast", audio: bool = True) -> RenderedSequence:
+                    flow_preset: str = "fast", audio: bool = True,
+                    source_poses: np.ndarray | None = None) -> RenderedSequence:
     """Render one sequence of a manipulated dataset: frames and the speech warped in sync.
 
     Parameters
@@ -189,6 +191,10 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         Optical flow method and DIS preset (see :class:`~dynmodel.render.retime.FrameInterpolator`).
     audio : bool
         Warp and keep the audio (when the source has any).
+    source_poses : ndarray (source frame, 4), optional
+        Head pose (scale, rotation, translation x, y) of every source frame (e.g. from the
+        trajectories the face models projected); for synthesis without pose variables in ``ds``,
+        the pose of output frame ``k`` is interpolated at ``time_map[k]``.
 
     Returns
     -------
@@ -209,7 +215,10 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     fps = float(ds.attrs["fps"])
     tm = _row(ds, sequence, "time_map")
     if mode == "auto":
-        mode = choose_mode(manipulation)
+        if "amplitude_changed" in ds:  # said by dynmodel.dynamics
+            mode = "synthesis" if bool(one["amplitude_changed"].values) else "retime"
+        else:
+            mode = choose_mode(manipulation)
     if mode == "synthesis" and synthesiser is None:
         raise ValueError(f"sequence {sequence!r} needs mode 'synthesis' ({manipulation!r} changes "
                          "amplitude) but no 'synthesiser' was given; pass a face model, or "
@@ -230,6 +239,13 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         poses = None
         if all(name in ds for name in POSE_NAMES):
             poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
+        elif source_poses is not None:
+            src = np.asarray(source_poses, dtype=float)
+            if src.ndim != 2 or src.shape[1] != 4:
+                raise ValueError(f"Invalid value for 'source_poses': expected (source frame, 4), got {src.shape}.")
+            grid = np.arange(len(src))
+            ok = np.isfinite(src).all(axis=1)
+            poses = np.stack([np.interp(tm, grid[ok], src[ok, j]) for j in range(4)], axis=1)
         frames = synthesise_frames(_row(ds, sequence, "trajectory"), synth,
                                    backgrounds=lambda k: interpolator.frame_at(tm[k]), poses=poses)
     warped = None

@@ -132,7 +132,8 @@ def envelope_lag(mouth, speech, max_lag: float = 5.0, detrend: int | None = 13) 
 
     NaN frames are bridged by linear interpolation; each signal loses its slow trend (its moving
     average over ``detrend`` frames, about half a second at 25 fps: the slow rise and fall of a
-    whole sentence otherwise decides the peak) and is z-scored; the peak of their normalised
+    whole sentence otherwise decides the peak) and the ``detrend // 2`` frames at each end, where
+    that average is lopsided, and is z-scored; the peak of their normalised
     cross-correlation within ``±max_lag`` frames is refined to a fraction of a frame with a
     parabola through its neighbours. Positive: the sound follows the mouth.
 
@@ -150,11 +151,12 @@ def envelope_lag(mouth, speech, max_lag: float = 5.0, detrend: int | None = 13) 
     float
         Lag in frames.
     """
+    n_a, n_b = np.size(mouth), np.size(speech)
+    if n_a != n_b:
+        raise ValueError(f"'mouth' and 'speech' must have the same number of frames, got "
+                         f"{n_a} and {n_b}.")
     a = _prepare(mouth, "mouth", detrend)
     b = _prepare(speech, "speech", detrend)
-    if a.size != b.size:
-        raise ValueError(f"'mouth' and 'speech' must have the same number of frames, got "
-                         f"{a.size} and {b.size}.")
     m = int(np.ceil(max_lag))
     if not 0 < m < a.size - 1:
         raise ValueError(f"Invalid value for 'max_lag': allowed is 0 < max_lag < {a.size - 1}, "
@@ -193,8 +195,9 @@ def _prepare(x, name: str, detrend: int | None = None) -> np.ndarray:
     if np.ptp(x) == 0:
         raise ValueError(f"Invalid value for {name!r}: the signal is constant, so it has no lag.")
     if detrend:
-        if not 1 < int(detrend) < x.size:
+        if not 1 < int(detrend) < x.size // 2:
             raise ValueError(f"Invalid value for 'detrend': allowed is None or 1 < detrend < "
-                             f"{x.size} frames, got {detrend!r}.")
-        x = x - uniform_filter1d(x, int(detrend), mode="nearest")
+                             f"{x.size // 2} (half the frames), got {detrend!r}.")
+        half = int(detrend) // 2
+        x = (x - uniform_filter1d(x, int(detrend), mode="nearest"))[half : x.size - half]
     return (x - x.mean()) / x.std()

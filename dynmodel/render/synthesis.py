@@ -28,7 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["as_synthesiser", "aam_synthesiser", "synthesise_frames"]
+__all__ = ["as_synthesiser", "aam_synthesiser", "motion_synthesiser", "synthesise_frames"]
 
 POSE_NAMES = ("scale", "rotation", "translation_x", "translation_y")  #: as in dynmodel.face
 
@@ -65,6 +65,47 @@ def aam_synthesiser(model, space: str = "appearance"):
         params = np.asarray(params, dtype=float)
         c = params if space == "appearance" else model.appearance_from_shape(params)[0]
         return face_synthesis.render(model, c, pose=pose, background=background)
+
+    synthesise.takes_pose = True
+    return synthesise
+
+
+def motion_synthesiser(space, model, speaker: str):
+    """A synthesiser ``f(params, background, pose=None)`` for motion-space parameters on one face.
+
+    The shared-motion parameters give ``speaker``'s shape (their mean shape plus the movement),
+    placed by the pose; the speaker's own appearance model gives the texture of that shape — the
+    per-frame form of :func:`dynmodel.face.synthesis.render_motion`.
+
+    Parameters
+    ----------
+    space : dynmodel.face.motion.MotionSpace
+        The fitted shared motion space the trajectories are in.
+    model : dynmodel.face.AppearanceModel
+        The speaker's fitted appearance model.
+    speaker : str
+        Whose face (one of ``space.speakers_``).
+    """
+    from ..face import AppearanceModel
+    from ..face import synthesis as face_synthesis
+    from ..face.motion import MotionSpace
+    from ..face.procrustes import apply_pose
+
+    if not isinstance(space, MotionSpace):
+        raise TypeError(f"'space' must be a fitted dynmodel.face.motion.MotionSpace, got {type(space).__name__}.")
+    if not isinstance(model, AppearanceModel):
+        raise TypeError(f"'model' must be a fitted dynmodel.face.AppearanceModel, got {type(model).__name__}.")
+    if speaker not in space.speakers_:
+        raise ValueError(f"Invalid value for 'speaker': allowed are {space.speakers_}, got {speaker!r}.")
+
+    def synthesise(params, background=None, pose=None):
+        common = space.shapes_for(np.asarray(params, dtype=float), speaker)[0]
+        placed = apply_pose(common, pose) if pose is not None else common * space.mean_scale_
+        # the face models have no public per-frame projection of a shape; this mirrors render_motion
+        b_s, own_pose = model.shape_model_._project(placed[None])
+        if pose is None:
+            own_pose = model.background_pose_[None]
+        return face_synthesis.render_parts(model, b_s, pose=own_pose[0], background=background)
 
     synthesise.takes_pose = True
     return synthesise

@@ -133,3 +133,40 @@ def test_amplitude_exaggeration_by_aam_synthesis_opens_the_mouth_wider(grid_sour
             mse = ((out.frames.astype(float) - frames) ** 2)[:, y0:y1, x0:x1].mean()
             assert 10 * np.log10(255**2 / mse) > 22  # PSNR (dB) in the mouth region
     assert spread[0.5] < spread[1.0] < spread[1.5]
+
+
+def test_dynamics_model_exaggeration_renders_by_the_mode_it_needs(tmp_path, grid_source):
+    """dynmodel.dynamics.exaggerate on the GRID clips: timing only -> retimed real frames;
+    timing + amplitude -> motion-space synthesis on the speaker's AAM; both decode in sync."""
+    from dynmodel.align.common import align_to_common_time_base
+    from dynmodel.dynamics import DynamicsModel
+    from dynmodel.dynamics.manipulate import exaggerate
+    from dynmodel.face import AppearanceModel
+    from dynmodel.face.motion import MotionSpace
+    from dynmodel.landmarks.formats import load_grid_landmarks
+    from dynmodel.render import motion_synthesiser
+
+    path, frames, audio = grid_source
+    lm = load_grid_landmarks()
+    space = MotionSpace(n_modes=6).fit(lm)
+    traj = space.transform(lm)
+    aligned = align_to_common_time_base(traj)
+    model = DynamicsModel(variance=0.95).fit(aligned)
+    aam = AppearanceModel().fit(load_grid_landmarks([CLIP]))
+    synth = motion_synthesiser(space, aam, CLIP)
+    poses = np.stack([traj[v].sel(sequence=CLIP).values for v in
+                      ("scale", "rotation", "translation_x", "translation_y")], 1)
+    for part, want in (("timing", "retime"), ("both", "synthesis")):
+        ds = exaggerate(model, aligned, CLIP, 1.5, part=part, trajectories=traj)
+        name = str(ds.sequence.values[0])
+        out = render_sequence(ds, name, synthesiser=synth, source_frames=frames, source_audio=audio,
+                              source_poses=poses)
+        assert out.mode == want
+        files = out.write(tmp_path, name)
+        info = media.probe(files["video"])
+        assert info.n_frames == out.n_frames == int(ds.n_frames[0]) and info.fps == FPS
+        assert abs(media.read_audio(files["video"]).duration - out.n_frames / FPS) < 1 / FPS
+    with pytest.raises(ValueError, match="'speaker'"):
+        motion_synthesiser(space, aam, "nobody")
+    with pytest.raises(TypeError, match="'space'"):
+        motion_synthesiser(aam, aam, CLIP)

@@ -43,6 +43,8 @@ def test_envelope_lag_refuses_bad_signals():
         envelope_lag(np.arange(20.0), np.arange(21.0))
     with pytest.raises(ValueError, match="finite"):
         envelope_lag(np.full(20, np.nan), np.arange(20.0))
+    with pytest.raises(ValueError, match="'detrend'"):  # too short to lose a 13-frame trend
+        envelope_lag(np.sin(np.arange(20.0)), np.cos(np.arange(20.0)))
     # NaN frames inside are bridged by interpolation
     x = np.sin(np.arange(50) / 4.0)
     y = x.copy()
