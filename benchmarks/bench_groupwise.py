@@ -20,8 +20,11 @@ What it measures, per clip (360x288, 75 frames):
   * ``Lucas-Kanade``: pyramidal LK (21x21 window, 3 levels) tracking frame to frame from the
     reference frame's tracker landmarks — the same single-frame information as the first;
 - the fraction of frames flagged, and the error on flagged and unflagged frames;
-- the gain of anchors: the tracker's landmarks given as "corrections" on the flagged frames,
-  and the error on their unflagged neighbours (within 2 frames) with ``anchor_radius`` 0 and 2.
+- the gain of anchors: every other flagged frame is "corrected" with the tracker's landmarks;
+  error on the frames within 3 of a corrected one (that are not corrected themselves), unflagged
+  and flagged, with no anchors, with the error interpolated (``merge_corrections``,
+  ``anchor_radius=3``) and, for flagged ones, re-registered from the anchors
+  (``propagate_from_anchors``).
 
 The tracker landmarks are not ground truth (dlib is itself least reliable on the lips), so the
 errors measure agreement with dlib.
@@ -94,18 +97,25 @@ def one_clip(name, tracker, figures=None):
         "gw flagged": region_errors(gw_ref, truth, evaluate & flagged) if (evaluate & flagged).any() else None,
         "gw unflagged": region_errors(gw_ref, truth, evaluate & ~flagged),
     }
-    if flagged.any():
-        fixes = {int(f): truth[f] for f in np.flatnonzero(flagged & valid)}
-        near = np.zeros(len(truth), bool)
-        for f in fixes:
-            near[max(0, f - 2): f + 3] = True
-        near &= ~flagged & valid
+    usable = np.flatnonzero(flagged & valid)
+    if usable.size >= 2:
+        # a person corrects every other flagged frame (the tracker's landmarks stand in for them)
+        anchors = usable[::2]
+        fixes = {int(f): truth[f] for f in anchors}
+        dist = np.abs(np.arange(len(truth))[:, None] - anchors[None, :]).min(axis=1)
+        near = (dist >= 1) & (dist <= 3) & valid
         near[ref] = False
-        if near.any() and fixes:
-            plain, _ = corr.merge_corrections(gw_ref, fixes, anchor_radius=0)
-            anchored, _ = corr.merge_corrections(gw_ref, fixes, anchor_radius=2)
-            row["neighbours r=0"] = region_errors(plain, truth, near)
-            row["neighbours r=2"] = region_errors(anchored, truth, near)
+        plain, _ = corr.merge_corrections(gw_ref, fixes, anchor_radius=0)
+        interp, _ = corr.merge_corrections(gw_ref, fixes, anchor_radius=3)
+        targets = near & flagged
+        rereg = G.propagate_from_anchors(video.frames, plain, anchors, np.flatnonzero(targets), radius=3)
+        if (near & ~flagged).any():
+            row["unflagged nbrs: none"] = region_errors(plain, truth, near & ~flagged)
+            row["unflagged nbrs: interp"] = region_errors(interp, truth, near & ~flagged)
+        if targets.any():
+            row["flagged nbrs: none"] = region_errors(plain, truth, targets)
+            row["flagged nbrs: interp"] = region_errors(interp, truth, targets)
+            row["flagged nbrs: re-register"] = region_errors(rereg, truth, targets)
     if figures is not None:
         write_figures(Path(figures), name, video, reg, gw_ref, truth, p_ref)
     return row
@@ -130,7 +140,10 @@ def write_figures(folder, name, video, reg, landmarks, truth, mean_points):
     for key, fig in figs.items():
         with atomic_path(folder / f"{name}_{key}.png") as tmp:
             fig.savefig(tmp, format="png", dpi=110)
-    write_contact_sheet(folder / f"{name}_contact_sheet.html", video.frames, landmarks, reg, title=name)
+    from dynmodel.landmarks.schemes import scheme
+
+    write_contact_sheet(folder / f"{name}_contact_sheet.html", video.frames, landmarks, reg, title=name,
+                        regions=scheme("dlib68")[1])
     print(f"figures of {name} in {folder}")
 
 
@@ -151,7 +164,8 @@ def main(argv=None):
     print("\nLandmark error against dlib-68 (pixels, mean over frames and points; 360x288 video)")
     print(f"{'method':<26}" + "".join(f"{reg:>8}" for reg in REGIONS))
     for method in ("groupwise (ref frame)", "groupwise (average)", "Lucas-Kanade", "gw unflagged", "gw flagged",
-                   "neighbours r=0", "neighbours r=2"):
+                   "unflagged nbrs: none", "unflagged nbrs: interp", "flagged nbrs: none", "flagged nbrs: interp",
+                   "flagged nbrs: re-register"):
         vals = [r[method] for r in rows if r.get(method)]
         if not vals:
             continue

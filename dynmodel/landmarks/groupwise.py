@@ -56,6 +56,7 @@ __all__ = [
     "robust_threshold",
     "face_box",
     "track_lucas_kanade",
+    "propagate_from_anchors",
     "METHODS",
 ]
 
@@ -235,6 +236,75 @@ def track_lucas_kanade(frames: np.ndarray, first_landmarks: np.ndarray, window: 
     return np.stack(out)
 
 
+def propagate_from_anchors(frames: np.ndarray, landmarks: np.ndarray, anchors, targets, radius: int = 3,
+                           flow: str = "dis") -> np.ndarray:
+    """Re-landmark ``targets`` by registering them, frame to frame, from nearby corrected frames.
+
+    A flagged frame is one where registration to the mean failed (the mouth opened, an eye
+    closed); its neighbour that a person corrected shows the same face a frame or two away, a
+    change small enough for a direct registration. From each anchor within ``radius`` frames,
+    the anchor's landmarks are carried to the target through the dense registrations of
+    consecutive frames (``q -> q + f(q)``, ``f`` from frame ``a`` to ``a ± 1``); with an anchor
+    on each side, the two are blended linearly in time.
+
+    Parameters
+    ----------
+    frames : ndarray (frame, height, width[, 3])
+    landmarks : ndarray (frame, landmark, 2)
+        Current landmarks; those of the anchors are the starting points.
+    anchors, targets : sequences of int
+        Corrected frames, and the frames to re-landmark (targets without an anchor within
+        ``radius`` are left as they are).
+    radius : int
+    flow : str
+        Dense registration (see :data:`dynmodel.landmarks.registration.FLOW_METHODS`).
+
+    Returns
+    -------
+    ndarray (frame, landmark, 2)
+        A copy of ``landmarks`` with the targets replaced.
+    """
+    from .registration import _flow_engine
+
+    out = np.array(landmarks, dtype=np.float64, copy=True)
+    anchors = np.array(sorted(int(a) for a in anchors), dtype=int)
+    if anchors.size == 0:
+        return out
+    gray = np.clip(np.rint(_gray(np.asarray(frames, dtype=np.float32))), 0, 255).astype(np.uint8)
+    calc = _flow_engine(flow)
+    cache: dict[tuple[int, int], np.ndarray] = {}
+
+    def carry(points, start, stop):
+        step = 1 if stop > start else -1
+        for a in range(start, stop, step):
+            key = (a, a + step)
+            if key not in cache:
+                cache[key] = cv2.GaussianBlur(calc(gray[a], gray[a + step]), (0, 0), 1.0)
+            f = cache[key]
+            h, w = f.shape[:2]
+            inside = np.clip(points, 0, [w - 1, h - 1])
+            points = points + _bilinear(f, inside)
+        return points
+
+    for t in sorted(int(t) for t in targets):
+        if t in anchors:
+            continue
+        left = anchors[(anchors < t) & (anchors >= t - radius)]
+        right = anchors[(anchors > t) & (anchors <= t + radius)]
+        guesses, weights = [], []
+        if left.size:
+            c = int(left.max())
+            guesses.append(carry(out[c].copy(), c, t))
+            weights.append((right.min() - t) if right.size else 1.0)
+        if right.size:
+            c = int(right.min())
+            guesses.append(carry(out[c].copy(), c, t))
+            weights.append((t - left.max()) if left.size else 1.0)
+        if guesses:
+            out[t] = np.average(np.stack(guesses), axis=0, weights=np.asarray(weights, float))
+    return out
+
+
 def _scheme_for(n_points: int, scheme: str | None):
     if scheme is None:
         scheme = {68: "dlib68", 49: "paper49", 478: "mediapipe478"}.get(n_points)
@@ -324,7 +394,7 @@ def landmark_video(
     registration: xr.Dataset | str | os.PathLike | None = None,
     scheme: str | None = None,
     k: float = 3.0,
-    anchor_radius: int = 2,
+    anchor_radius: int = 3,
     max_frames: int | None = None,
 ) -> tuple[xr.Dataset, xr.Dataset]:
     """Landmark every frame of a video from landmarks placed once, on its groupwise mean image.
@@ -342,7 +412,7 @@ def landmark_video(
     4. Correct the flagged frames in a CSV or ``.pts`` file
        (:func:`~dynmodel.landmarks.corrections.write_corrections_template` writes one to edit)
        and run again with ``corrections=FILE``: corrected points come back exactly as written,
-       and their error is carried to neighbouring frames (``anchor_radius``).
+       and the corrected frames serve as anchors for their neighbours (``anchor_radius``).
 
     Parameters
     ----------
@@ -371,7 +441,10 @@ def landmark_video(
     k : float
         Flagging threshold in robust standard deviations (see the module notes).
     anchor_radius : int
-        Frames around each corrected frame that receive part of its correction.
+        Corrected frames are anchors for the frames within ``anchor_radius`` of them: flagged
+        ones are re-landmarked by registration from the anchor (:func:`propagate_from_anchors`),
+        the others receive the anchor's error, tapered
+        (:func:`~dynmodel.landmarks.corrections.merge_corrections`). 0 turns anchors off.
     max_frames : int, optional
         Only the first frames (for quick looks).
 
@@ -427,6 +500,9 @@ def landmark_video(
         lms, corrected_points = corr.merge_corrections(lms, fixes, anchor_radius=anchor_radius)
         corrected = corrected_points.any(axis=1)
         corrected_frames = np.flatnonzero(corrected).tolist()
+        if anchor_radius > 0:
+            targets = np.flatnonzero(registration["flagged"].values & ~corrected)
+            lms = propagate_from_anchors(frames, lms, corrected_frames, targets, radius=anchor_radius, flow=flow)
     registration["corrected"] = (D.FRAME, corrected)
     registration["mean_landmarks"] = ((D.LANDMARK, D.AXIS), points)
     registration.attrs.update(source=str(video_path), mean_landmarks_from=origin)

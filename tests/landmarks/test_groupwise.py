@@ -194,7 +194,7 @@ def test_a_corrected_frame_comes_back_exactly_as_written(clip):
     # numbers a person would type, some not exactly representable in binary
     fixes.write_text("frame,landmark,x,y\n5,57,181.3,243.7\n5,58,176.1,241.9\n2,0,100.01,150.0\n")
     lds, reg = G.landmark_video(clip["path"], mean_landmarks=clip["csv"], corrections=fixes,
-                                registration=clip["reg"], progress=False)
+                                registration=clip["reg"], progress=False, anchor_radius=0)
     got = lds["landmarks"].values[0]
     assert got[5, 57, 0] == 181.3 and got[5, 57, 1] == 243.7
     assert got[5, 58, 0] == 176.1 and got[5, 58, 1] == 241.9
@@ -266,3 +266,36 @@ def test_register_video_and_the_mean_image_to_landmark(clip, tmp_path):
     if importlib.util.find_spec("dynmodel.landmarks.tracker") is None:
         with pytest.raises(ValueError, match="mean_landmarks"):
             G.landmark_video(clip["path"], mean_landmarks=None, registration=clip["reg"], progress=False)
+
+
+def test_corrections_stay_exact_with_anchors(clip):
+    fixes = clip["folder"] / "fix_all.csv"
+    lm = clip["lds"]["landmarks"].values[0, 4] + 0.7
+    fixes.write_text("frame,landmark,x,y\n" + "".join(f"4,{k},{x!r},{y!r}\n" for k, (x, y) in enumerate(lm.tolist())))
+    lds, _ = G.landmark_video(clip["path"], mean_landmarks=clip["csv"], corrections=fixes,
+                              registration=clip["reg"], progress=False, anchor_radius=3)
+    got = lds["landmarks"].values[0]
+    np.testing.assert_array_equal(got[4], lm)
+    before = clip["lds"]["landmarks"].values[0]
+    # neighbours move part of the way (tapered: 2/3 at one frame, 1/3 at two), far frames not at all
+    np.testing.assert_allclose(got[3] - before[3], 0.7 * 2 / 3, atol=1e-9)
+    np.testing.assert_allclose(got[6] - before[6], 0.7 * 1 / 3, atol=1e-9)
+    np.testing.assert_array_equal(got[0], before[0])
+
+
+def test_propagate_from_anchors_follows_a_translation(synthetic):
+    import cv2
+
+    image = synthetic["image"]
+    shifts = np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 1.0], [3.0, 1.5], [4.0, 2.0]])
+    frames = np.stack([cv2.warpAffine(image, np.float32([[1, 0, dx], [0, 1, dy]]), image.shape[1::-1],
+                                      flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE) for dx, dy in shifts])
+    pts = synthetic["landmarks"][17:68]
+    truth = pts[None] + shifts[:, None]
+    start = np.zeros_like(truth)  # wrong everywhere except at the anchors
+    start[[0, 4]] = truth[[0, 4]]
+    got = G.propagate_from_anchors(frames, start, anchors=[0, 4], targets=[1, 2, 3], radius=3)
+    np.testing.assert_allclose(got[1:4], truth[1:4], atol=0.3)
+    np.testing.assert_array_equal(got[[0, 4]], truth[[0, 4]])
+    far = G.propagate_from_anchors(frames, start, anchors=[0], targets=[4], radius=3)
+    np.testing.assert_array_equal(far[4], start[4])  # no anchor within 3 frames: unchanged
