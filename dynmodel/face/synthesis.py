@@ -31,7 +31,7 @@ from .appearance import AppearanceModel
 from .procrustes import apply_pose
 from .warp import warp_to_shape
 
-__all__ = ["render", "render_parts", "synthesize", "render_motion", "reconstruct", "psnr"]
+__all__ = ["render", "render_parts", "synthesize", "render_motion", "reconstruct", "psnr", "mode_images"]
 
 
 def _check_model(model) -> AppearanceModel:
@@ -220,3 +220,41 @@ def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None, peak: flo
         diff = diff[np.asarray(mask, dtype=bool)]
     mse = float(diff.mean()) if diff.size else 0.0
     return float("inf") if mse == 0 else 10.0 * np.log10(peak ** 2 / mse)
+
+
+def mode_images(model: AppearanceModel, kind: str = "appearance", modes=(1, 2, 3), sd: float = 2.0,
+                crop: bool = True) -> dict[int, np.ndarray]:
+    """Frames of each mode at ``-sd``, 0 and ``+sd`` standard deviations: ``{mode: (3, h, w, 3) uint8}``.
+
+    ``kind="appearance"`` varies one combined mode (shape and texture together);
+    ``kind="shape"`` varies one shape mode with the mean texture, so that only the shape moves.
+    With ``crop`` the frames are cut to the box of the face (every step shares one box).
+    """
+    model = _check_model(model)
+    if kind not in ("appearance", "shape"):
+        raise ValueError(f"Invalid value for 'kind': allowed are 'appearance', 'shape', got {kind!r}.")
+    limit = model.n_modes_ if kind == "appearance" else model.n_shape_modes_
+    out, boxes = {}, []
+    for mode in modes:
+        if not 1 <= mode <= limit:
+            raise ValueError(f"Invalid value for 'modes': 1..{limit} for this model's {kind} modes, got {mode!r}.")
+        frames = []
+        for step in (-sd, 0.0, sd):
+            if kind == "appearance":
+                c = np.zeros(model.n_modes_)
+                c[mode - 1] = step * np.sqrt(float(model.explained_variance_[mode - 1]))
+                b_s, b_g = model._split(c)
+            else:
+                b_s = np.zeros((1, model.n_shape_modes_))
+                b_s[0, mode - 1] = step * np.sqrt(float(model.shape_model_.explained_variance_[mode - 1]))
+                b_g = np.zeros((1, model.texture_model_.n_modes_))
+            frames.append(_render(model, b_s, b_g, model.background_pose_, model.background_))
+            boxes.append(model.image_shape(b_s[0]))
+        out[mode] = np.stack(frames)
+    if crop:
+        pts = np.concatenate(boxes)
+        h, w = model.background_.shape[:2]
+        x0, y0 = (max(int(v) - 12, 0) for v in pts.min(axis=0))
+        x1, y1 = int(min(pts[:, 0].max() + 12, w)), int(min(pts[:, 1].max() + 12, h))
+        out = {m: f[:, y0:y1, x0:x1] for m, f in out.items()}
+    return out

@@ -99,3 +99,13 @@ def test_render_motion_on_own_and_other_speaker(grid, aam):
     moved = synthesis.render_motion(space, aam, traj.drop_vars(["scale", "rotation", "translation_x", "translation_y"]),
                                     "swiz3n", speaker="lbbc2a")  # swiz3n's movement, lbbc2a's face and pose
     assert own.shape == moved.shape == (3, 288, 360, 3)
+
+
+def test_mode_images(aam):
+    shape_imgs = synthesis.mode_images(aam, "shape", modes=(1, 2))
+    app_imgs = synthesis.mode_images(aam, "appearance", modes=(1,))
+    assert set(shape_imgs) == {1, 2} and shape_imgs[1].shape[0] == 3
+    minus, mean, plus = (im.astype(int) for im in app_imgs[1])
+    assert np.abs(plus - mean).mean() > 0.5 and np.abs(minus - mean).mean() > 0.5
+    with pytest.raises(ValueError, match="modes"):
+        synthesis.mode_images(aam, "shape", modes=(999,))

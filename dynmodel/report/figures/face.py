@@ -1,0 +1,131 @@
+"""Figures of the face models: modes at ±2 SD, original beside reconstructed frames, PSNR, variance.
+
+Every function takes plain arrays or a table and returns a matplotlib ``Figure``; nothing here
+imports a pipeline stage (the images come from :func:`dynmodel.face.synthesis.mode_images`,
+:func:`dynmodel.face.synthesis.reconstruct` and
+:func:`dynmodel.face.evaluation.heldout_reconstruction`).
+
+Examples
+--------
+>>> import numpy as np, pandas as pd
+>>> from dynmodel.report.figures import face as F
+>>> imgs = {1: np.zeros((3, 20, 16, 3), np.uint8), 2: np.zeros((3, 20, 16, 3), np.uint8)}
+>>> len(F.modes_figure(imgs, "shape").axes)
+6
+>>> len(F.reconstruction_figure(np.zeros((2, 20, 16, 3), np.uint8), np.zeros((2, 20, 16, 3), np.uint8)).axes)
+4
+>>> table = pd.DataFrame({"texture PSNR held out (dB)": [39.0], "texture PSNR training (dB)": [48.0]}, index=["s1"])
+>>> len(F.psnr_figure(table).axes)
+1
+>>> len(F.explained_variance_figure({"shape": [0.5, 0.3, 0.1]}).axes)
+1
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["modes_figure", "reconstruction_figure", "psnr_figure", "explained_variance_figure"]
+
+
+def _check_images(images, what: str) -> np.ndarray:
+    images = np.asarray(images)
+    if images.ndim != 4 or images.shape[-1] != 3:
+        raise ValueError(f"Invalid value for {what!r}: expected (image, height, width, 3) RGB, got {images.shape}.")
+    return images
+
+
+def modes_figure(images: Mapping[int, np.ndarray], kind: str = "appearance", sd: float = 2.0,
+                 title: str | None = None) -> Figure:
+    """One row per mode: the face at ``-sd``, the mean and ``+sd`` standard deviations.
+
+    Parameters
+    ----------
+    images : mapping of int to ndarray (3, height, width, 3)
+        ``{mode: frames}`` as :func:`dynmodel.face.synthesis.mode_images` returns.
+    kind : str
+        ``"shape"`` or ``"appearance"`` (for the labels).
+    """
+    if not images:
+        raise ValueError("Invalid value for 'images': no modes to show.")
+    modes = list(images)
+    rows = [_check_images(images[m], "images") for m in modes]
+    h, w = rows[0].shape[1:3]
+    fig = Figure(figsize=(3 * 1.9 * w / h + 0.6, 1.9 * len(modes) + 0.6), layout="constrained")
+    axes = fig.subplots(len(modes), 3, squeeze=False)
+    labels = [f"−{sd:g} SD", "mean", f"+{sd:g} SD"]
+    for r, (mode, frames) in enumerate(zip(modes, rows)):
+        for c in range(3):
+            ax = axes[r, c]
+            ax.imshow(frames[c])
+            ax.set_xticks([]), ax.set_yticks([])
+            if r == 0:
+                ax.set_title(labels[c], fontsize=10)
+            if c == 0:
+                ax.set_ylabel(f"{kind} mode {mode}", fontsize=10)
+    fig.suptitle(title or f"First {kind} modes", fontsize=11)
+    return fig
+
+
+def reconstruction_figure(originals: np.ndarray, reconstructions: np.ndarray,
+                          labels: Sequence[str] | None = None, title: str | None = None) -> Figure:
+    """Original frames (top row) above their model reconstructions (bottom row)."""
+    originals = _check_images(originals, "originals")
+    reconstructions = _check_images(reconstructions, "reconstructions")
+    if originals.shape != reconstructions.shape:
+        raise ValueError(f"'originals' {originals.shape} and 'reconstructions' {reconstructions.shape} differ in shape.")
+    n, h, w = originals.shape[:3]
+    fig = Figure(figsize=(n * 2.0 * w / h + 0.4, 4.4), layout="constrained")
+    axes = fig.subplots(2, n, squeeze=False)
+    for k in range(n):
+        for r, (images, name) in enumerate(((originals, "original"), (reconstructions, "reconstructed"))):
+            ax = axes[r, k]
+            ax.imshow(images[k])
+            ax.set_xticks([]), ax.set_yticks([])
+            if k == 0:
+                ax.set_ylabel(name, fontsize=10)
+        if labels is not None:
+            axes[0, k].set_title(str(labels[k]), fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def psnr_figure(table, measure: str = "texture", title: str | None = None) -> Figure:
+    """Bars of PSNR per speaker on held-out and training frames (a table of ``heldout_reconstruction``)."""
+    held, train = f"{measure} PSNR held out (dB)", f"{measure} PSNR training (dB)"
+    for col in (held, train):
+        if col not in table.columns:
+            raise ValueError(f"Invalid value for 'table': no column {col!r} (has {list(table.columns)}).")
+    names = [str(i) for i in table.index]
+    x = np.arange(len(names))
+    fig = Figure(figsize=(max(4.0, 0.6 * len(names) + 1.5), 3.4), layout="constrained")
+    ax = fig.subplots()
+    ax.bar(x - 0.2, table[held].to_numpy(float), width=0.4, label="held-out frames")
+    ax.bar(x + 0.2, table[train].to_numpy(float), width=0.4, label="training frames", alpha=0.6)
+    ax.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
+    ax.set_ylabel(f"{measure} PSNR (dB)")
+    top = np.nanmax(np.concatenate([table[held].to_numpy(float), table[train].to_numpy(float)]))
+    ax.set_ylim(0, top * 1.18 if np.isfinite(top) else 1)
+    ax.legend(fontsize=8, loc="upper right", ncol=2)
+    ax.set_title(title or f"Reconstruction quality ({measure})", fontsize=10)
+    return fig
+
+
+def explained_variance_figure(ratios: Mapping[str, Sequence[float]], title: str | None = None) -> Figure:
+    """Cumulative fraction of variance against the number of modes, one line per model."""
+    fig = Figure(figsize=(4.6, 3.2), layout="constrained")
+    ax = fig.subplots()
+    for name, r in ratios.items():
+        r = np.asarray(r, dtype=float)
+        ax.plot(np.arange(1, r.size + 1), np.cumsum(r), marker=".", label=f"{name} ({r.size} modes)")
+    ax.set_xlabel("modes kept")
+    ax.set_ylabel("fraction of variance")
+    ax.set_ylim(0, 1.01)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Variance explained", fontsize=10)
+    return fig
