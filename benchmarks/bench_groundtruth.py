@@ -220,14 +220,25 @@ def grid_run(figdir, space):
 
     names = [str(n) for n in graph.sequence.values]
     g = AlignmentGraph(names, [int(n) for n in graph.n_frames.values], graph.edge_cost.values, {})
-    hops = [len(p) - 1 for m in names for k, (p, _) in shortest_path_tree(g, m).items() if k != m]
+    trees = {m: shortest_path_tree(g, m) for m in names}
+    hops = [len(p) - 1 for m in names for k, (p, _) in trees[m].items() if k != m]
     print(f"\nshortest paths between all {len(hops)} ordered pairs: {np.mean(np.array(hops) > 1):.0%} go through "
           f"another sequence (number of edges: count = {dict((int(a), int(b)) for a, b in zip(*np.unique(hops, return_counts=True)))})")
+    # the reference whose time base takes the most paths through other sequences
+    busiest = max(names, key=lambda m: sum(len(p) > 2 for p, _ in trees[m].values()))
+    other = align_to_common_time_base(trajectories, reference=busiest)
+    print(f"on the time base of {busiest} instead (graph DTW, auto weights): spread of mode 1 {_spread(other):.4g}, "
+          f"frozen fraction {float(other.frozen_fraction.mean()):.3f}; paths through others:")
+    for p, c in zip(other.path.values, other.cost.values):
+        if p.count("→") > 1:
+            direct = float(other.edge_cost.sel(sequence=p.split(" → ")[0], peer=busiest))
+            print(f"  {p:40s} cost {c:9.4g}  (direct edge {direct:.4g})")
     if figdir:
         from pathlib import Path
 
         figdir = Path(figdir)
         for name, fig in (("graph_paths", F.graph_paths_figure(graph)),
+                          (f"graph_paths_{busiest}", F.graph_paths_figure(other)),
                           ("time_maps", F.time_maps_figure(graph)),
                           ("mode1_before_after", F.mode_before_after_figure(trajectories, graph, mode=1))):
             with atomic_path(figdir / f"grid_{name}.png") as tmp:
@@ -244,7 +255,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="two small families per scenario")
     parser.add_argument("--grid", metavar="DIR", nargs="?", const="", default=None,
                         help="also align the 11 GRID clips (figures to DIR if given)")
-    parser.add_argument("--space", choices=("standin", "motion"), default="standin",
+    parser.add_argument("--space", choices=("standin", "motion"), default="motion",
                         help="trajectories of the GRID clips: the stand-in pooled PCA or dynmodel.face's MotionSpace")
     parser.add_argument("--no-synthetic", action="store_true", help="skip the synthetic tables")
     args = parser.parse_args(argv)

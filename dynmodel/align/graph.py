@@ -55,7 +55,7 @@ __all__ = [
 ]
 
 #: dimension of the second sequence of a pair in an edge-cost matrix ``(sequence, peer)``
-PEER = "peer"
+PEER = D.PEER
 #: the arrow used in path text ("s7 → s4 → s3")
 ARROW = " → "
 _RTOL = 1e-12
