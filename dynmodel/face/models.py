@@ -4,13 +4,13 @@ Examples
 --------
 >>> from dynmodel.landmarks.formats import load_grid_landmarks
 >>> from dynmodel.face import fit_face_models, project
->>> ds = load_grid_landmarks(["lbbc2a", "swiz3n"])
+>>> ds = load_grid_landmarks(["lbbc2a"])
 >>> models = fit_face_models(ds)
 >>> sorted(models.appearance)
-['lbbc2a', 'swiz3n']
+['lbbc2a']
 >>> traj = project(models, ds, space="motion")
 >>> traj.attrs["space"], traj.sizes["sequence"]
-('motion', 2)
+('motion', 1)
 """
 
 from __future__ import annotations

@@ -1,8 +1,11 @@
+import json
+
 import numpy as np
 import pytest
 
 from dynmodel.face import MotionSpace, ShapeModel, TextureModel, fit_face_models, io, load_face_models, project
 from dynmodel.face import synthesis
+from dynmodel import schema
 from dynmodel.io import store
 
 
@@ -37,6 +40,14 @@ def test_face_models_folder_round_trip(tmp_path, grid):
         a, b = project(models, two, space=space), project(again, two, space=space)
         np.testing.assert_array_equal(a["trajectory"].values, b["trajectory"].values)
     assert models.summary().loc["bbaf2n", "frames fitted"] == 60  # 75 - 15 held out (frame 0 is also the NaN one)
+    app = project(again, two, space="appearance")
+    assert schema.check(app, "trajectories") == []
+    per = json.loads(app.attrs["n_modes_per_speaker"])
+    assert app.sizes["mode"] == max(per.values())
+    short = min(per, key=per.get)  # the speaker with fewer modes is padded with 0 (the mean), not NaN
+    if per[short] < app.sizes["mode"]:
+        assert (app["trajectory"].sel(sequence=short).isel(frame=slice(1, None), mode=slice(per[short], None)) == 0).all()
+    assert not bool(app["valid"].sel(sequence="bbaf2n")[0])
 
 
 def test_loading_something_else_is_a_clear_error(tmp_path, grid):
