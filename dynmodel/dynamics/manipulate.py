@@ -85,8 +85,8 @@ def manipulated_dynamics(model, aligned, sequence, alpha, part="both", modes=Non
     if alpha == 1.0:
         return new_l, new_x, False, False
     if modes is None:
-        if timing:
-            new_l = model._mean_log_rate + alpha * (l - model._mean_log_rate)
+        if timing:  # l + (α-1)(l_seen - mean): the mean + α·(l - mean) when no rate is floored
+            new_l = l + (alpha - 1.0) * (model._seen_log_rate(h) - model._mean_log_rate)
         if amplitude:
             new_x = model._mean_amplitude + alpha * (x - model._mean_amplitude)
         return new_l, new_x, timing, amplitude
@@ -100,7 +100,7 @@ def manipulated_dynamics(model, aligned, sequence, alpha, part="both", modes=Non
             f"change {part!r}; use part={model.part!r} or modes=None."
         )
     e = model.components_.sel({D.DYNAMICS_MODE: modes}).values
-    f = model._features(x[None], h[None])
+    f = model._features(x[None], h[None]) - model._feature_mean
     step = (alpha - 1.0) * (f @ e.T) @ e
     d_timing, d_amplitude = model._split(step)
     if timing and d_timing is not None:

@@ -19,6 +19,17 @@ happened to be slow gets no more weight than on the mean time base. Changing the
 changes neither the deviations nor the weights (up to resampling), hence neither the modes nor
 the scores (a test checks this).
 
+**Mean speed.** The mean log rate is a geometric mean: a sequence that nearly freezes for a
+few frames (a many-to-one stretch of a DTW path, kept strictly increasing with tiny steps) pulls
+it down by a lot, and the mean timing would last much less than any sequence. The model's mean
+timing is therefore the mean log rate *shape* played at the group's mean speed: a constant is
+added so that the mean time map lasts the mean duration of the sequences (the principal modes
+are unaffected: they are computed about the sample mean of the features). ``min_rate`` (a rate
+in source frames per reference frame) additionally floors the rates the model sees, so that
+near-frozen stretches do not dominate the timing modes; rates below it are kept as they are
+when a sequence is manipulated, and ``inverse_transform`` is exact only for time maps whose
+rates are all at or above it.
+
 **Balance.** Timing and amplitude are in different units. Each block is scaled to unit total
 variance and the joint PCA gives the timing block the share ``timing_weight`` of the total
 (0.5: equal). The share each mode takes from timing is reported (``timing_share_``).
@@ -89,6 +100,8 @@ class DynamicsModel:
     timing_weight : float
         In the joint model (``part="both"``), the share of the total variance given to timing
         (each block is first scaled to unit total variance); 0.5 weighs the two equally.
+    min_rate : float, optional
+        Floor on the rates (source frames per reference frame) the model sees; None: no floor.
 
     Attributes
     ----------
@@ -112,16 +125,17 @@ class DynamicsModel:
     Cootes, Edwards & Taylor (2001), Active appearance models (PCA of stacked, scaled blocks).
     """
 
-    def __init__(self, n_modes=None, variance=0.95, part="both", timing_weight=0.5):
+    def __init__(self, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None):
         self.n_modes = n_modes
         self.variance = variance
         self.part = part
         self.timing_weight = timing_weight
+        self.min_rate = min_rate
 
     # -- scikit-learn contract ---------------------------------------------------------------
     def get_params(self, deep=True):
         return {"n_modes": self.n_modes, "variance": self.variance, "part": self.part,
-                "timing_weight": self.timing_weight}
+                "timing_weight": self.timing_weight, "min_rate": self.min_rate}
 
     def set_params(self, **params):
         for key, value in params.items():
@@ -148,6 +162,9 @@ class DynamicsModel:
             raise ValueError(f"Invalid value for 'variance': allowed is a number in (0, 1], got {self.variance!r}.")
         if not (isinstance(self.timing_weight, float | int) and 0 < self.timing_weight < 1):
             raise ValueError(f"Invalid value for 'timing_weight': allowed is a number in (0, 1), got {self.timing_weight!r}.")
+        if self.min_rate is not None and not (isinstance(self.min_rate, float | int) and not isinstance(self.min_rate, bool)
+                                              and 0 < self.min_rate < 1):
+            raise ValueError(f"Invalid value for 'min_rate': allowed are None or a number in (0, 1), got {self.min_rate!r}.")
         if n_sequences < 3:
             raise ValueError(f"'aligned' must have at least 3 sequences to model their variation, got {n_sequences}.")
 
@@ -167,9 +184,14 @@ class DynamicsModel:
         return x.values.astype(float), h.values.astype(float)
 
     # -- features --------------------------------------------------------------------------
-    def _blocks(self, x, h):
-        """Centred, weighted (not yet scaled) timing and amplitude blocks."""
+    def _seen_log_rate(self, h):
+        """Log rates as the model sees them (floored at ``log(min_rate)`` when set)."""
         l = _log_rate(h)
+        return l if self.min_rate is None else np.maximum(l, np.log(self.min_rate))
+
+    def _blocks(self, x, h):
+        """Weighted (not yet scaled) timing and amplitude deviations from the model's means."""
+        l = self._seen_log_rate(h)
         timing = np.concatenate([(l - self._mean_log_rate) * self._sqrt_wi, (h[:, :1] - self._mean_start)], axis=1)
         amplitude = ((x - self._mean_amplitude) * self._sqrt_wf[None, :, None]).reshape(len(x), -1)
         return timing, amplitude
@@ -214,10 +236,13 @@ class DynamicsModel:
         self._check_params(len(x))
         if D.SEQUENCE in aligned.dims and len(aligned.attrs):
             pass
-        l = _log_rate(h)
-        self._mean_log_rate = l.mean(0)
+        l = self._seen_log_rate(h)
+        geometric = l.mean(0)
+        durations = h[:, -1] - h[:, 0]
+        self.mean_speed_change_ = float(np.log(durations.mean() / np.exp(geometric).sum()))
+        self._mean_log_rate = geometric + self.mean_speed_change_
         self._mean_start = float(h[:, 0].mean())
-        wi = np.exp(self._mean_log_rate)
+        wi = np.exp(geometric)
         wi = wi / wi.mean()
         self._sqrt_wi = np.sqrt(wi)
         self._sqrt_wf = np.sqrt(_frame_weights(wi))
@@ -225,6 +250,7 @@ class DynamicsModel:
         self.block_scale_ = {"timing": 1.0, "amplitude": 1.0}
         timing, amplitude = self._blocks(x, h)
         self._n_timing = timing.shape[1]
+        timing, amplitude = timing - timing.mean(0), amplitude - amplitude.mean(0)
         total = {"timing": float((timing ** 2).sum() / (len(x) - 1)),
                  "amplitude": float((amplitude ** 2).sum() / (len(x) - 1))}
         share = {"both": {"timing": self.timing_weight, "amplitude": 1 - self.timing_weight},
@@ -239,7 +265,8 @@ class DynamicsModel:
             self.block_scale_[block] = float(np.sqrt(share[block] / total[block])) if share[block] > 0 else 0.0
         self.total_variance_ = total
         features = self._features(x, h)
-        _, s, vt = np.linalg.svd(features, full_matrices=False)
+        self._feature_mean = features.mean(0)
+        _, s, vt = np.linalg.svd(features - self._feature_mean, full_matrices=False)
         ev = s ** 2 / (len(x) - 1)
         rank = int((ev > ev[0] * 1e-20).sum()) if ev[0] > 0 else 0
         ev, vt = ev[:rank], vt[:rank]
@@ -292,7 +319,7 @@ class DynamicsModel:
         """Scores of every sequence on the kept modes, ``(sequence, dynamics_mode)``."""
         self._check_fitted("transform")
         x, h = self._check_same_base(aligned)
-        scores = self._features(x, h) @ self.components_.values.T
+        scores = (self._features(x, h) - self._feature_mean) @ self.components_.values.T
         return xr.DataArray(scores, dims=(D.SEQUENCE, D.DYNAMICS_MODE), name="score",
                             coords={D.SEQUENCE: aligned[D.SEQUENCE].values,
                                     D.DYNAMICS_MODE: self.components_[D.DYNAMICS_MODE].values},
@@ -305,7 +332,7 @@ class DynamicsModel:
         """Squared norm of what the kept modes do not explain, per sequence (model units)."""
         self._check_fitted("residual")
         x, h = self._check_same_base(aligned)
-        f = self._features(x, h)
+        f = self._features(x, h) - self._feature_mean
         z = f @ self.components_.values.T
         r = f - z @ self.components_.values
         return xr.DataArray((r ** 2).sum(1), dims=D.SEQUENCE, coords={D.SEQUENCE: aligned[D.SEQUENCE].values},
@@ -333,7 +360,7 @@ class DynamicsModel:
         scores = scores.transpose(..., D.DYNAMICS_MODE)
         lead = scores.dims[:-1]
         z = scores.values.reshape(-1, self.n_modes_)
-        h, x = self._physical(z @ self.components_.values)
+        h, x = self._physical(z @ self.components_.values + self._feature_mean)
         shape = tuple(scores.sizes[d] for d in lead)
         coords = {k: v for k, v in scores.coords.items() if D.DYNAMICS_MODE not in v.dims}
         coords.update(self._coords)
@@ -345,8 +372,10 @@ class DynamicsModel:
         return out
 
     def mode_curves(self, sd=(-2.0, 2.0), modes=None):
-        """Dynamics at ``sd`` standard deviations along each mode (the mean at 0).
+        """Dynamics at ``sd`` standard deviations along each mode (the mean dynamics at 0).
 
+        The curves are drawn about the model's mean dynamics (at the group's mean speed, see
+        the module notes), so at 0 SD they are ``mean_time_map_`` and ``mean_amplitude_``.
         Returns a dataset with dims ``(dynamics_mode, sd, ref_frame[, mode])`` holding
         ``time_map`` and/or ``trajectory``, for display.
         """
@@ -359,10 +388,13 @@ class DynamicsModel:
         z = np.zeros((len(modes), len(sd), self.n_modes_))
         for i, m in enumerate(modes):
             z[i, :, m - 1] = sd * np.sqrt(float(self.explained_variance_.sel({D.DYNAMICS_MODE: m})))
-        scores = xr.DataArray(z, dims=(D.DYNAMICS_MODE + "_shown", "sd", D.DYNAMICS_MODE),
-                              coords={D.DYNAMICS_MODE + "_shown": modes, "sd": sd})
-        out = self.inverse_transform(scores)
-        return out.rename({D.DYNAMICS_MODE + "_shown": D.DYNAMICS_MODE})
+        h, x = self._physical(z.reshape(-1, self.n_modes_) @ self.components_.values)
+        out = xr.Dataset(coords={D.DYNAMICS_MODE: modes, "sd": sd, **self._coords})
+        if h is not None:
+            out["time_map"] = ((D.DYNAMICS_MODE, "sd", D.REF_FRAME), h.reshape(len(modes), len(sd), -1))
+        if x is not None:
+            out["trajectory"] = ((D.DYNAMICS_MODE, "sd", D.REF_FRAME, D.MODE), x.reshape(len(modes), len(sd), *x.shape[1:]))
+        return out
 
     # -- summary ---------------------------------------------------------------------------
     def modes_table(self):

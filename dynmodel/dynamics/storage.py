@@ -49,6 +49,7 @@ def model_to_dataset(model: DynamicsModel) -> xr.Dataset:
             "mean_time_map": ((D.REF_FRAME,), model.mean_time_map_.values),
             "interval_weight": ((D.REF_FRAME,), np.append(model._sqrt_wi, np.nan)),
             "frame_weight": ((D.REF_FRAME,), model._sqrt_wf),
+            "feature_mean": (("feature",), model._feature_mean),
         },
         coords=coords,
         attrs={
@@ -62,6 +63,8 @@ def model_to_dataset(model: DynamicsModel) -> xr.Dataset:
             "timing_total_variance": float(model.total_variance_["timing"]),
             "amplitude_total_variance": float(model.total_variance_["amplitude"]),
             "mean_start": float(model._mean_start),
+            "min_rate": "" if model.min_rate is None else float(model.min_rate),
+            "mean_speed_change": float(model.mean_speed_change_),
             "n_timing_features": int(model._n_timing),
             "n_sequences": int(model.n_sequences_),
             "sequences": json.dumps(model.sequences_),
@@ -79,7 +82,8 @@ def model_from_dataset(ds: xr.Dataset) -> DynamicsModel:
     validate(ds, KIND)
     a = ds.attrs
     model = DynamicsModel(n_modes=int(a["n_modes"]) if str(a["n_modes"]) else None, variance=float(a["variance"]),
-                          part=str(a["part"]), timing_weight=float(a["timing_weight"]))
+                          part=str(a["part"]), timing_weight=float(a["timing_weight"]),
+                          min_rate=None if str(a["min_rate"]) == "" else float(a["min_rate"]))
     modes = ds[D.DYNAMICS_MODE].values
     model.components_ = xr.DataArray(ds["components"].values, dims=(D.DYNAMICS_MODE, "feature"),
                                      coords={D.DYNAMICS_MODE: modes})
@@ -94,6 +98,8 @@ def model_from_dataset(ds: xr.Dataset) -> DynamicsModel:
     model._sqrt_wi = ds["interval_weight"].values[:-1]
     model._sqrt_wf = ds["frame_weight"].values
     model._mean_start = float(a["mean_start"])
+    model._feature_mean = ds["feature_mean"].values
+    model.mean_speed_change_ = float(a["mean_speed_change"])
     model._n_timing = int(a["n_timing_features"])
     model._n_ref, model._n_face_modes = model._mean_amplitude.shape
     coords = {D.MODE: ds[D.MODE].values}

@@ -8,30 +8,30 @@ far it lies from the others, in the refitted model's units:
 - **residual**: ``Q = ‖f - Σ_{j≤q} z_j e_j‖²``, what the kept modes do not describe.
 
 **Reference distribution.** With ten or so sequences and hundreds of features, the textbook
-references are wrong: Hotelling's prediction form ``T² ~ q(n+1)(n-1)/(n(n-q)) F(q, n-q)``
+references are wrong. Hotelling's prediction form ``T² ~ q(n+1)(n-1)/(n(n-q)) F(q, n-q)``
 assumes modes fixed in advance, but the kept modes are the directions in which the training
-sequences happen to vary most, so their variances are overestimated and the F test is
-conservative; Box's ``g·χ²_h`` from the training residual eigenvalues misses all the variation
-outside the span of the training sequences and flags far too often (the calibration script
-``benchmarks/calibrate_typicality.py`` measures both). Instead the null distribution is
-simulated, the way the statistic is computed:
+sequences happen to vary most: their sample variances are too large, so the F test hardly ever
+flags; the trailing sample variances are too small, so Box's ``g·χ²_h`` for the residual flags
+far too often. A bootstrap from the training sequences' own (empirical) Gaussian inherits the
+same bias. The null distribution is therefore simulated from a Gaussian whose variances are
+*honest* -- the variance a new sequence has along each eigendirection, estimated by a
+leave-one-out inside the training set (:func:`_honest_variances`) -- refitting the PCA on every
+draw of ``n`` training sequences plus one new, exactly as the statistic is computed, so the
+small number of sequences and the choice of modes are accounted for:
 
-1. *inside the span of the training sequences*: a parametric bootstrap from their empirical
-   Gaussian (``n + 1`` draws ``C·F`` with ``C`` standard normal / ``√(n-1)``), refitting the PCA
-   for every draw, gives ``D²`` and the in-span part of ``Q`` -- small ``n`` and the choice of
-   modes are accounted for;
-2. *outside the span*: the part of a new sequence no training sequence spans is estimated by a
-   leave-one-out inside the training set (each training sequence against the span of the
-   others), summarised by a scaled chi-square ``g·χ²_h`` whose mean ``θ₁`` and effective
-   dimension ``h = θ₁²/θ₂`` come from the leave-one-out residual vectors (``θ₂`` from their
-   cross products, an unbiased estimate of ``tr Σ²`` for independent vectors), rescaled from
-   ``n - 1`` to ``n`` training sequences by ``(1 + 1/n)/(1 + 1/(n-1))``;
+1. ``D²`` and the in-span part of ``Q`` come from ``n + 1`` Gaussian draws in the span of the
+   training sequences with the honest variances;
+2. the part of a new sequence outside that span is a scaled chi-square ``g·χ²_h`` whose mean
+   ``θ₁`` and effective dimension ``h = θ₁²/θ₂`` come from the leave-one-out residual vectors
+   (``θ₂`` from their cross products), rescaled from ``n - 1`` to ``n`` training sequences;
 3. the **typicality p-value** is the bootstrap tail ``(1 + #{≥})/(B + 1)`` of the distance.
-   The residual gets a p-value too, from the same bootstrap plus the out-of-span part, but it is
-   *approximate*: on simulated homogeneous populations it flags far more than its level (the
-   few residual directions of ten sequences are too poorly estimated, and resampling onto the
-   common time base smooths the noise of every sequence but the reference differently), so it
-   is reported, not used for flagging. ``benchmarks/calibrate_typicality.py`` measures both.
+   The residual gets a p-value too, from the same simulation, but it is *approximate*: on
+   simulated homogeneous populations it flags about twice its level (how the residual splits
+   between the training span and outside it is not well estimated from ten sequences), so it
+   is reported, not used for flagging.
+
+``benchmarks/calibrate_typicality.py`` measures all three references on simulated
+populations (uniformity, false-flag rate, power against a planted atypical sequence).
 
 The p-values of all sequences are then corrected for testing many
 (:func:`statsmodels.stats.multitest.multipletests`, Holm by default) and a sequence is flagged
@@ -106,6 +106,27 @@ def _outside_null(train):
     return theta1 / h, h
 
 
+def _honest_variances(train):
+    """Variance a *new* sequence has along each eigendirection of the training set.
+
+    Sample eigenvalues are biased: the leading ones are too large (the directions are chosen to
+    maximise them), the trailing ones too small. Each training sequence is projected on the
+    eigendirections of the others (minus their mean); the mean square of its j-th coordinate,
+    divided by ``1 + 1/(n-1)`` for the estimated mean, estimates the variance along the j-th
+    direction of a set of that size (the last direction, which ``n - 1`` sequences do not have,
+    repeats the one before).
+    """
+    n = len(train)
+    acc = np.zeros(n - 1)
+    for i in range(n):
+        mu, _, vt, _ = _span(np.delete(train, i, 0))
+        z = vt @ (train[i] - mu)
+        if z.size:
+            acc[: z.size] += z[: n - 1] ** 2
+            acc[z.size:] += z[-1] ** 2
+    return acc / n / (1 + 1 / (n - 1))
+
+
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model"):
     """Leave-one-out distance, residual and bootstrap p-values of every sequence.
 
@@ -165,8 +186,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
         g, hh = _outside_null(train)
-        draws = rng.standard_normal((n_bootstrap, n + 1, n)) / np.sqrt(n - 1)
-        sim = draws @ (coords - coords.mean(0))
+        honest = _honest_variances(train)[: coords.shape[1]]
+        sim = rng.standard_normal((n_bootstrap, n + 1, coords.shape[1])) * np.sqrt(honest)
         d2_b, q_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk)
         q_b = q_b + (g * rng.chisquare(hh, n_bootstrap) if g > 0 else 0.0)
         def tail(value, null):

@@ -91,7 +91,8 @@ def test_alpha_minus_one_is_the_mirror(model, aligned):
     mirror = aligned.sel(sequence=["s2"]).copy(deep=True)
     mirror["trajectory"][0] = tx
     mirror["time_map"][0] = aligned["time_map"].sel(sequence="s2").values[0] + np.r_[0, np.cumsum(np.exp(tl))]
-    np.testing.assert_allclose(full.transform(mirror).values, -z.values, atol=1e-9)
+    centre = full._feature_mean @ full.components_.values.T  # the mean dynamics' place in score space is -centre
+    np.testing.assert_allclose(full.transform(mirror).values, -z.values - 2 * centre, atol=1e-9)
 
 
 def test_chosen_modes_only_change_those_scores(aligned):

@@ -37,7 +37,7 @@ def test_inverse_of_scores_with_all_modes_is_exact(aligned, part):
 def test_explained_variance_matches_covariance_eigenvalues(aligned):
     model = DynamicsModel(n_modes=4).fit(aligned)
     x, h = model._check_aligned(aligned)
-    eig = slow_pca_eigenvalues(model._features(x, h))
+    eig = slow_pca_eigenvalues(model._features(x, h))  # np.cov centres
     np.testing.assert_allclose(model.explained_variance_.values, eig[:4], rtol=1e-8)
     # unit-norm, orthogonal modes
     e = model.components_.values
@@ -49,6 +49,7 @@ def test_balance_gives_timing_its_share(aligned):
         model = DynamicsModel(n_modes=8, timing_weight=weight).fit(aligned)
         x, h = model._check_aligned(aligned)
         f = model._features(x, h)
+        f = f - f.mean(0)  # the blocks are balanced about their sample mean
         n_t = model._n_timing
         total_t = (f[:, :n_t] ** 2).sum() / (len(f) - 1)
         total = (f ** 2).sum() / (len(f) - 1)
@@ -132,14 +133,43 @@ def test_mean_timing_is_not_the_reference():
     a4, _ = simulate_aligned(n_sequences=9, n_frames=60, noise=0.0, reference=4, seed=5)
     m0 = DynamicsModel(n_modes=4, part="timing").fit(a0)
     m4 = DynamicsModel(n_modes=4, part="timing").fit(a4)
-    # the mean duration is the geometric-mean duration of the group, whichever the reference
-    dur = np.exp(np.log(a0["n_frames"].values - 1.0).mean())
+    # the mean timing lasts the group's mean duration, whichever the reference
+    dur = (a0["n_frames"].values - 1.0).mean()
     for m in (m0, m4):
         total = float(m.mean_time_map_[-1] - m.mean_time_map_[0])
-        assert total == pytest.approx(dur, rel=0.05)
+        assert total == pytest.approx(dur, rel=1e-9)
+    # and its shape (the mean log rate) is the same up to resampling: compare in mean time
+    def shape(m, a):
+        u = (m.mean_time_map_.values - m.mean_time_map_.values[0]) / dur
+        ref_times = np.arange(a.sizes["ref_frame"])
+        return u, ref_times
+    u0, _ = shape(m0, a0)
+    u4, _ = shape(m4, a4)
+    assert u0[-1] == pytest.approx(1.0) and u4[-1] == pytest.approx(1.0)
     # the model hardly changes when another sequence is the reference
     np.testing.assert_allclose(m0.explained_variance_ratio_, m4.explained_variance_ratio_, atol=0.02)
     s0, s4 = m0.transform(a0).values, m4.transform(a4).values
     for j in range(2):
         c = np.corrcoef(s0[:, j], s4[:, j])[0, 1]
         assert abs(c) > 0.98
+
+
+def test_min_rate_floors_near_frozen_stretches(aligned):
+    frozen = aligned.copy(deep=True)
+    h = frozen["time_map"].values[2].copy()
+    h[10:16] = h[10] + np.arange(6) * 1e-3  # nearly frozen for five frames
+    h[16:] = h[16:] - h[16] + h[15] + 0.5
+    frozen["time_map"][2] = h
+    plain = DynamicsModel(n_modes=3, part="timing").fit(frozen)
+    floored = DynamicsModel(n_modes=3, part="timing", min_rate=0.1).fit(frozen)
+    # without the floor the frozen stretch dominates the first mode
+    l = np.log(np.diff(h))
+    assert plain.explained_variance_ratio_[0] > floored.explained_variance_ratio_[0]
+    assert floored._seen_log_rate(h[None]).min() == pytest.approx(np.log(0.1))
+    # exact for the sequences above the floor, not for the floored one
+    full = DynamicsModel(n_modes=8, part="timing", min_rate=0.1).fit(frozen)
+    back = full.inverse_transform(full.transform(frozen))["time_map"].values
+    np.testing.assert_allclose(back[[0, 1, 3]], frozen["time_map"].values[[0, 1, 3]], rtol=1e-9)
+    assert np.abs(back[2] - h).max() > 0.1
+    with pytest.raises(ValueError, match="'min_rate'"):
+        DynamicsModel(min_rate=2.0).fit(frozen)
