@@ -7,8 +7,8 @@ WSOLA (waveform-similarity overlap-add, Verhelst & Roelands 1993) then builds th
 short windows of the source taken at those anchor points, each window shifted by at most a few
 milliseconds so that it continues the waveform of the previous one (no phasiness, pitch kept).
 A speech event at source frame ``f`` lands at the output time where the time map reaches ``f``,
-within the search tolerance plus a fraction of the hop (under 10 ms by default) — so audio and
-video stay in sync by construction.
+within the search tolerance plus a fraction of the hop (under 10 ms at rates up to 1.5 with the
+defaults) — so audio and video stay in sync by construction.
 
 Why our own WSOLA rather than a library (checked when this module was written):
 
@@ -172,8 +172,8 @@ def warp_audio(
     audio: Audio,
     time_map,
     fps: float,
-    window: float = 0.024,
-    tolerance: float = 0.004,
+    window: float = 0.032,
+    tolerance: float = 0.005,
     overlap: int = 4,
 ) -> Audio:
     """Time-scale the speech of a sequence by its video time map, keeping the pitch (WSOLA).
@@ -189,12 +189,16 @@ def warp_audio(
     fps : float
         Frame rate of the source and the output video.
     window : float
-        WSOLA window length in seconds (24 ms: two to five pitch periods of speech).
+        WSOLA window length in seconds (32 ms: three periods of a low voice).
     tolerance : float
-        Largest shift in seconds of a window from its anchor (4 ms: about half the period of a
-        low voice). With the window it bounds the sync error: a click comes out at most
-        ``tolerance`` plus a fraction of the hop from its mapped time (measured: under 9 ms at
-        rates from 0.5 to 2, ``tests/render/test_audio.py``).
+        Largest shift in seconds of a window from its anchor. It trades pitch against sync: the
+        search must span a pitch period for a window to continue the waveform (5 ms each way
+        covers voices down to 100 Hz), and a sound can come out up to about this much plus a
+        fraction of the hop away from its mapped time. Measured on the GRID voices and on clicks
+        (``tests/render/test_audio.py``): with the defaults, the median F0 of speech moves by about
+        1 % (at most 4.4 %, low male voices) and clicks land within 8.2 ms at rates from 1/1.5 to
+        1.5 (12.6 ms at 2); ``window=0.024, tolerance=0.004`` keeps clicks within 9 ms up to a rate
+        of 2 but shifts low voices' F0 by 4-8 %.
     overlap : int
         Windows overlapping each output sample (4: a hop of a quarter window). More overlap
         keeps short events (plosives, clicks) that a speed-up would otherwise drop.

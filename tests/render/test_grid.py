@@ -170,3 +170,37 @@ def test_dynamics_model_exaggeration_renders_by_the_mode_it_needs(tmp_path, grid
         motion_synthesiser(space, aam, "nobody")
     with pytest.raises(TypeError, match="'space'"):
         motion_synthesiser(aam, aam, CLIP)
+
+
+def _f0_track(x, rate, fmin=70.0, fmax=300.0):
+    """F0 (Hz) of voiced 40 ms frames by autocorrelation (independent of WSOLA)."""
+    n, hop = int(0.04 * rate), int(0.01 * rate)
+    starts = range(0, len(x) - n, hop)
+    rms = np.array([np.sqrt(np.mean(x[i : i + n] ** 2)) for i in starts])
+    out = []
+    for r, i in zip(rms, starts):
+        if r < 0.3 * np.percentile(rms, 95):
+            continue
+        f = x[i : i + n] - x[i : i + n].mean()
+        ac = np.correlate(f, f, "full")[n - 1 :]
+        ac = ac / ac[0]
+        lo, hi = int(rate / fmax), int(rate / fmin)
+        k = lo + int(np.argmax(ac[lo:hi]))
+        if ac[k] < 0.6:
+            continue
+        a, b, c = ac[k - 1 : k + 2]
+        out.append(rate / (k + 0.5 * (a - c) / (a - 2 * b + c)))
+    return np.asarray(out)
+
+
+@pytest.mark.parametrize("name", ["pwij3p", "bbaf2n", "sbia1a", "lbbc2a"])  # low male ... female voices
+def test_speech_pitch_is_kept_by_a_1p5_stretch(name):
+    audio = media.read_audio(data.grid_audio_path(name))
+    before = np.median(_f0_track(audio.samples.astype(float), audio.rate))
+    tm = np.arange(0, 74 * 1.5 + 1) / 1.5
+    after = np.median(_f0_track(warp_audio(audio, tm, FPS).samples.astype(float), audio.rate))
+    assert abs(after / before - 1) < 0.05, (before, after)  # (median over the clips: about 1 %)
+    # the measurement can fail: resampling to the same length lowers the pitch (by a third)
+    resampled = np.interp(np.arange(int(len(audio.samples) * 1.5)) / 1.5, np.arange(len(audio.samples)),
+                          audio.samples)
+    assert np.median(_f0_track(resampled, audio.rate, fmin=50.0)) < 0.9 * before
