@@ -155,6 +155,77 @@ def _sq_diff_add4(w, r, o_w, x, yr, f, o_x, o_y, n):
 
 
 @nb.njit(cache=True)
+def _sq_diff2(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        w[r, o_w + k] = t0 * t0 + t1 * t1
+
+
+@nb.njit(cache=True)
+def _sq_diff3(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        w[r, o_w + k] = (t0 * t0 + t1 * t1) + t2 * t2
+
+
+@nb.njit(cache=True)
+def _sq_diff4(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        w[r, o_w + k] = ((t0 * t0 + t1 * t1) + t2 * t2) + t3 * t3
+
+
+@nb.njit(cache=True)
+def _fused4(c, r0, r1, r2, w, l0, has_acc, x, yr, f, g, lo, o_y, n, wd, sym1):
+    """The last 4 features of the local cost and the DP step of symmetric1/2, in one pass."""
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    if sym1:
+        for k in range(n):
+            i = lo + k
+            t0 = x[f, i] - yr[f, o_y + k]
+            t1 = x[f1, i] - yr[f1, o_y + k]
+            t2 = x[f2, i] - yr[f2, o_y + k]
+            t3 = x[f3, i] - yr[f3, o_y + k]
+            acc = w[l0, i + _U2] if has_acc else 0.0
+            ll = g * ((((acc + t0 * t0) + t1 * t1) + t2 * t2) + t3 * t3)
+            a = c[r2, i + _U1]
+            b = c[r1, i + _U2]
+            e = c[r1, i + _U1]
+            a = b if b < a else a
+            a = e if e < a else a
+            c[r0, i + _U2] = ll + a
+    else:
+        for k in range(n):
+            i = lo + k
+            t0 = x[f, i] - yr[f, o_y + k]
+            t1 = x[f1, i] - yr[f1, o_y + k]
+            t2 = x[f2, i] - yr[f2, o_y + k]
+            t3 = x[f3, i] - yr[f3, o_y + k]
+            acc = w[l0, i + _U2] if has_acc else 0.0
+            ll = g * ((((acc + t0 * t0) + t1 * t1) + t2 * t2) + t3 * t3)
+            a = c[r2, i + _U1] + wd * ll
+            b = c[r1, i + _U2] + ll
+            e = c[r1, i + _U1] + ll
+            a = b if b < a else a
+            a = e if e < a else a
+            c[r0, i + _U2] = a
+
+
+@nb.njit(cache=True)
 def _scale(w, r, o_w, g, n):
     for k in range(n):
         w[r, o_w + k] *= g
@@ -356,7 +427,9 @@ def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps
     size = m + 2 * _PAD + 2 * _LANES
     c = np.full((4, size), np.inf)
     w = np.full((3, size), np.inf)
-    univariate = nf == 1 and not take_sqrt and pattern != SYMMETRIC_P1 and not with_steps
+    plain = group_weight.shape[0] == 1 and not take_sqrt and pattern != SYMMETRIC_P1 and not with_steps
+    univariate = plain and nf == 1
+    fused = plain and nf >= 4  # callers pad 2 or 3 features with zero rows (see pad_features)
     g0 = group_weight[0]
     for d in range(m + n - 1):
         r0 = d % 4
@@ -377,7 +450,26 @@ def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps
             continue
         ulo = np.uint64(lo)
         npad = _padded(hi - lo + 1)
-        if univariate:
+        if fused:
+            o_y = np.uint64(n - 1 - d + lo)
+            o_w = np.uint64(lo + _PAD)
+            # features 0 .. nf-5 into w (a first pass of nf % 4 or 4 features, then 4 at a
+            # time, in order), the last 4 fused with the DP step
+            head = nf % 4 if nf % 4 else 4
+            if nf > 4:
+                if head == 1:
+                    _sq_diff(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+                elif head == 2:
+                    _sq_diff2(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+                elif head == 3:
+                    _sq_diff3(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+                else:
+                    _sq_diff4(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            for f in range(head, nf - 4, 4):
+                _sq_diff_add4(w, l0, o_w, x, yr, f, ulo, o_y, npad)
+            _fused4(c, r0, r1, r2, w, l0, nf > 4, x, yr, nf - 4, g0, ulo, o_y, npad,
+                    2.0, pattern == SYMMETRIC1)
+        elif univariate:
             off = np.uint64(n - 1 - d + lo)
             if pattern == SYMMETRIC1:
                 _univariate_symmetric1(c, r0, r1, r2, x, yr, g0, ulo, off, npad)
@@ -403,11 +495,20 @@ def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps
 
 
 @nb.njit(cache=True)
-def pad_features(a):
-    """``a`` (features, frames) with _LANES zero columns appended (input layout of the kernels)."""
-    out = np.zeros((a.shape[0], a.shape[1] + _LANES))
-    out[:, : a.shape[1]] = a
+def pad_features(a, feature_multiple=1):
+    """``a`` (features, frames) with _LANES zero columns appended (input layout of the kernels),
+    and zero rows up to a multiple of ``feature_multiple`` features (zeros add nothing to the
+    squared distance; 4 lets the single-group kernel take 4 features per pass)."""
+    nf = (a.shape[0] + feature_multiple - 1) // feature_multiple * feature_multiple
+    out = np.zeros((nf, a.shape[1] + _LANES))
+    out[: a.shape[0], : a.shape[1]] = a
     return out
+
+
+def feature_multiple(group_start, take_sqrt, pattern):
+    """4 when the fused 4-features-per-pass kernel applies to 2 or 3 features (one group)."""
+    single = len(group_start) == 2 and 1 < group_start[1] < 4
+    return 4 if single and not take_sqrt and pattern != SYMMETRIC_P1 else 1
 
 
 @nb.njit(cache=True, nogil=True)

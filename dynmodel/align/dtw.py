@@ -290,10 +290,11 @@ def dtw(
         else:
             m_, n_ = m, n
         dlo, dhi = K.diagonal_bounds(lo, hi, n_)
-        cost = K.distance(
-            K.pad_features(fx.T), K.pad_features(fy[::-1].T),
-            group_start, group_weight, take_sqrt, pattern, dlo, dhi,
-        )
+        fm = K.feature_multiple(group_start, take_sqrt, pattern)
+        px, py = K.pad_features(fx.T, fm), K.pad_features(fy[::-1].T, fm)
+        if fm > 1:
+            group_start = np.array([0, px.shape[0]], np.int64)
+        cost = K.distance(px, py, group_start, group_weight, take_sqrt, pattern, dlo, dhi)
     cost = float(cost)
     if not np.isfinite(cost):
         raise ValueError(

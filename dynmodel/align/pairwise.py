@@ -129,13 +129,18 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
         feats.append(f.T)
     used = np.array([q for q, w in enumerate(w_for_groups) if w != 0])
     pair_weights = np.ascontiguousarray(pair_weights[:, used])
-    n_features = feats[0].shape[0]
+    take_sqrt = metric == "euclidean"
+    fm = K.feature_multiple(group_start, take_sqrt, STEP_PATTERNS[step_pattern])
+    padded = [K.pad_features(f, fm) for f in feats]
+    n_features = padded[0].shape[0]
+    if fm > 1:
+        group_start = np.array([0, n_features], np.int64)
     lengths = np.array([f.shape[1] for f in feats], np.int64)
     starts = np.concatenate([[0], np.cumsum((lengths + K._LANES) * n_features)[:-1]]).astype(np.int64)
-    flat = np.concatenate([K.pad_features(f).ravel() for f in feats])
-    flat_reversed = np.concatenate([K.pad_features(f[:, ::-1]).ravel() for f in feats])
+    flat = np.concatenate([p.ravel() for p in padded])
+    flat_reversed = np.concatenate([K.pad_features(f[:, ::-1], fm).ravel() for f in feats])
     costs = K.pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, group_start,
-                                 pair_weights, metric == "euclidean", STEP_PATTERNS[step_pattern], kind, band)
+                                 pair_weights, take_sqrt, STEP_PATTERNS[step_pattern], kind, band)
     out = np.zeros((n, n))
     for (a, b), c in zip(pairs.tolist(), costs.tolist()):
         if not np.isfinite(c):

@@ -47,7 +47,10 @@ def check_same(x, y, metric, pattern, window, window_size):
 @pytest.mark.parametrize("window,window_size", WINDOWS)
 @pytest.mark.parametrize("metric", ["sqeuclidean", "euclidean"])
 def test_matches_dtw_python_on_random_data(rng, pattern, window, window_size, metric):
-    for m, n, d in [(30, 30, 1), (41, 37, 3), (25, 33, 2), (50, 47, 1)]:
+    # feature counts 1-10: every kernel variant (one feature; 2-3 padded to 4; 4 features per
+    # pass with a first pass of 1, 2 or 3)
+    for m, n, d in [(30, 30, 1), (41, 37, 3), (25, 33, 2), (50, 47, 1), (23, 29, 5), (31, 26, 6),
+                    (20, 20, 7), (28, 24, 10)]:
         size = None if window_size is None else window_size + abs(m - n)
         check_same(rng.normal(size=(m, d)), rng.normal(size=(n, d)), metric, pattern, window, size)
 
