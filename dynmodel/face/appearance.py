@@ -208,6 +208,12 @@ class AppearanceModel(BaseEstimator):
         return C.to_landmarks(trajectories, shapes, ok, sm.landmark_names_, sm.regions_, sm.scheme_ or "custom",
                               C.provenance(self))
 
+    def mode_images(self, kind: str = "appearance", modes=(1, 2, 3), sd: float = 2.0, crop: bool = True):
+        """Frames of each mode at -sd, 0, +sd (see :func:`dynmodel.face.synthesis.mode_images`)."""
+        from .synthesis import mode_images
+
+        return mode_images(self, kind=kind, modes=modes, sd=sd, crop=crop)
+
     def mode_parameters(self, mode: int = 1, sd: float = 2.0, steps: int = 3) -> np.ndarray:
         """Appearance parameters ``(steps, mode)`` along one mode from -sd to +sd standard deviations."""
         C.check_fitted(self)

@@ -101,6 +101,22 @@ class ShapeModel(BaseEstimator):
         self.explained_variance_ratio_ = xr.DataArray(var[:k] / total, dims=D.MODE, coords={D.MODE: modes})
         self.n_modes_ = int(k)
 
+    # -- per-frame numpy API (for renderers that work one frame at a time) --------------------
+    def project_shapes(self, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Shape parameters ``(n, mode)`` and poses ``(n, 4)`` of image shapes ``(n, landmark, 2)`` or ``(landmark, 2)``."""
+        C.check_fitted(self)
+        shapes = np.asarray(shapes, dtype=np.float64)
+        if shapes.shape[-2:] != self.mean_.shape:
+            raise ValueError(f"landmark sets of different sizes: the model has {self.mean_.shape[0]} points, "
+                             f"got shapes of shape {shapes.shape}.")
+        return self._project(shapes.reshape(-1, *self.mean_.shape))
+
+    def shapes_from_parameters(self, params: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray:
+        """Shapes ``(n, landmark, 2)`` of parameters ``(n, mode)``: in the image with poses ``(n, 4)``, else the model frame."""
+        C.check_fitted(self)
+        shapes = self._shapes(np.atleast_2d(np.asarray(params, dtype=np.float64)))
+        return shapes if pose is None else apply_pose(shapes, np.broadcast_to(pose, (len(shapes), 4)))
+
     # -- numpy kernels (used by the texture, appearance and synthesis code) ------------------
     def _project(self, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(params (n, mode), pose (n, 4))`` of image shapes ``(n, landmark, 2)``."""

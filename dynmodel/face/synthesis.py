@@ -31,7 +31,7 @@ from .appearance import AppearanceModel
 from .procrustes import apply_pose
 from .warp import warp_to_shape
 
-__all__ = ["render", "render_parts", "synthesize", "render_motion", "reconstruct", "psnr", "mode_images"]
+__all__ = ["render", "render_parts", "synthesize", "render_motion", "reconstruct", "psnr", "mode_images", "render_motion_frame"]
 
 
 def _check_model(model) -> AppearanceModel:
@@ -172,16 +172,8 @@ def render_motion(space, model: AppearanceModel, trajectories: xr.Dataset, seque
     bg = _background(model, background)
     frames = np.empty((len(params), *bg.shape), dtype=np.uint8)
     for f in range(len(params)):
-        if not ok[f]:
-            frames[f] = bg
-            continue
-        common = space.shapes_for(params[f], who)[0]
-        placed = apply_pose(common, pose[f]) if pose is not None else common * space.mean_scale_
-        b_s, own_pose = model.shape_model_._project(placed[None])
-        if pose is None:
-            own_pose = model.background_pose_[None]
-        _, b_g = model._split(model.appearance_from_shape(b_s))
-        frames[f] = _render(model, b_s, b_g, own_pose[0], bg)
+        frames[f] = render_motion_frame(space, model, params[f], who, pose[f] if pose is not None else None, bg) \
+            if ok[f] else bg
     return frames
 
 
@@ -258,3 +250,20 @@ def mode_images(model: AppearanceModel, kind: str = "appearance", modes=(1, 2, 3
         x1, y1 = int(min(pts[:, 0].max() + 12, w)), int(min(pts[:, 1].max() + 12, h))
         out = {m: f[:, y0:y1, x0:x1] for m, f in out.items()}
     return out
+
+
+def render_motion_frame(space, model: AppearanceModel, params: np.ndarray, speaker: str,
+                        pose: np.ndarray | None = None, background: np.ndarray | None = None) -> np.ndarray:
+    """One frame of motion-space parameters on ``speaker``'s face (the per-frame :func:`render_motion`).
+
+    ``pose`` places the common-frame shape in the image (as the motion trajectories' pose
+    variables do); without it the shape takes the model's typical pose.
+    """
+    model = _check_model(model)
+    common = space.shapes_for(np.asarray(params, dtype=np.float64), speaker)[0]
+    placed = apply_pose(common, np.asarray(pose, dtype=np.float64)) if pose is not None else common * space.mean_scale_
+    b_s, own_pose = model.shape_model_._project(placed[None])
+    if pose is None:
+        own_pose = model.background_pose_[None]
+    _, b_g = model._split(model.appearance_from_shape(b_s))
+    return _render(model, b_s, b_g, own_pose[0], _background(model, background))

@@ -19,6 +19,10 @@ Examples
 1
 >>> len(F.explained_variance_figure({"shape": [0.5, 0.3, 0.1]}).axes)
 1
+>>> rng = np.random.default_rng(0)
+>>> len(F.shape_modes_figure(mean=rng.normal(size=(68, 2)), components=rng.normal(size=(3, 68, 2)),
+...                          variances=[0.3, 0.2, 0.1]).axes)
+3
 """
 
 from __future__ import annotations
@@ -28,7 +32,12 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["modes_figure", "reconstruction_figure", "psnr_figure", "explained_variance_figure"]
+__all__ = ["modes_figure", "appearance_modes_figure", "shape_modes_figure", "reconstruction_figure",
+           "psnr_figure", "explained_variance_figure"]
+
+# dlib-68 outlines drawn between consecutive points: (first, last, closed)
+_DLIB68_LINES = [(0, 16, False), (17, 21, False), (22, 26, False), (27, 30, False), (31, 35, False),
+                 (36, 41, True), (42, 47, True), (48, 59, True), (60, 67, True)]
 
 
 def _check_images(images, what: str) -> np.ndarray:
@@ -70,13 +79,71 @@ def modes_figure(images: Mapping[int, np.ndarray], kind: str = "appearance", sd:
     return fig
 
 
+def appearance_modes_figure(model, modes=(1, 2, 3), sd: float = 2.0, kind: str = "appearance",
+                            title: str | None = None) -> Figure:
+    """:func:`modes_figure` of a fitted appearance model (anything with a ``mode_images`` method).
+
+    The frames are made by the model itself (``model.mode_images``), so this module still
+    imports no pipeline stage.
+    """
+    if not hasattr(model, "mode_images"):
+        raise TypeError(f"'model' must have a 'mode_images' method (a fitted AppearanceModel), got {type(model).__name__}.")
+    return modes_figure(model.mode_images(kind=kind, modes=modes, sd=sd), kind, sd, title)
+
+
+def shape_modes_figure(model=None, modes=(1, 2, 3), sd: float = 2.0, mean=None, components=None,
+                       variances=None, title: str | None = None) -> Figure:
+    """The first shape modes at ``-sd`` (blue), the mean (grey) and ``+sd`` (red), drawn as landmarks.
+
+    Give a fitted shape model or motion space (anything with ``mean_``, ``components_`` and
+    ``explained_variance_``), or the arrays: ``mean`` (landmark, 2), ``components``
+    (mode, landmark, 2), ``variances`` (mode,). For a motion space the movement is drawn on the
+    common mean shape. Image axes: y points down.
+    """
+    if model is not None:
+        mean, components, variances = (np.asarray(getattr(model, a).values) for a in
+                                        ("mean_", "components_", "explained_variance_"))
+    if mean is None or components is None or variances is None:
+        raise ValueError("Invalid value for 'model': give a fitted model, or 'mean', 'components' and 'variances'.")
+    mean, components, variances = np.asarray(mean, float), np.asarray(components, float), np.asarray(variances, float)
+    modes = [m for m in modes if 1 <= m <= len(components)]
+    if not modes:
+        raise ValueError(f"Invalid value for 'modes': the model has {len(components)} modes.")
+    fig = Figure(figsize=(3.0 * len(modes), 3.4), layout="constrained")
+    axes = fig.subplots(1, len(modes), squeeze=False)[0]
+    lines = _DLIB68_LINES if len(mean) == 68 else []
+    for ax, mode in zip(axes, modes):
+        step = sd * np.sqrt(variances[mode - 1]) * components[mode - 1]
+        for shape, colour, label in ((mean - step, "tab:blue", f"−{sd:g} SD"), (mean, "0.6", "mean"),
+                                     (mean + step, "tab:red", f"+{sd:g} SD")):
+            ax.scatter(shape[:, 0], shape[:, 1], s=4, color=colour, label=label)
+            for a, b, closed in lines:
+                idx = list(range(a, b + 1)) + ([a] if closed else [])
+                ax.plot(shape[idx, 0], shape[idx, 1], color=colour, lw=0.8)
+        ax.set_aspect("equal")
+        ax.invert_yaxis()
+        ax.set_xticks([]), ax.set_yticks([])
+        ax.set_title(f"mode {mode}", fontsize=10)
+    axes[0].legend(fontsize=7, loc="lower left")
+    fig.suptitle(title or "First shape modes", fontsize=11)
+    return fig
+
+
 def reconstruction_figure(originals: np.ndarray, reconstructions: np.ndarray,
-                          labels: Sequence[str] | None = None, title: str | None = None) -> Figure:
-    """Original frames (top row) above their model reconstructions (bottom row)."""
+                          labels: Sequence[str] | None = None, title: str | None = None,
+                          max_frames: int = 6) -> Figure:
+    """Original frames (top row) above their model reconstructions (bottom row).
+
+    With more than ``max_frames`` frames, ``max_frames`` evenly spaced ones are shown.
+    """
     originals = _check_images(originals, "originals")
     reconstructions = _check_images(reconstructions, "reconstructions")
     if originals.shape != reconstructions.shape:
         raise ValueError(f"'originals' {originals.shape} and 'reconstructions' {reconstructions.shape} differ in shape.")
+    if len(originals) > max_frames:
+        keep = np.linspace(0, len(originals) - 1, max_frames).round().astype(int)
+        originals, reconstructions = originals[keep], reconstructions[keep]
+        labels = [f"frame {labels[k]}" if labels is not None else f"frame {k}" for k in keep]
     n, h, w = originals.shape[:3]
     fig = Figure(figsize=(n * 2.0 * w / h + 0.4, 4.4), layout="constrained")
     axes = fig.subplots(2, n, squeeze=False)
