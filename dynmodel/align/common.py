@@ -19,6 +19,13 @@ Methods (``method=``):
 :func:`transfer_timing` puts sequence k's content on sequence m's time base (the paper's "s7
 warped to s2": the result has m's length).
 
+Defaults: automatic weights, the squared Euclidean metric, the paper's ``symmetric1`` step
+pattern (eq. 3) and total (not length-normalised) costs as graph edges, monotone-spline time
+maps. On the seeded ground-truth benchmark (``benchmarks/bench_groundtruth.py``) plain DTW is
+the most accurate when sequences differ only in timing, and the graph with derivative or
+automatic weights when their amplitudes differ too; ``symmetric1`` beat ``symmetric2`` in every
+scenario.
+
 Examples
 --------
 >>> from dynmodel.align.synthetic import synthetic_family
@@ -52,7 +59,7 @@ def _check_method(method, weights):
     if method not in METHODS:
         raise ValueError(f"Invalid value for 'method': allowed are {list(METHODS)}, got {method!r}.")
     if method in _FIXED_WEIGHTS or method == "linear":
-        if weights is not None:
+        if weights is not None and not (isinstance(weights, str) and weights == "auto"):
             raise ValueError(
                 f"'weights' applies to the methods 'wddtw' and 'gwddtw'; method {method!r} does not "
                 f"take weights (got {weights!r})."
@@ -87,7 +94,7 @@ def align_to_common_time_base(
     trajectories: xr.Dataset,
     reference: str | None = None,
     method: str = "gwddtw",
-    weights=None,
+    weights="auto",
     smooth: bool = True,
     normalized: bool = False,
     graph: AlignmentGraph | None = None,
@@ -107,8 +114,9 @@ def align_to_common_time_base(
         ``"linear"``, which builds no graph: the sequence of median length).
     method : {"gwddtw", "wddtw", "ddtw", "dtw", "linear"}
         See the module docstring.
-    weights : "auto" or (w0, w1, w2), optional
-        For ``"wddtw"`` and ``"gwddtw"`` only; default ``"auto"`` (estimated for every pair).
+    weights : "auto" or (w0, w1, w2)
+        For ``"wddtw"`` and ``"gwddtw"``: ``"auto"`` (default) estimates them for every pair
+        (paper eqs. 5-10). The other methods have fixed weights and refuse explicit ones.
     smooth : bool
         Monotone-spline time maps (default) or piecewise-linear ones.
     normalized : bool
@@ -252,7 +260,7 @@ def _label(ds, coord, name):
     return name if coord != D.SOURCE else ""
 
 
-def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gwddtw", weights=None,
+def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gwddtw", weights="auto",
                     smooth: bool = True, graph: AlignmentGraph | None = None, step_pattern: str = "symmetric1",
                     **dtw_kwargs) -> xr.Dataset:
     """Sequence ``content``'s movement on sequence ``timing``'s time base.
