@@ -171,3 +171,19 @@ def test_bad_maps_are_refused():
         tm.resample(np.array([[0.0], [np.nan]]), [0.5])
     with pytest.raises(ValueError, match="reference_axis"):
         tm.raw_time_map([[0, 0]], reference_axis=2)
+
+
+@settings(max_examples=60)
+@given(time_maps(), st.data())
+def test_composition_of_increasing_maps_increases_and_is_pinned(h, data):
+    m = int(round(h[-1])) + 1
+    rates = np.array(data.draw(st.lists(st.floats(0.3, 3.0), min_size=m - 1, max_size=m - 1)))
+    k = data.draw(st.integers(2, 50))
+    g = np.r_[0.0, np.cumsum(rates)] / rates.sum() * (k - 1)  # middle (m frames) -> source (k frames)
+    c = tm.compose(h, g)
+    assert (np.diff(c) > 0).all()
+    assert c[0] == 0 and c[-1] == pytest.approx(k - 1)
+    # the composition is g evaluated at h: compare with scipy's linear interpolant
+    from scipy.interpolate import interp1d
+
+    np.testing.assert_allclose(c, interp1d(np.arange(m), g)(np.clip(h, 0, m - 1)))
