@@ -18,8 +18,8 @@ def test_all_modes_reconstruct_the_landmarks_exactly(grid):
 
 
 @pytest.mark.parametrize("variance", [0.5, 0.8, 0.9, 0.95, 0.99])
-def test_retained_variance_is_what_was_asked(grid, variance):
-    model = ShapeModel(variance=variance).fit(grid)
+def test_retained_variance_is_what_was_asked(one_clip, variance):
+    model = ShapeModel(variance=variance).fit(one_clip)
     kept = np.cumsum(model.explained_variance_ratio_.values)
     assert kept[-1] >= variance  # enough
     assert len(kept) == 1 or kept[-2] < variance  # and no more modes than needed

@@ -109,3 +109,20 @@ def test_mode_images(aam):
     assert np.abs(plus - mean).mean() > 0.5 and np.abs(minus - mean).mean() > 0.5
     with pytest.raises(ValueError, match="modes"):
         synthesis.mode_images(aam, "shape", modes=(999,))
+
+
+def test_per_frame_api_agrees_with_the_sequence_api(grid, aam, one_clip):
+    shapes = one_clip["landmarks"].values[0, :3].astype(float)
+    b, pose = aam.shape_model_.project_shapes(shapes)
+    traj = aam.shape_model_.transform(one_clip)
+    np.testing.assert_allclose(b, traj["trajectory"].values[0, :3])
+    np.testing.assert_allclose(aam.shape_model_.shapes_from_parameters(b[:1], pose[0])[0],
+                               aam.shape_model_.inverse_transform(traj)["landmarks"].values[0, 0], atol=1e-9)
+    two = grid.sel(sequence=["lbbc2a", "swiz3n"])
+    space = MotionSpace().fit(two)
+    mt = space.transform(two).isel(frame=slice(0, 2))
+    mt["n_frames"][:] = 2
+    seq = synthesis.render_motion(space, aam, mt, "lbbc2a")
+    pose0 = [float(mt[v].values[0, 1]) for v in ("scale", "rotation", "translation_x", "translation_y")]
+    one = synthesis.render_motion_frame(space, aam, mt["trajectory"].values[0, 1], "lbbc2a", pose=pose0)
+    np.testing.assert_array_equal(seq[1], one)

@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import scipy.ndimage
 from skimage.transform import PiecewiseAffineTransform, warp as sk_warp
 
@@ -87,3 +89,14 @@ def test_bad_shapes(face_shape):
         sample_texture(img, nan, frame)
     with pytest.raises(ValueError, match="triangles"):
         reference_frame(face_shape, triangles=np.array([[0, 1, 99]]))
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(-20, 20), st.integers(-20, 20), st.integers(0, 2**32 - 1))
+def test_a_whole_pixel_shift_moves_the_image(dx, dy, seed):
+    rng = np.random.default_rng(seed)
+    src = rng.uniform(60, 200, size=(12, 2))
+    image = rng.uniform(0, 255, size=(256, 256)).astype(np.float32)
+    warped, coverage = piecewise_affine_warp(image, src, src + [dx, dy])
+    rows, cols = np.nonzero(coverage)
+    np.testing.assert_allclose(warped[rows, cols], image[rows - dy, cols - dx], atol=1e-3)
