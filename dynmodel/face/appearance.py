@@ -104,6 +104,10 @@ class AppearanceModel(BaseEstimator):
         b_g = texture_model._project(textures)
         del textures
         self._fit_combined(shape_model, texture_model, b_s, b_g)
+        sizes = {f.shape[1:] for f in frames_for_background}
+        if len(sizes) > 1:
+            raise ValueError(f"the videos of one appearance model must share one frame size, got {sorted(sizes)}; "
+                             "fit one model per camera set-up.")
         stack = np.concatenate(frames_for_background)
         self.background_ = np.median(stack, axis=0).astype(np.uint8)
         self.background_pose_ = np.median(pose, axis=0)

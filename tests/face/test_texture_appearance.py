@@ -56,3 +56,18 @@ def test_appearance_from_shape_gives_the_shape_back(aam, one_clip):
     # least squares: exact only within the span of the shape block of the combined modes
     resid = np.linalg.norm(b_s2 - b_s) / np.linalg.norm(b_s)
     assert resid < 0.25
+
+
+def test_mediapipe_landmarks_work_too(frames):
+    """The face models take any scheme: here MediaPipe's 478 points (z ignored) on 25 frames."""
+    from pathlib import Path
+
+    from dynmodel.datasets import landmarks_dataset
+    from dynmodel.face import synthesis
+
+    points = np.load(Path(__file__).resolve().parents[1] / "data" / "grid_mediapipe478_lbbc2a_25frames.npy")
+    ds = landmarks_dataset({"lbbc2a": points}, fps=25.0, scheme="mediapipe478")
+    aam = AppearanceModel().fit(ds, {"lbbc2a": frames})
+    assert aam.shape_model_.mean_.shape == (478, 2)
+    idx, orig, rec = synthesis.reconstruct(aam, ds, {"lbbc2a": frames})
+    assert len(idx) == 25 and np.mean([synthesis.psnr(o, r) for o, r in zip(orig, rec)]) > 30
