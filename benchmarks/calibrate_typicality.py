@@ -61,7 +61,11 @@ def main(argv=None):
     print(f"Homogeneous populations: {args.simulations} x {args.sequences} sequences, {args.bootstrap} bootstrap draws, "
           f"modes used: median {null['modes used'].median():g}")
     print(calib.to_string(float_format=lambda v: f"{v:.3g}"))
-    print(f"populations with any sequence flagged after Holm at 5 %: {100 * fw:.1f} %")
+    if args.bootstrap + 1 >= args.sequences / 0.05:
+        print(f"populations with any sequence flagged after Holm at 5 %: {100 * fw:.1f} %")
+    else:
+        print(f"(family-wise rate after Holm not shown: with {args.bootstrap} draws the smallest p-value times "
+              f"{args.sequences} exceeds 0.05; see 'other sequences flagged' below, with 999 draws)")
     power = []
     for part in ("timing", "amplitude"):
         for size in (2.0, 4.0, 6.0):

@@ -156,7 +156,8 @@ def _leads(h, n):
     return float(h[0]), float(n - 1 - h[-1])
 
 
-def _one_output(aligned, k, new_l, new_x, timing_changed, amplitude_changed, trajectories, target=None):
+def _one_output(aligned, k, new_l, new_x, timing_changed, amplitude_changed, trajectories, target=None,
+                keep_duration=False):
     name = str(aligned[D.SEQUENCE].values[k])
     h = aligned["time_map"].transpose(D.SEQUENCE, D.REF_FRAME).values[k].astype(float)
     x = aligned["trajectory"].transpose(D.SEQUENCE, D.REF_FRAME, D.MODE).values[k].astype(float)
@@ -164,6 +165,8 @@ def _one_output(aligned, k, new_l, new_x, timing_changed, amplitude_changed, tra
     leads = _leads(h, n)
     if target is None:
         g = h if not timing_changed else h[0] + np.r_[0.0, np.cumsum(np.exp(new_l))]
+        if timing_changed and keep_duration:
+            g = h[0] + (g - h[0]) * (h[-1] - h[0]) / (g[-1] - g[0])
         tau, ref = _retime(h, g, leads, leads, identity=not timing_changed)
     else:
         g, target_leads = target
@@ -221,7 +224,7 @@ def _sequences(aligned, sequence):
     return [str(s) for s in sequence]
 
 
-def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, trajectories=None):
+def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, trajectories=None, keep_duration=False):
     """Exaggerate (α > 1), reduce (0 < α < 1), average (α = 0) or mirror (α = -1) dynamics.
 
     Parameters
@@ -241,6 +244,9 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
         The original ``trajectories``; when given, the output trajectory is the source's own
         resampled at the new source times (plus the amplitude change), exact at ``α = 1``.
         Otherwise it is interpolated from the common time base.
+    keep_duration : bool
+        Rescale the manipulated timing so that the sequence lasts as long as before (only *when*
+        things happen changes, not the overall speed): the stimulus keeps its audio length.
 
     Returns
     -------
@@ -255,15 +261,17 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
     for s in chosen:
         k = _check_sequence(aligned, s)
         new_l, new_x, t_changed, a_changed = manipulated_dynamics(model, aligned, s, alpha, part, modes)
-        rows.append(_one_output(aligned, k, new_l, new_x, t_changed, a_changed, trajectories))
+        rows.append(_one_output(aligned, k, new_l, new_x, t_changed, a_changed, trajectories,
+                                keep_duration=keep_duration))
         names.append(f"{s}_{part}_alpha{alpha:g}")
         on = "all modes" if modes is None else "modes " + ",".join(str(int(m)) for m in np.atleast_1d(modes))
-        desc.append(f"exaggerate {'timing+amplitude' if part == 'both' else part} alpha={alpha:g} ({on})")
+        desc.append(f"exaggerate {'timing+amplitude' if part == 'both' else part} alpha={alpha:g} ({on})"
+                    + (", duration kept" if keep_duration and t_changed else ""))
         amp.append(a_changed)
     return _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
 
 
-def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None):
+def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None, keep_duration=False):
     """The mean dynamics, rendered on one sequence's face (default: the reference).
 
     The same as ``exaggerate(..., alpha=0)``: mean timing (the group's mean time base, of mean
@@ -272,7 +280,7 @@ def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None)
     _check_model(model)
     if sequence is None:
         sequence = str(aligned.attrs.get("reference", "")) or str(aligned[D.SEQUENCE].values[0])
-    out = exaggerate(model, aligned, sequence, 0.0, part=part, trajectories=trajectories)
+    out = exaggerate(model, aligned, sequence, 0.0, part=part, trajectories=trajectories, keep_duration=keep_duration)
     label = {"both": "timing and amplitude", "timing": "timing", "amplitude": "amplitude"}[part]
     out["manipulation"] = ((D.SEQUENCE,), np.array([f"mean dynamics ({label}) on {sequence}"]))
     return out.assign_coords({D.SEQUENCE: [f"mean_{part}_on_{sequence}"]})

@@ -212,12 +212,18 @@ class DynamicsResults:
         return s
 
 
-def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, level=0.05,
+def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
                  correction="holm", n_bootstrap=999, random_state=0, typicality=True) -> DynamicsResults:
-    """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call."""
+    """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
+
+    ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
+    (:class:`DynamicsModel`); ``level``, ``correction``, ``n_bootstrap`` and ``random_state``
+    the typicality's (:func:`dynmodel.dynamics.typicality.typicality`).
+    """
     from .typicality import typicality as judge
 
-    model = DynamicsModel(n_modes=n_modes, variance=variance, part=part, timing_weight=timing_weight).fit(aligned)
+    model = DynamicsModel(n_modes=n_modes, variance=variance, part=part, timing_weight=timing_weight,
+                          min_rate=min_rate).fit(aligned)
     typ = judge(model, aligned, level=level, correction=correction, n_bootstrap=n_bootstrap,
                 random_state=random_state) if typicality else None
     return DynamicsResults(model=model, scores=model.transform(aligned), typicality=typ,

@@ -167,3 +167,15 @@ def test_errors(model, aligned):
     timing_only = DynamicsModel(n_modes=2, part="timing").fit(aligned)
     with pytest.raises(ValueError, match="'part'"):
         exaggerate(timing_only, aligned, "s1", 2.0, part="amplitude", modes=[1])
+
+
+def test_keep_duration(model, aligned, trajectories):
+    for alpha in (0.0, 2.5, -1.0):
+        out = exaggerate(model, aligned, "s8", alpha, part="timing", keep_duration=True, trajectories=trajectories)
+        tau, _ = valid_part(out)
+        n = int(aligned.n_frames.sel(sequence="s8"))
+        assert len(tau) == n and tau[0] == 0.0 and tau[-1] == pytest.approx(n - 1)
+        assert (np.diff(tau) > 0).all()
+        assert out["manipulation"].values[0].endswith("duration kept")
+    same = exaggerate(model, aligned, "s8", 1.0, keep_duration=True, trajectories=trajectories)
+    np.testing.assert_array_equal(valid_part(same)[0], np.arange(int(aligned.n_frames.sel(sequence="s8")), dtype=float))

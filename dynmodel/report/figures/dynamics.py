@@ -27,7 +27,7 @@ __all__ = ["dynamics_figure"]
 
 
 def dynamics_figure(timing_curves, amplitude_curves, typicality=None, face_mode=1, fps=25.0, title="",
-                    aligned_time_maps=None):
+                    aligned_time_maps=None, equalise_durations=True):
     """Mean dynamics with the first timing and amplitude modes at ±k SD, and the typicality table.
 
     Parameters
@@ -44,6 +44,10 @@ def dynamics_figure(timing_curves, amplitude_curves, typicality=None, face_mode=
     fps : float
     aligned_time_maps : xarray.DataArray (sequence, ref_frame), optional
         Every sequence's time map, drawn faintly behind the timing mode.
+    equalise_durations : bool
+        Draw every time map stretched to the reference's duration, so that the panel shows
+        *when* things happen (a log-rate mode also changes the overall duration, which would
+        otherwise dominate the picture); the title says so.
     """
     import matplotlib
 
@@ -58,16 +62,25 @@ def dynamics_figure(timing_curves, amplitude_curves, typicality=None, face_mode=
     cmap = plt.get_cmap("coolwarm")
     span = max(abs(sds).max(), 1e-9)
     ax = axes[0]
+
+    def ahead(h):
+        h = np.asarray(h, dtype=float) - h[0]
+        if equalise_durations:
+            h = h * r[-1] / h[-1]
+        return (h - r) / fps
+
     if aligned_time_maps is not None:
         for row in np.asarray(aligned_time_maps.values):
-            ax.plot(r / fps, (row - row[0] - r) / fps, color="0.8", lw=0.7, zorder=0)
+            ax.plot(r / fps, ahead(row), color="0.8", lw=0.7, zorder=0)
     for i, s in enumerate(sds):
         h = tm.values[i]
-        ax.plot(r / fps, (h - h[0] - r) / fps, color="k" if s == 0 else cmap(0.5 + 0.5 * s / span),
+        ax.plot(r / fps, ahead(h), color="k" if s == 0 else cmap(0.5 + 0.5 * s / span),
                 lw=2.2 if s == 0 else 1.3, label="mean" if s == 0 else f"{s:+g} SD")
     ax.axhline(0, color="0.5", lw=0.6, ls=":")
     ax.set(xlabel="reference time (s)", ylabel="time ahead of the reference (s)",
-           title=f"Mean timing and timing mode {int(timing_curves['dynamics_mode'][0])}")
+           title=f"Mean timing and timing mode {int(timing_curves['dynamics_mode'][0])}"
+                 + (" (durations equalised)" if equalise_durations else ""))
+    ax.title.set_fontsize(10)
     ax.legend(fontsize=7, loc="best")
     tr = amplitude_curves["trajectory"].isel(dynamics_mode=0).sel(mode=face_mode)
     ax = axes[1]
