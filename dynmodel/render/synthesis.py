@@ -75,7 +75,8 @@ def motion_synthesiser(space, model, speaker: str):
 
     The shared-motion parameters give ``speaker``'s shape (their mean shape plus the movement),
     placed by the pose; the speaker's own appearance model gives the texture of that shape — the
-    per-frame form of :func:`dynmodel.face.synthesis.render_motion`.
+    per-frame form of :func:`dynmodel.face.synthesis.render_motion`
+    (:func:`dynmodel.face.synthesis.render_motion_frame`).
 
     Parameters
     ----------
@@ -89,7 +90,6 @@ def motion_synthesiser(space, model, speaker: str):
     from ..face import AppearanceModel
     from ..face import synthesis as face_synthesis
     from ..face.motion import MotionSpace
-    from ..face.procrustes import apply_pose
 
     if not isinstance(space, MotionSpace):
         raise TypeError(f"'space' must be a fitted dynmodel.face.motion.MotionSpace, got {type(space).__name__}.")
@@ -99,13 +99,8 @@ def motion_synthesiser(space, model, speaker: str):
         raise ValueError(f"Invalid value for 'speaker': allowed are {space.speakers_}, got {speaker!r}.")
 
     def synthesise(params, background=None, pose=None):
-        common = space.shapes_for(np.asarray(params, dtype=float), speaker)[0]
-        placed = apply_pose(common, pose) if pose is not None else common * space.mean_scale_
-        # the face models have no public per-frame projection of a shape; this mirrors render_motion
-        b_s, own_pose = model.shape_model_._project(placed[None])
-        if pose is None:
-            own_pose = model.background_pose_[None]
-        return face_synthesis.render_parts(model, b_s, pose=own_pose[0], background=background)
+        return face_synthesis.render_motion_frame(space, model, np.asarray(params, dtype=float), speaker,
+                                                  pose=pose, background=background)
 
     synthesise.takes_pose = True
     return synthesise
