@@ -3,8 +3,20 @@
 The engine: classic DTW, derivative DTW and weighted derivative DTW ("wddtw", the paper's eq. 4,
 with the automatic weights of eqs. 5-10) over numba kernels, on numpy arrays
 (:func:`dtw`, :func:`pairwise_costs`, :func:`pairwise_alignments`) and on labelled trajectories
-datasets (:func:`align_trajectories`, :func:`pairwise_cost_matrix`).
+datasets (:func:`align_trajectories`, :func:`pairwise_cost_matrix`). The graph-based alignment,
+time maps and the common time base (:mod:`.graph`, :mod:`.timemap`, :mod:`.common`,
+:mod:`.synthetic`) are reachable from here too, imported when first used.
+
+Examples
+--------
+>>> import numpy as np
+>>> from dynmodel import align
+>>> res = align.dtw(np.sin(np.linspace(0, 6, 40)), np.sin(np.linspace(0, 6, 50) ** 1.1), weights="auto")
+>>> res.path.shape[1], res.weights[0]
+(2, 1.0)
 """
+
+from importlib import import_module
 
 from .derivatives import derivative
 from .dtw import DTWResult, dtw
@@ -12,7 +24,7 @@ from .labelled import align_trajectories, alignment_dataset, pairwise_cost_matri
 from .pairwise import pairwise_alignments, pairwise_costs
 from .weights import automatic_weights
 
-__all__ = [
+_ENGINE = [
     "dtw",
     "DTWResult",
     "derivative",
@@ -23,3 +35,31 @@ __all__ = [
     "pairwise_cost_matrix",
     "alignment_dataset",
 ]
+_LAZY_MODULES = ("common", "graph", "timemap", "synthetic")
+
+
+def _lazy_names() -> dict[str, str]:
+    names = {}
+    for module in _LAZY_MODULES:
+        try:
+            public = import_module(f"{__name__}.{module}").__all__
+        except (ImportError, AttributeError):  # pragma: no cover - a module not there yet
+            continue
+        names.update({name: module for name in public})
+    return names
+
+
+def __getattr__(name: str):
+    # the public names of the later alignment modules, imported on first use (no import cost
+    # and no import-time coupling for users of the engine alone)
+    module = _lazy_names().get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(f"{__name__}.{module}"), name)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_lazy_names()))
+
+
+__all__ = _ENGINE

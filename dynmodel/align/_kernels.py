@@ -15,6 +15,13 @@ in groups (signal, 1st derivative, 2nd derivative) with one weight each: the loc
 cell is ``sum_g w_g * s_g`` with ``s_g`` the squared Euclidean distance between the group's
 features (``sqeuclidean``) or its square root (``euclidean``).
 
+Hot paths: one feature with the squared difference computes the local cost inside the DP loop
+(one pass per diagonal); several features in one group (classic DTW on multivariate data)
+accumulate 4 features per pass and join the last 4 with the DP step (2 or 3 features are padded
+with zero rows to 4); weighted groups, the Euclidean metric, ``symmetricP1`` and the path kernel
+write the local costs of a diagonal first, then take the DP step. Every variant sums the
+squared differences in feature order, so all give bitwise the same costs (and scipy's).
+
 A window is given as one column range ``[row_lo[i], row_hi[i]]`` per row, both non-decreasing
 in ``i``; then every anti-diagonal meets the window in one interval of rows (see
 :func:`diagonal_bounds`), which lets the guard cells stand in for the outside of the window.

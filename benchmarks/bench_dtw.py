@@ -1,0 +1,245 @@
+"""Benchmark of dynmodel's DTW kernels against dtaidistance, tslearn, aeon and dtw-python.
+
+One run, the same data for every library, and the same problem: classic DTW with the squared
+Euclidean local cost and the ``symmetric1`` step pattern (the paper's eq. 3; dtaidistance and
+tslearn return the square root of that cost, which is checked). Cases:
+
+1. one univariate pair of length 1000: distance; distance + warping path;
+2. one 10-dimensional pair of length 1000: distance + warping path;
+3. all pairs of 50 ten-dimensional sequences of length 100-150 (1225 pairs), in parallel
+   where the library can (dynmodel: numba prange; dtaidistance: OpenMP; tslearn, aeon:
+   ``n_jobs``; dtw-python: a Python loop, serial), and the same on one thread (per-core speed,
+   which a shared machine measures more reliably than the parallel speed-up).
+
+Each timing is the best of several runs (the machine may be shared; the median is printed too),
+after one untimed call; the first call of every library (its JIT compilation or cache load) is
+reported separately, and dynmodel's cold compilation time (empty numba cache, in a subprocess).
+
+Run: ``python benchmarks/bench_dtw.py`` (``--quick`` for fewer repeats, ``--json FILE`` to
+save the numbers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+THREADS = os.cpu_count() or 1
+
+
+def timeit(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), float(np.median(times))
+
+
+def first_call(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
+
+
+def data(seed=20261213):
+    rng = np.random.default_rng(seed)
+    walk = lambda *shape: np.cumsum(rng.normal(size=shape), axis=0)  # noqa: E731
+    x1, y1 = walk(1000), walk(1000)
+    x10, y10 = walk(1000, 10), walk(1000, 10)
+    family = [walk(int(n), 10) for n in rng.integers(100, 151, size=50)]
+    return x1, y1, x10, y10, family
+
+
+def cases(x1, y1, x10, y10, family):
+    """{case: {library: (function returning the cost C (squared-distance scale), repeats)}}."""
+    import dtw as dtw_python
+    from aeon.distances import dtw_alignment_path, dtw_distance, dtw_pairwise_distance
+    from dtaidistance import dtw as dtai
+    from dtaidistance import dtw_ndim as dtai_ndim
+    from tslearn.metrics import cdist_dtw, dtw_path
+    from tslearn.metrics import dtw as tslearn_dtw
+
+    from dynmodel.align import dtw, pairwise_costs
+
+    iu = np.triu_indices(len(family), 1)
+    fam_t = [np.ascontiguousarray(s.T) for s in family]  # aeon: (channels, time)
+
+    def dtw_python_all():
+        out = np.zeros((len(family), len(family)))
+        for i, j in zip(*iu):
+            out[i, j] = dtw_python.dtw(family[i], family[j], dist_method="sqeuclidean",
+                                       step_pattern="symmetric1", distance_only=True).distance
+        return out[iu]
+
+    def tslearn_all(n_jobs=THREADS):
+        from tslearn.utils import to_time_series_dataset
+
+        return cdist_dtw(to_time_series_dataset(family), n_jobs=n_jobs)[iu] ** 2
+
+    def tslearn_1():
+        return tslearn_all(1)
+
+    def one_thread(fn):
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return fn()
+        finally:
+            numba.set_num_threads(before)
+
+    sym1 = {"step_pattern": "symmetric1"}
+    return {
+        "univariate 1000 x 1000: distance": {
+            "dynmodel": (lambda: dtw(x1, y1, return_path=False, **sym1).cost, 30),
+            "dtaidistance": (lambda: dtai.distance_fast(x1, y1) ** 2, 30),
+            "tslearn": (lambda: tslearn_dtw(x1, y1) ** 2, 10),
+            "aeon": (lambda: dtw_distance(x1, y1), 10),
+            "dtw-python": (lambda: dtw_python.dtw(x1, y1, dist_method="sqeuclidean", step_pattern="symmetric1",
+                                                  distance_only=True).distance, 3),
+        },
+        "univariate 1000 x 1000: distance + path": {
+            "dynmodel": (lambda: dtw(x1, y1, **sym1).cost, 30),
+            "dtaidistance": (lambda: dtai.warping_path_fast(x1, y1, include_distance=True)[1] ** 2, 20),
+            "tslearn": (lambda: dtw_path(x1, y1)[1] ** 2, 10),
+            "aeon": (lambda: dtw_alignment_path(x1, y1)[1], 10),
+            "dtw-python": (lambda: dtw_python.dtw(x1, y1, dist_method="sqeuclidean",
+                                                  step_pattern="symmetric1").distance, 3),
+        },
+        "10-d 1000 x 1000: distance + path": {
+            "dynmodel": (lambda: dtw(x10, y10, **sym1).cost, 20),
+            "dtaidistance": (lambda: dtai.warping_path_fast(x10, y10, include_distance=True)[1] ** 2, 10),
+            "tslearn": (lambda: dtw_path(x10, y10)[1] ** 2, 5),
+            "aeon": (lambda: dtw_alignment_path(np.ascontiguousarray(x10.T), np.ascontiguousarray(y10.T))[1], 5),
+            "dtw-python": (lambda: dtw_python.dtw(x10, y10, dist_method="sqeuclidean",
+                                                  step_pattern="symmetric1").distance, 3),
+        },
+        "all pairs of 50 10-d sequences (100-150 frames), 1 thread": {
+            "dynmodel": (lambda: one_thread(lambda: pairwise_costs(family, **sym1)[iu]), 10),
+            "dtaidistance": (lambda: dtai_ndim.distance_matrix_fast(family, parallel=False)[iu] ** 2, 10),
+            "tslearn": (lambda: tslearn_1(), 3),
+            "aeon": (lambda: dtw_pairwise_distance(fam_t, n_jobs=1)[iu], 3),
+        },
+        f"all pairs of 50 10-d sequences (100-150 frames), {THREADS} threads": {
+            "dynmodel": (lambda: pairwise_costs(family, **sym1)[iu], 10),
+            "dtaidistance": (lambda: dtai_ndim.distance_matrix_fast(family, parallel=True)[iu] ** 2, 10),
+            "tslearn": (tslearn_all, 3),
+            "aeon": (lambda: dtw_pairwise_distance(fam_t, n_jobs=THREADS)[iu], 3),
+            "dtw-python": (dtw_python_all, 1),
+        },
+    }
+
+
+def cold_compile_seconds():
+    """dynmodel's first calls with an empty numba cache, in a fresh interpreter."""
+    code = (
+        "import time, numpy as np; t0 = time.perf_counter()\n"
+        "from dynmodel.align import dtw, pairwise_costs\n"
+        "x = np.random.default_rng(0).normal(size=(50, 2)); t1 = time.perf_counter()\n"
+        "dtw(x[:, 0], x[:40, 0], return_path=False, step_pattern='symmetric1'); dtw(x[:, 0], x[:40, 0], step_pattern='symmetric1')\n"
+        "dtw(x, x[:40], step_pattern='symmetric1'); pairwise_costs([x, x[:40], x[:30]], step_pattern='symmetric1')\n"
+        "print(t1 - t0, time.perf_counter() - t1)\n"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        import_s, compile_s = map(float, out.stdout.split())
+        return compile_s
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a third of the repeats")
+    ap.add_argument("--json", help="write the results to this file")
+    args = ap.parse_args(argv)
+    import warnings
+
+    warnings.filterwarnings("ignore", category=Warning, module="aeon")  # a peer's numba cast warning
+    warnings.filterwarnings("ignore", message=".*unsafe cast.*")
+
+    x1, y1, x10, y10, family = data()
+    cells = {
+        "univariate 1000 x 1000: distance": 1000 * 1000,
+        "univariate 1000 x 1000: distance + path": 1000 * 1000,
+        "10-d 1000 x 1000: distance + path": 1000 * 1000,
+    }
+    lengths = np.array([len(s) for s in family])
+    pair_cells = int(sum(lengths[i] * lengths[j] for i in range(50) for j in range(i + 1, 50)))
+
+    import dtaidistance
+    import dtw as dtw_python
+    import aeon
+    import numba
+    import tslearn
+
+    import dynmodel
+
+    print(f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
+          f"{platform.processor() or platform.machine()}, {THREADS} CPUs (shared machine: best of n)")
+    print(f"dynmodel {dynmodel.__version__}, dtaidistance {dtaidistance.__version__}, tslearn "
+          f"{tslearn.__version__}, aeon {aeon.__version__}, dtw-python {dtw_python.__version__}")
+    print("problem: classic DTW, squared Euclidean local cost, symmetric1 (sum of local costs)\n")
+
+    results = {"cold_compile_s": cold_compile_seconds(), "cases": {}}
+    first_calls = {}
+    for case, libs in cases(x1, y1, x10, y10, family).items():
+        n_cells = cells.get(case, pair_cells)
+        rows = {}
+        reference = None
+        for lib, (fn, repeat) in libs.items():
+            if args.quick:
+                repeat = max(1, repeat // 3)
+            t_first, value = first_call(fn)
+            first_calls.setdefault(lib, t_first)
+            best, median = timeit(fn, repeat)
+            value = np.asarray(value, dtype=float)
+            if reference is None:
+                reference = value
+            agree = float(np.max(np.abs(value - reference) / np.maximum(np.abs(reference), 1e-300)))
+            rows[lib] = {"best_ms": best * 1e3, "median_ms": median * 1e3, "ns_per_cell": best * 1e9 / n_cells,
+                         "repeats": repeat, "first_call_s": t_first, "max_rel_diff_vs_dynmodel": agree}
+        ours = rows["dynmodel"]["best_ms"]
+        print(f"{case}  ({n_cells:,} DP cells)")
+        print(f"  {'library':<13}{'best ms':>10}{'median ms':>11}{'ns/cell':>9}{'peer/ours':>11}  agrees")
+        for lib, r in rows.items():
+            r["ratio_peer_over_dynmodel"] = r["best_ms"] / ours
+            ratio = "" if lib == "dynmodel" else f"{r['ratio_peer_over_dynmodel']:.2f}x"
+            ok = "yes" if r["max_rel_diff_vs_dynmodel"] < 1e-9 else f"rel diff {r['max_rel_diff_vs_dynmodel']:.1e}"
+            print(f"  {lib:<13}{r['best_ms']:>10.2f}{r['median_ms']:>11.2f}{r['ns_per_cell']:>9.2f}{ratio:>11}  {ok}")
+        print()
+        results["cases"][case] = rows
+
+    print("first call of each library in this process (JIT compilation or cache load, then one run):")
+    print("  " + ", ".join(f"{lib} {t * 1e3:.0f} ms" for lib, t in first_calls.items()))
+    print(f"dynmodel cold compilation (empty numba cache, all kernels used above): "
+          f"{results['cold_compile_s']:.1f} s; later processes load the cache (cache=True)\n")
+
+    targets = {"univariate 1000 x 1000: distance": 5.0, "univariate 1000 x 1000: distance + path": 4.0,
+               "10-d 1000 x 1000: distance + path": 1.5}
+    print("targets (dtaidistance time / dynmodel time):")
+    for case, rows in results["cases"].items():
+        target = targets.get(case, 1.8)
+        if "1 thread" in case:
+            print(f"  {case}: {rows['dtaidistance']['ratio_peer_over_dynmodel']:.2f}x (no target)")
+            continue
+        got = rows["dtaidistance"]["ratio_peer_over_dynmodel"]
+        print(f"  {case}: {got:.2f}x (target {target}x) {'met' if got >= target else 'MISSED'}")
+    if args.json:
+        from dynmodel.io.store import atomic_path
+
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
