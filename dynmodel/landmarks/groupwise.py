@@ -190,7 +190,7 @@ def flag_frames(registration: xr.Dataset, frames: np.ndarray, mean_landmarks: np
     mask = face_box(mean_landmarks, shape, margin) if mean_landmarks is not None else np.ones(shape, bool)
     gray = _gray(np.asarray(frames, dtype=np.float32))
     grid = _grid(shape)
-    warped = np.stack([_sample(g, d, grid) for g, d in zip(gray, disp)])
+    warped = np.stack([_sample(g, d, grid, cubic=True) for g, d in zip(gray, disp)])
     mean = warped.mean(axis=0)
     residual = np.sqrt(((warped - mean)[:, mask].astype(np.float64) ** 2).mean(axis=1))
     min_jac = np.array([jacobian_determinant(d)[mask].min() for d in disp])
@@ -322,20 +322,33 @@ def _scheme_for(n_points: int, scheme: str | None):
     return scheme or f"custom{n_points}", [f"point_{i}" for i in range(n_points)], ["unknown"] * n_points
 
 
-def _mean_landmarks_from(mean_landmarks, mean_image, progress):
+def _track_mean_image(mean_image: np.ndarray, tracker_model) -> np.ndarray:
+    """MediaPipe Face Landmarker (issue 4's :mod:`~dynmodel.landmarks.tracker`) on the mean image."""
+    import tempfile
+
+    from . import tracker
+
+    if tracker_model is None:
+        raise ValueError(
+            "Invalid value for 'mean_landmarks': None runs the automatic tracker on the mean image, "
+            "which needs 'tracker_model' (the path of MediaPipe's face_landmarker.task); or landmark "
+            "the mean image (register_video, then save_mean_image) and give the .pts or CSV file."
+        )
+    image = np.clip(np.rint(mean_image), 0, 255).astype(np.uint8)
+    if image.shape[-1] == 1:
+        image = np.repeat(image, 3, axis=-1)
+    with tempfile.TemporaryDirectory() as folder:  # the tracker reads videos: a two-frame one
+        path = media.write_video(Path(folder) / "mean.mp4", np.stack([image, image]), fps=25.0, crf=12)
+        ds = tracker.track_video(path, tracker_model, max_frames=1)
+    points = ds["landmarks"].values[0, 0, :, :2]
+    if not np.isfinite(points).all():
+        raise ValueError("the automatic tracker found no face in the mean image; give 'mean_landmarks'.")
+    return points
+
+
+def _mean_landmarks_from(mean_landmarks, mean_image, tracker_model):
     if mean_landmarks is None:
-        try:
-            from . import tracker  # issue 4's automatic tracker (optional)
-        except ImportError:
-            raise ValueError(
-                "Invalid value for 'mean_landmarks': None needs the automatic tracker "
-                "(dynmodel.landmarks.tracker), which is not available; landmark the mean image "
-                "(register_video, then save_mean_image) and give the .pts or CSV file instead."
-            ) from None
-        detect = getattr(tracker, "detect_image", None) or getattr(tracker, "track_image", None)
-        if detect is None:
-            raise ValueError("dynmodel.landmarks.tracker has no image detector; give 'mean_landmarks'.")
-        return np.asarray(detect(np.clip(np.rint(mean_image), 0, 255).astype(np.uint8)))[:, :2], "tracker"
+        return _track_mean_image(mean_image, tracker_model), "MediaPipe Face Landmarker on the mean image"
     if isinstance(mean_landmarks, str | os.PathLike):
         return corr.read_landmarks_file(mean_landmarks), str(mean_landmarks)
     return np.asarray(mean_landmarks, dtype=np.float64), "array"
@@ -396,6 +409,7 @@ def landmark_video(
     k: float = 3.0,
     anchor_radius: int = 3,
     max_frames: int | None = None,
+    tracker_model: str | os.PathLike | None = None,
 ) -> tuple[xr.Dataset, xr.Dataset]:
     """Landmark every frame of a video from landmarks placed once, on its groupwise mean image.
 
@@ -420,8 +434,8 @@ def landmark_video(
         Any video PyAV reads.
     mean_landmarks : None, path-like or ndarray (landmark, 2)
         Landmarks of the mean image (x, y pixels): a ``.pts`` or CSV file, or an array. None runs
-        the automatic tracker (:mod:`dynmodel.landmarks.tracker`) on the mean image when it is
-        installed; otherwise a ValueError says what to give.
+        MediaPipe Face Landmarker (:mod:`dynmodel.landmarks.tracker`, the optional ``mediapipe``
+        package) on the mean image, with the model file ``tracker_model``: 478 points.
     corrections : None or path-like
         Corrected landmarks of some frames: CSV ``frame,landmark,x,y``, a ``.pts`` file named
         after its frame, or a folder of them.
@@ -447,6 +461,8 @@ def landmark_video(
         (:func:`~dynmodel.landmarks.corrections.merge_corrections`). 0 turns anchors off.
     max_frames : int, optional
         Only the first frames (for quick looks).
+    tracker_model : path-like, optional
+        MediaPipe's ``face_landmarker.task``, for ``mean_landmarks=None``.
 
     Returns
     -------
@@ -470,7 +486,7 @@ def landmark_video(
     frames = video.frames
     points = origin = None
     if mean_landmarks is not None:  # read and check before the (long) registration
-        points, origin = _mean_landmarks_from(mean_landmarks, None, progress)
+        points, origin = _mean_landmarks_from(mean_landmarks, None, None)
         points = _check_landmarks_inside(points, frames.shape[1:3], "mean_landmarks")
     if registration is None:
         registration = register_groupwise(frames, n_iterations=n_iterations, flow=flow,
@@ -486,7 +502,7 @@ def landmark_video(
         )
     if points is None:
         best = int(np.argmax(registration["sharpness"].values))
-        points, origin = _mean_landmarks_from(None, registration["mean_image"].values[best], progress)
+        points, origin = _mean_landmarks_from(None, registration["mean_image"].values[best], tracker_model)
     if method == "groupwise":
         lms = propagate_landmarks(registration, points)
     else:

@@ -105,16 +105,23 @@ def _grid(shape) -> tuple[np.ndarray, np.ndarray]:
     return gx, gy
 
 
-def _sample(image: np.ndarray, disp: np.ndarray, grid=None) -> np.ndarray:
-    """``image`` sampled at ``grid + disp`` (bilinear, edges replicated)."""
+def _sample(image: np.ndarray, disp: np.ndarray, grid=None, cubic: bool = False) -> np.ndarray:
+    """``image`` sampled at ``grid + disp`` (bilinear, or bicubic; edges replicated).
+
+    Images are warped bicubically: bilinear resampling at sub-pixel offsets blurs fine texture
+    (hair, skin) enough that on a clip with little head motion (GRID ``id2_vcd_swwp2s``) the
+    registered mean came out *less* sharp than the plain average and the loop kept no
+    registration at all. Displacement fields are sampled bilinearly.
+    """
     gx, gy = grid if grid is not None else _grid(disp.shape[:2])
     return cv2.remap(
-        image, gx + disp[..., 0], gy + disp[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        image, gx + disp[..., 0], gy + disp[..., 1], cv2.INTER_CUBIC if cubic else cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
     )
 
 
 def warp_to_mean(frame: np.ndarray, displacement: np.ndarray) -> np.ndarray:
-    """Bring one frame into mean space: ``frame`` sampled at ``grid + displacement``.
+    """Bring one frame into mean space: ``frame`` sampled (bicubic) at ``grid + displacement``.
 
     Parameters
     ----------
@@ -136,7 +143,7 @@ def warp_to_mean(frame: np.ndarray, displacement: np.ndarray) -> np.ndarray:
             f"Invalid value for 'displacement': expected shape {frame.shape[:2] + (2,)}, "
             f"got {displacement.shape}."
         )
-    return _sample(frame, displacement)
+    return _sample(frame, displacement, cubic=True)
 
 
 def invert_displacement(displacement: np.ndarray, n_iterations: int = 30) -> np.ndarray:
@@ -262,10 +269,10 @@ def _iterate(gray, colour, flow, smoothing, n_iterations, tol, mask, progress, c
                 d = cv2.GaussianBlur(d, (0, 0), smoothing)
             disps[k] = d
         disps = _recentre(disps, grid)
-        warped = np.stack([_sample(gray[k], disps[k], grid) for k in range(n)])
+        warped = np.stack([_sample(gray[k], disps[k], grid, cubic=True) for k in range(n)])
         mean = warped.mean(axis=0)
         score = sharpness(mean, mask)
-        means.append(np.mean([_sample(colour[k], disps[k], grid).reshape(colour.shape[1:])
+        means.append(np.mean([_sample(colour[k], disps[k], grid, cubic=True).reshape(colour.shape[1:])
                                    for k in range(n)], axis=0))
         scores.append(score)
         bar.set_postfix(sharpness=f"{score:.1f}")
@@ -274,7 +281,7 @@ def _iterate(gray, colour, flow, smoothing, n_iterations, tol, mask, progress, c
         if score < max(scores[:-1]) * (1 + tol):
             break  # sharpness stopped improving
     disps, mean = best
-    warped = np.stack([_sample(gray[k], disps[k], grid) for k in range(n)])
+    warped = np.stack([_sample(gray[k], disps[k], grid, cubic=True) for k in range(n)])
     diff = (warped - mean)[:, mask] if mask is not None else (warped - mean).reshape(n, -1)
     residual = np.sqrt((diff.astype(np.float64) ** 2).mean(axis=1))
     return disps, np.stack(means), np.array(scores), residual
@@ -357,7 +364,7 @@ def register_groupwise(
             "residual": ((D.FRAME,), residual),
             "min_jacobian": ((D.FRAME,), min_jac),
             "flagged": ((D.FRAME,), np.zeros(n, bool)),
-            "mean_image": ((ITERATION, ROW, COLUMN, CHANNEL), means.astype(np.float32)),
+            "mean_image": ((ITERATION, ROW, COLUMN, CHANNEL), np.clip(means, 0, 255).astype(np.float32)),
             "sharpness": ((ITERATION,), scores),
         },
         coords={

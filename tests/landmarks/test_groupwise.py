@@ -261,11 +261,8 @@ def test_register_video_and_the_mean_image_to_landmark(clip, tmp_path):
     image = cv2.imread(str(path))[..., ::-1]
     best = int(np.argmax(reg["sharpness"].values))
     assert np.abs(image.astype(float) - reg["mean_image"].values[best]).max() <= 0.5
-    import importlib.util
-
-    if importlib.util.find_spec("dynmodel.landmarks.tracker") is None:
-        with pytest.raises(ValueError, match="mean_landmarks"):
-            G.landmark_video(clip["path"], mean_landmarks=None, registration=clip["reg"], progress=False)
+    with pytest.raises(ValueError, match="tracker_model"):
+        G.landmark_video(clip["path"], mean_landmarks=None, registration=clip["reg"], progress=False)
 
 
 def test_corrections_stay_exact_with_anchors(clip):
@@ -299,3 +296,20 @@ def test_propagate_from_anchors_follows_a_translation(synthetic):
     np.testing.assert_array_equal(got[[0, 4]], truth[[0, 4]])
     far = G.propagate_from_anchors(frames, start, anchors=[0], targets=[4], radius=3)
     np.testing.assert_array_equal(far[4], start[4])  # no anchor within 3 frames: unchanged
+
+
+def test_the_automatic_tracker_landmarks_the_mean_image(clip):
+    from pathlib import Path
+
+    from dynmodel.landmarks import tracker
+
+    if not tracker.mediapipe_available():
+        pytest.skip("the optional mediapipe package is not installed")
+    model = Path(__file__).resolve().parents[1] / "data" / "models" / "face_landmarker.task"
+    lds, reg = G.landmark_video(clip["path"], mean_landmarks=None, registration=clip["reg"],
+                                tracker_model=model, progress=False)
+    assert lds.attrs["scheme"] == "mediapipe478" and lds.sizes["landmark"] == 478
+    # the mean image's MediaPipe mouth corners lie near dlib's (different schemes, same corners)
+    mean_pts = reg["mean_landmarks"].values
+    for mp_index, dlib_index in ((61, 48), (291, 54)):
+        assert np.linalg.norm(mean_pts[mp_index] - clip["mean_lm"][dlib_index]) < 6.0
