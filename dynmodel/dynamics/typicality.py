@@ -12,23 +12,27 @@ references are wrong. Hotelling's prediction form ``T² ~ q(n+1)(n-1)/(n(n-q)) F
 assumes modes fixed in advance, but the kept modes are the directions in which the training
 sequences happen to vary most: their sample variances are too large, so the F test hardly ever
 flags; the trailing sample variances are too small, so Box's ``g·χ²_h`` for the residual flags
-far too often. A bootstrap from the training sequences' own (empirical) Gaussian inherits the
-same bias. The null distribution is therefore simulated from a Gaussian whose variances are
-*honest* -- the variance a new sequence has along each eigendirection, estimated by a
-leave-one-out inside the training set (:func:`_honest_variances`) -- refitting the PCA on every
-draw of ``n`` training sequences plus one new, exactly as the statistic is computed, so the
-small number of sequences and the choice of modes are accounted for:
+too often. A bootstrap from the training sequences' own (empirical) Gaussian inherits the same
+bias. The null distribution is therefore simulated from a model of the population fitted
+*honestly* to the training set, with the PCA refitted on every draw of ``n`` training
+sequences plus one new, exactly as the statistic is computed (so the small number of
+sequences and the choice of modes are accounted for). The model has two parts:
 
-1. ``D²`` and the in-span part of ``Q`` come from ``n + 1`` Gaussian draws in the span of the
-   training sequences with the honest variances;
-2. the part of a new sequence outside that span is a scaled chi-square ``g·χ²_h`` whose mean
-   ``θ₁`` and effective dimension ``h = θ₁²/θ₂`` come from the leave-one-out residual vectors
-   (``θ₂`` from their cross products), rescaled from ``n - 1`` to ``n`` training sequences;
-3. the **typicality p-value** is the bootstrap tail ``(1 + #{≥})/(B + 1)`` of the distance.
-   The residual gets a p-value too, from the same simulation, but it is *approximate*: on
-   simulated homogeneous populations it flags about twice its level (how the residual splits
-   between the training span and outside it is not well estimated from ten sequences), so it
-   is reported, not used for flagging.
+1. *shared variation* in the span of the training sequences, with the variance a new sequence
+   has along each of their eigendirections, estimated by a leave-one-out inside the training
+   set (:func:`_honest_variances`, a robust median so that one far sequence does not inflate
+   them all);
+2. *variation unique to each sequence*, outside the span of the others: a leave-one-out inside
+   the training set gives its mean size ``θ₁`` and effective dimension ``h = θ₁²/θ₂``
+   (``θ₂`` from cross products of the leave-one-out residual vectors), rescaled from ``n - 1``
+   to ``n`` training sequences; it is simulated as independent normal variation of variance
+   ``θ₁/h`` in ``h`` further dimensions. Each simulated training sequence carries its own, as
+   real ones do, which is what makes their sample variances larger than a new sequence's.
+
+The **typicality p-value** is the simulated tail ``(1 + #{≥})/(B + 1)`` of the distance. The
+residual gets a p-value from the same simulation; its rate of false flags is close to its level,
+but its distribution is less well matched (see the calibration), so it is reported as
+approximate and not used for flagging.
 
 ``benchmarks/calibrate_typicality.py`` measures all three references on simulated
 populations (uniformity, false-flag rate, power against a planted atypical sequence).
@@ -59,6 +63,7 @@ from .model import DynamicsModel
 
 __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
 
+_MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
 
 
@@ -106,7 +111,7 @@ def _outside_null(train):
     return theta1 / h, h
 
 
-def _honest_variances(train):
+def _honest_variances(train, robust=True):
     """Variance a *new* sequence has along each eigendirection of the training set.
 
     Sample eigenvalues are biased: the leading ones are too large (the directions are chosen to
@@ -114,17 +119,20 @@ def _honest_variances(train):
     eigendirections of the others (minus their mean); the mean square of its j-th coordinate,
     divided by ``1 + 1/(n-1)`` for the estimated mean, estimates the variance along the j-th
     direction of a set of that size (the last direction, which ``n - 1`` sequences do not have,
-    repeats the one before).
+    repeats the one before). With ``robust`` the mean square is replaced by the median square
+    over the median of a chi-square with one degree of freedom (0.455), so that one sequence far
+    from the others does not inflate every variance and hide itself and everyone else.
     """
     n = len(train)
-    acc = np.zeros(n - 1)
+    z2 = np.zeros((n, n - 1))
     for i in range(n):
         mu, _, vt, _ = _span(np.delete(train, i, 0))
         z = vt @ (train[i] - mu)
         if z.size:
-            acc[: z.size] += z[: n - 1] ** 2
-            acc[z.size:] += z[-1] ** 2
-    return acc / n / (1 + 1 / (n - 1))
+            z2[i, : z.size] = z[: n - 1] ** 2
+            z2[i, z.size:] = z[-1] ** 2
+    centre = np.median(z2, axis=0) / st.chi2.ppf(0.5, 1) if robust else z2.mean(0)
+    return centre / (1 + 1 / (n - 1))
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model"):
@@ -142,8 +150,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     random_state : int or numpy.random.Generator
     modes : "model", "all" or int
         Modes in which the distance is measured: as many as the model keeps when fitted on all
-        sequences ("model"), every mode the leave-one-out fit can estimate ("all", ``K - 3``),
-        or a number. Each is capped at ``K - 3``.
+        sequences ("model"), every mode the leave-one-out fit can estimate well ("all", ``K - 4``),
+        or a number. Each is capped at ``K - 4`` (with more, the simulated null is far too wide:
+        measured in ``benchmarks/calibrate_typicality.py``).
 
     Returns
     -------
@@ -163,12 +172,12 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     if modes == "model":
         q = full.n_modes_
     elif modes == "all":
-        q = K - 3
+        q = K - 4
     elif isinstance(modes, int | np.integer) and not isinstance(modes, bool) and modes >= 1:
         q = int(modes)
     else:
         raise ValueError(f"Invalid value for 'modes': allowed are 'model', 'all' or an integer >= 1, got {modes!r}.")
-    q = int(min(q, K - 3))
+    q = int(min(q, K - 4))
     rows = []
     for k, name in enumerate(names):
         others = aligned.isel({D.SEQUENCE: [i for i in range(K) if i != k]})
@@ -186,10 +195,17 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
         g, hh = _outside_null(train)
+        # null: n + 1 draws of shared variation (honest variances, in the training span) plus
+        # variation unique to each sequence (the size and effective dimension of what lies
+        # outside the span of the others), the PCA refitted on every draw
         honest = _honest_variances(train)[: coords.shape[1]]
-        sim = rng.standard_normal((n_bootstrap, n + 1, coords.shape[1])) * np.sqrt(honest)
+        unique = int(min(max(round(hh), 1), _MAX_UNIQUE)) if g > 0 else 0
+        g_unique = g * hh / unique if unique else 0.0
+        d = coords.shape[1]
+        sim = rng.standard_normal((n_bootstrap, n + 1, d + unique)) * np.sqrt(g_unique)
+        sim[:, :, :d] = rng.standard_normal((n_bootstrap, n + 1, d)) * np.sqrt(honest)
         d2_b, q_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk)
-        q_b = q_b + (g * rng.chisquare(hh, n_bootstrap) if g > 0 else 0.0)
+
         def tail(value, null):
             return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
 
