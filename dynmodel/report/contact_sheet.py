@@ -111,12 +111,12 @@ def _draw(image: np.ndarray, points: np.ndarray, regions, box, zoom: int) -> np.
         c = (int(round((x - x0) * zoom)), int(round((y - y0) * zoom)))
         colour = _REGION_COLOURS.get(regions[k] if regions is not None else "", (255, 255, 0))
         cv2.circle(crop, c, 2, colour, -1, lineType=cv2.LINE_AA)
-        cv2.putText(crop, str(k), (c[0] + 3, c[1] - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.28, colour, 1, cv2.LINE_AA)
+        cv2.putText(crop, str(k), (c[0] + 3, c[1] - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.3, colour, 1, cv2.LINE_AA)
     return crop
 
 
 def contact_sheet_html(frames: np.ndarray, landmarks, registration: xr.Dataset, title: str = "video",
-                       regions=None, command: str | None = None, zoom: int = 2, margin: float = 0.25) -> str:
+                       regions=None, command: str | None = None, zoom: int = 3, margin: float = 0.25) -> str:
     """The contact sheet as an HTML string (see :func:`write_contact_sheet`)."""
     frames = np.asarray(frames)
     lms = landmark_array(landmarks)
@@ -152,7 +152,7 @@ def contact_sheet_html(frames: np.ndarray, landmarks, registration: xr.Dataset, 
                                   regions, box, zoom))
     rows = ["frame,landmark,x,y"]
     for f in np.flatnonzero(flagged):
-        rows += [f"{f},{k},{float(x)!r},{float(y)!r}" for k, (x, y) in enumerate(lms[f])]
+        rows += [f"{f},{k},{x:.2f},{y:.2f}" for k, (x, y) in enumerate(lms[f])]  # to 1/100 px: easy to edit
     csv_text = "\n".join(rows) + "\n"
     safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in title)
     return _TEMPLATE.render(

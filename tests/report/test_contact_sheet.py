@@ -39,8 +39,8 @@ def test_every_flagged_frame_is_shown_with_a_csv_to_edit(tmp_path):
     assert re.findall(r'id="frame-(\d+)"', html) == ["1", "3"]
     assert html.count("data:image/png;base64,") == 3  # two frames and the mean image
     csv = base64.b64decode(re.search(r'href="data:text/csv;base64,([^"]+)"', html).group(1)).decode()
-    assert csv.splitlines() == ["frame,landmark,x,y", "1,0,21.0,20.0", "1,1,30.0,25.5",
-                                "3,0,23.0,20.0", "3,1,30.0,25.5"]
+    assert csv.splitlines() == ["frame,landmark,x,y", "1,0,21.00,20.00", "1,1,30.00,25.50",
+                                "3,0,23.00,20.00", "3,1,30.00,25.50"]
     assert "clip_a_corrections.csv" in html and "<script" not in html
 
 

@@ -19,6 +19,8 @@ Examples
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
@@ -79,7 +81,7 @@ def mean_images_figure(registration: xr.Dataset, crop=None) -> Figure:
     axes[2].set_xlabel("groupwise iteration (0 = plain average)")
     axes[2].set_ylabel("sharpness of the mean image")
     axes[2].set_xticks(np.arange(len(sharp)))
-    axes[2].set_title(registration.attrs.get("sharpness_measure", "sharpness"), fontsize=8)
+    axes[2].set_title(textwrap.fill(str(registration.attrs.get("sharpness_measure", "sharpness")), 45), fontsize=8)
     axes[2].legend(fontsize=8)
     fig.tight_layout()
     return fig
