@@ -134,7 +134,7 @@ class TypicalityResults:
         flagged = self.atypical()
         return (
             f"Each sequence is judged by a model fitted without it (leave-one-out). The typicality p-value is "
-            f"that of its Mahalanobis distance in the kept modes, whose null distribution "
+            f"that of its Mahalanobis distance in {_modes_used(self.table)} modes, whose null distribution "
             f"is simulated ({self.n_bootstrap} bootstrap draws per sequence, seed {self.random_state}). The residual (what the kept modes miss) is shown with an "
             f"approximate p-value that is not used for flagging. "
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
@@ -150,6 +150,11 @@ class TypicalityResults:
 
 _SHOWN = ["distance (Mahalanobis)", "typicality p-value", "corrected p-value", "residual",
           "residual p-value (approximate)"]
+
+
+def _modes_used(table) -> str:
+    used = sorted(set(int(m) for m in table["modes used"])) if "modes used" in table else []
+    return "the kept" if not used else (str(used[0]) if len(used) == 1 else f"{used[0]}-{used[-1]}")
 
 
 def _var_name(column: str) -> str:

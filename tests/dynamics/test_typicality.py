@@ -45,9 +45,15 @@ def test_planted_amplitude_outlier_is_flagged():
     assert table["typicality p-value"].idxmin() == "s5"
 
 
+def test_planted_timing_outlier_is_flagged():
+    aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 3.0))
+    res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0)
+    assert res.atypical() == ["s5"], res.to_dataframe()
+
+
 def test_planted_timing_outlier_shows_in_the_residual():
-    """Planted on every timing coefficient, the outlier leaves the few kept joint modes: its
-    distance is ordinary but its residual is by far the largest (documented limitation)."""
+    """Planted far (6 SD on every timing coefficient), the outlier leaves the kept joint modes:
+    its distance is ordinary but its residual is by far the largest (documented limitation)."""
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 6.0))
     table = typicality(DynamicsModel(), aligned, n_bootstrap=199, random_state=0).to_dataframe()
     assert table["residual"].idxmax() == "s5"
