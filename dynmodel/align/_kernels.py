@@ -17,8 +17,8 @@ features (``sqeuclidean``) or its square root (``euclidean``).
 
 Hot paths: one feature with the squared difference computes the local cost inside the DP loop
 (one pass per diagonal); several features in one group (classic DTW on multivariate data)
-accumulate 4 features per pass and join the last 4 with the DP step (2 or 3 features are padded
-with zero rows to 4); weighted groups, the Euclidean metric, ``symmetricP1`` and the path kernel
+accumulate up to 8 features per pass and join the last 4 with the DP step (2 or 3 features are
+padded with zero rows to 4); weighted groups, the Euclidean metric, ``symmetricP1`` and the path kernel
 write the local costs of a diagonal first, then take the DP step. Every variant sums the
 squared differences in feature order, so all give bitwise the same costs (and scipy's).
 
@@ -192,6 +192,102 @@ def _sq_diff4(w, r, o_w, x, yr, f, o_x, o_y, n):
         t2 = x[f2, o_x + k] - yr[f2, o_y + k]
         t3 = x[f3, o_x + k] - yr[f3, o_y + k]
         w[r, o_w + k] = ((t0 * t0 + t1 * t1) + t2 * t2) + t3 * t3
+
+
+@nb.njit(cache=True)
+def _sq_diff5(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    f4 = f + 4
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        t4 = x[f4, o_x + k] - yr[f4, o_y + k]
+        w[r, o_w + k] = (((t0 * t0 + t1 * t1) + t2 * t2) + t3 * t3) + t4 * t4
+
+
+@nb.njit(cache=True)
+def _sq_diff6(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    f4 = f + 4
+    f5 = f + 5
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        t4 = x[f4, o_x + k] - yr[f4, o_y + k]
+        t5 = x[f5, o_x + k] - yr[f5, o_y + k]
+        w[r, o_w + k] = ((((t0 * t0 + t1 * t1) + t2 * t2) + t3 * t3) + t4 * t4) + t5 * t5
+
+
+@nb.njit(cache=True)
+def _sq_diff7(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    f4 = f + 4
+    f5 = f + 5
+    f6 = f + 6
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        t4 = x[f4, o_x + k] - yr[f4, o_y + k]
+        t5 = x[f5, o_x + k] - yr[f5, o_y + k]
+        t6 = x[f6, o_x + k] - yr[f6, o_y + k]
+        acc = ((t0 * t0 + t1 * t1) + t2 * t2) + t3 * t3
+        w[r, o_w + k] = ((acc + t4 * t4) + t5 * t5) + t6 * t6
+
+
+@nb.njit(cache=True)
+def _sq_diff8(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    f4 = f + 4
+    f5 = f + 5
+    f6 = f + 6
+    f7 = f + 7
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        t4 = x[f4, o_x + k] - yr[f4, o_y + k]
+        t5 = x[f5, o_x + k] - yr[f5, o_y + k]
+        t6 = x[f6, o_x + k] - yr[f6, o_y + k]
+        t7 = x[f7, o_x + k] - yr[f7, o_y + k]
+        acc = ((t0 * t0 + t1 * t1) + t2 * t2) + t3 * t3
+        w[r, o_w + k] = (((acc + t4 * t4) + t5 * t5) + t6 * t6) + t7 * t7
+
+
+@nb.njit(cache=True)
+def _sq_diff_add8(w, r, o_w, x, yr, f, o_x, o_y, n):
+    f1 = f + 1
+    f2 = f + 2
+    f3 = f + 3
+    f4 = f + 4
+    f5 = f + 5
+    f6 = f + 6
+    f7 = f + 7
+    for k in range(n):
+        t0 = x[f, o_x + k] - yr[f, o_y + k]
+        t1 = x[f1, o_x + k] - yr[f1, o_y + k]
+        t2 = x[f2, o_x + k] - yr[f2, o_y + k]
+        t3 = x[f3, o_x + k] - yr[f3, o_y + k]
+        t4 = x[f4, o_x + k] - yr[f4, o_y + k]
+        t5 = x[f5, o_x + k] - yr[f5, o_y + k]
+        t6 = x[f6, o_x + k] - yr[f6, o_y + k]
+        t7 = x[f7, o_x + k] - yr[f7, o_y + k]
+        acc = (((w[r, o_w + k] + t0 * t0) + t1 * t1) + t2 * t2) + t3 * t3
+        w[r, o_w + k] = (((acc + t4 * t4) + t5 * t5) + t6 * t6) + t7 * t7
 
 
 @nb.njit(cache=True)
@@ -460,20 +556,27 @@ def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps
         if fused:
             o_y = np.uint64(n - 1 - d + lo)
             o_w = np.uint64(lo + _PAD)
-            # features 0 .. nf-5 into w (a first pass of nf % 4 or 4 features, then 4 at a
-            # time, in order), the last 4 fused with the DP step
-            head = nf % 4 if nf % 4 else 4
-            if nf > 4:
-                if head == 1:
-                    _sq_diff(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-                elif head == 2:
-                    _sq_diff2(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-                elif head == 3:
-                    _sq_diff3(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-                else:
-                    _sq_diff4(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            for f in range(head, nf - 4, 4):
-                _sq_diff_add4(w, l0, o_w, x, yr, f, ulo, o_y, npad)
+            # features 0 .. nf-5 into w (a first pass of 1 to 8 features, then 8 at a time,
+            # in order), the last 4 fused with the DP step: 2 passes up to 12 features
+            head = (nf - 5) % 8 + 1 if nf > 4 else 0
+            if head == 1:
+                _sq_diff(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 2:
+                _sq_diff2(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 3:
+                _sq_diff3(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 4:
+                _sq_diff4(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 5:
+                _sq_diff5(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 6:
+                _sq_diff6(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 7:
+                _sq_diff7(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            elif head == 8:
+                _sq_diff8(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            for f in range(head, nf - 4, 8):
+                _sq_diff_add8(w, l0, o_w, x, yr, f, ulo, o_y, npad)
             _fused4(c, r0, r1, r2, w, l0, nf > 4, x, yr, nf - 4, g0, ulo, o_y, npad,
                     2.0, pattern == SYMMETRIC1)
         elif univariate:

@@ -245,3 +245,21 @@ def test_errors_name_the_sequences():
         dtw(np.zeros(10), np.zeros(20), window="sakoechiba", window_size=2, names=("s7", "s3"))
     with pytest.raises(TypeError, match="'weights' must be 'auto' or three numbers"):
         dtw(np.zeros(3), np.zeros(3), weights=None)
+
+
+def test_itakura_on_every_small_shape(rng):
+    # thin parallelograms: some anti-diagonals hold no window cell, yet a path exists
+    for m in range(2, 13):
+        for n in range(2, 13):
+            x, y = rng.normal(size=(m, 2)), rng.normal(size=(n, 2))
+            for pattern in PATTERNS:
+                try:
+                    d_ref, _, p_ref = reference(x, y, "sqeuclidean", pattern, "itakura", None)
+                except ValueError:
+                    with pytest.raises(ValueError, match="window too narrow|no warping path"):
+                        dtw(x, y, step_pattern=pattern, window="itakura")
+                    continue
+                res = dtw(x, y, step_pattern=pattern, window="itakura")
+                assert res.cost == pytest.approx(d_ref, rel=1e-12)
+                np.testing.assert_array_equal(res.path, p_ref)
+                assert dtw(x, y, step_pattern=pattern, window="itakura", return_path=False).cost == res.cost
