@@ -14,12 +14,15 @@ A *displacement* ``u_n`` is defined on the pixel grid of the mean image and poin
 ``p + u_n(p)`` in frame ``n`` (bilinear interpolation of ``u_n``). Pixel coordinates have their
 origin at the centre of the top-left pixel (OpenCV's convention).
 
-Dense registration uses OpenCV's DIS optical flow (Kroeger et al., 2016) by default: on GRID
-frames (360x288) it takes about 10 ms a frame against about 0.25 s for DeepFlow and 0.65 s for
-TV-L1 (both also offered, from ``cv2.optflow``), and with its variational refinement and the
-Gaussian regularisation below it recovers smooth known deformations to well under a pixel
-(``tests/landmarks/test_groupwise.py``). A groupwise run registers every frame several times, so
-a 25-60x faster registration is what makes the method usable on a whole corpus.
+Dense registration uses OpenCV's DIS optical flow (Kroeger et al., 2016) by default, at full
+resolution (finest scale 0, 8x8 patches every 3 px, 10 variational refinement iterations), each
+field smoothed by a Gaussian of 2 px (of 1, 2 and 4 px, 2 gave the smallest lip error on four
+GRID clips). Why DIS: a groupwise run registers every frame two to four times, and on GRID
+frames (360x288) one DIS registration took 40-75 ms against 6x longer for DeepFlow and 16-26x
+for TV-L1 (``benchmarks/bench_groupwise.py``, shared 2-core machine); DIS recovers smooth known
+deformations of a real GRID frame to a median of 0.04 px (``tests/landmarks/test_groupwise.py``).
+DeepFlow (``flow="deepflow"``) is offered for clips where accuracy matters more than time; TV-L1
+and Farneback too, for comparison.
 
 Sharpness is the variance of the Laplacian of Gaussian (standard deviation 1 px, then the 3x3
 Laplacian) of the grey mean image: registration that aligns edges makes them add up rather than

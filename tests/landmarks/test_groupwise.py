@@ -313,3 +313,11 @@ def test_the_automatic_tracker_landmarks_the_mean_image(clip):
     mean_pts = reg["mean_landmarks"].values
     for mp_index, dlib_index in ((61, 48), (291, 54)):
         assert np.linalg.norm(mean_pts[mp_index] - clip["mean_lm"][dlib_index]) < 6.0
+
+
+def test_lucas_kanade_method_starts_from_the_given_first_frame(clip):
+    lds, reg = G.landmark_video(clip["path"], mean_landmarks=clip["mean_lm"], method="lucas-kanade",
+                                registration=clip["reg"], progress=False)
+    got = lds["landmarks"].values[0]
+    np.testing.assert_allclose(got[0], clip["mean_lm"], atol=1e-4)  # float32 inside OpenCV
+    assert "Lucas-Kanade" in lds.attrs["method"] and got.shape == (8, 68, 2)
