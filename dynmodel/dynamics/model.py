@@ -110,7 +110,10 @@ class DynamicsModel:
     mean_log_rate_ : xarray.DataArray (ref_frame,)
         Mean log rate of the time maps (one per reference interval; the last is NaN).
     mean_time_map_ : xarray.DataArray (ref_frame,)
-        The mean time map ``h̄``: time on the group's mean time base at each reference frame.
+        The mean time map ``h̄``: time on the group's mean time base at each reference frame
+        (it lasts the group's mean duration).
+    mean_speed_change_ : float
+        Log-rate constant added to the geometric mean log rate to give it the mean duration.
     components_ : xarray.DataArray (dynamics_mode, feature)
         Unit-norm modes in the model's feature space.
     explained_variance_, explained_variance_ratio_ : xarray.DataArray (dynamics_mode,)
@@ -234,8 +237,6 @@ class DynamicsModel:
         """Learn the mean dynamics and the modes from an ``aligned`` dataset; returns ``self``."""
         x, h = self._check_aligned(aligned)
         self._check_params(len(x))
-        if D.SEQUENCE in aligned.dims and len(aligned.attrs):
-            pass
         l = self._seen_log_rate(h)
         geometric = l.mean(0)
         durations = h[:, -1] - h[:, 0]
@@ -288,13 +289,11 @@ class DynamicsModel:
         n_t = self._n_timing if self.part in ("both", "timing") else 0
         self.timing_share_ = xr.DataArray(np.clip((vt[:q, :n_t] ** 2).sum(1), 0.0, 1.0), dims=D.DYNAMICS_MODE,
                                           coords={D.DYNAMICS_MODE: modes})
-        ref = aligned[D.REF_FRAME] if D.REF_FRAME in aligned.coords else None
         coords = {D.MODE: aligned[D.MODE].values}
         if D.TIME in aligned.coords:
             coords[D.TIME] = (D.REF_FRAME, aligned[D.TIME].values)
         self._coords = coords
         self._n_ref, self._n_face_modes = x.shape[1], x.shape[2]
-        del ref
         self.mean_amplitude_ = xr.DataArray(self._mean_amplitude, dims=(D.REF_FRAME, D.MODE), coords=coords)
         self.mean_log_rate_ = xr.DataArray(np.append(self._mean_log_rate, np.nan), dims=D.REF_FRAME,
                                            coords={k: v for k, v in coords.items() if k != D.MODE})
