@@ -7,7 +7,8 @@ tslearn return the square root of that cost, which is checked). Cases:
 1. one univariate pair of length 1000: distance; distance + warping path;
 2. one 10-dimensional pair of length 1000: distance + warping path;
 3. all pairs of 50 ten-dimensional sequences of length 100-150 (1225 pairs), in parallel
-   where the library can (dynmodel: numba prange; dtaidistance: OpenMP; tslearn, aeon:
+   where the library can (dynmodel: a thread pool over a numba kernel that releases the GIL;
+   dtaidistance: OpenMP; tslearn, aeon:
    ``n_jobs``; dtw-python: a Python loop, serial), and the same on one thread (per-core speed,
    which a shared machine measures more reliably than the parallel speed-up).
 
@@ -88,15 +89,6 @@ def cases(x1, y1, x10, y10, family):
     def tslearn_1():
         return tslearn_all(1)
 
-    def one_thread(fn):
-        import numba
-
-        before = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            return fn()
-        finally:
-            numba.set_num_threads(before)
 
     sym1 = {"step_pattern": "symmetric1"}
     return {
@@ -125,13 +117,13 @@ def cases(x1, y1, x10, y10, family):
                                                   step_pattern="symmetric1").distance, 3),
         },
         "all pairs of 50 10-d sequences (100-150 frames), 1 thread": {
-            "dynmodel": (lambda: one_thread(lambda: pairwise_costs(family, **sym1)[iu]), 10),
+            "dynmodel": (lambda: pairwise_costs(family, n_jobs=1, **sym1)[iu], 10),
             "dtaidistance": (lambda: dtai_ndim.distance_matrix_fast(family, parallel=False)[iu] ** 2, 10),
             "tslearn": (lambda: tslearn_1(), 3),
             "aeon": (lambda: dtw_pairwise_distance(fam_t, n_jobs=1)[iu], 3),
         },
         f"all pairs of 50 10-d sequences (100-150 frames), {THREADS} threads": {
-            "dynmodel": (lambda: pairwise_costs(family, **sym1)[iu], 10),
+            "dynmodel": (lambda: pairwise_costs(family, n_jobs=THREADS, **sym1)[iu], 10),
             "dtaidistance": (lambda: dtai_ndim.distance_matrix_fast(family, parallel=True)[iu] ** 2, 10),
             "tslearn": (tslearn_all, 3),
             "aeon": (lambda: dtw_pairwise_distance(fam_t, n_jobs=THREADS)[iu], 3),

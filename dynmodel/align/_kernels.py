@@ -687,7 +687,7 @@ def distance_and_path(x, yr, group_start, group_weight, take_sqrt, pattern, dlo,
     return cost, path[: k + 1][::-1].copy()
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True)
 def pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, group_start,
                        pair_weights, take_sqrt, pattern, window, band):
     """Accumulated costs of the pairs ``(a, b)`` of sequences stored end to end in ``flat``.
@@ -698,11 +698,13 @@ def pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, 
     place. Each pair is aligned with the shorter sequence first (memory linear in it); the window
     is built in the ``(a, b)`` orientation and transposed when the pair is swapped, so the result
     equals ``distance`` on ``(a, b)``. ``pair_weights[p]`` are the group weights of pair ``p``.
-    Unreachable corners give ``+inf``.
+    Unreachable corners give ``+inf``. Serial and without the GIL: callers run chunks of pairs
+    in threads (dynamic scheduling copes better with a shared machine than numba's static
+    ``prange`` partition did).
     """
     n_pairs = pairs.shape[0]
     out = np.empty(n_pairs)
-    for p in nb.prange(n_pairs):
+    for p in range(n_pairs):
         a = pairs[p, 0]
         b = pairs[p, 1]
         ma = lengths[a]

@@ -1,7 +1,7 @@
 """All-pairs (weighted derivative) DTW of a set of sequences, in parallel across cores.
 
-:func:`pairwise_costs` runs every pair's distance-only kernel in one numba ``prange`` loop
-(memory linear in the sequence length per thread); :func:`pairwise_alignments` also returns the
+:func:`pairwise_costs` runs the pairs' distance-only kernel (memory linear in the sequence
+length) in chunks of pairs on a thread pool, the kernel releasing the GIL; :func:`pairwise_alignments` also returns the
 warping paths (for the alignment graph), the pairs running in a thread pool over a kernel that
 releases the GIL. Both give exactly what :func:`dynmodel.align.dtw.dtw` gives on each pair
 (``dtw(sequences[i], sequences[j], **kw)`` with ``i < j``), including ``weights="auto"``, which
@@ -72,9 +72,26 @@ def _check_pairs(pairs, n):
     return out
 
 
+def _run_in_threads(run, work, n_jobs):
+    """``run(indices)`` over chunks of pairs in a thread pool (largest first); results in order."""
+    n = len(work)
+    out = np.empty(n)
+    workers = min(n_jobs or os.cpu_count() or 1, max(n, 1))
+    if workers <= 1 or n < 2:
+        out[:] = run(np.arange(n))
+        return out
+    order = np.argsort(-np.asarray(work), kind="stable")
+    chunks = [order[k::4 * workers] for k in range(4 * workers)]  # balanced, many more than workers
+    chunks = [np.sort(c) for c in chunks if len(c)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for c, res in zip(chunks, pool.map(run, chunks)):
+            out[c] = res
+    return out
+
+
 def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sqeuclidean",
                    step_pattern="symmetric2", window=None, window_size=None,
-                   weights_method="permutation", seed=0, normalized=False) -> np.ndarray:
+                   weights_method="permutation", seed=0, normalized=False, n_jobs=None) -> np.ndarray:
     """The ``(n, n)`` matrix of DTW costs between all pairs of ``n`` sequences.
 
     Parameters
@@ -87,6 +104,8 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
         As in :func:`dynmodel.align.dtw.dtw`; ``weights="auto"`` estimates them per pair.
     normalized : bool
         Return ``normalized_cost`` (``cost / (M + N)``) instead of the total cost.
+    n_jobs : int, optional
+        Threads (default: the number of CPUs); the kernel releases the GIL.
 
     Returns
     -------
@@ -139,8 +158,11 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
     starts = np.concatenate([[0], np.cumsum((lengths + K._LANES) * n_features)[:-1]]).astype(np.int64)
     flat = np.concatenate([p.ravel() for p in padded])
     flat_reversed = np.concatenate([K.pad_features(f[:, ::-1], fm).ravel() for f in feats])
-    costs = K.pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, group_start,
-                                 pair_weights, take_sqrt, STEP_PATTERNS[step_pattern], kind, band)
+    costs = _run_in_threads(
+        lambda sel: K.pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs[sel],
+                                         group_start, pair_weights[sel], take_sqrt,
+                                         STEP_PATTERNS[step_pattern], kind, band),
+        lengths[pairs[:, 0]] * lengths[pairs[:, 1]], n_jobs)
     out = np.zeros((n, n))
     for (a, b), c in zip(pairs.tolist(), costs.tolist()):
         if not np.isfinite(c):

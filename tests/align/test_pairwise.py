@@ -35,6 +35,7 @@ SETTINGS = [
 def test_pairwise_costs_equal_each_pair_aligned_alone(rng, kw):
     seqs = family(rng)
     c = pairwise_costs(seqs, **kw)
+    np.testing.assert_array_equal(c, pairwise_costs(seqs, n_jobs=1, **kw))  # threads change nothing
     assert c.shape == (6, 6)
     np.testing.assert_array_equal(c, c.T)
     np.testing.assert_array_equal(np.diag(c), 0.0)
