@@ -21,8 +21,9 @@ GRID clips). Why DIS: a groupwise run registers every frame two to four times, a
 frames (360x288) one DIS registration took 40-75 ms against 6x longer for DeepFlow and 16-26x
 for TV-L1 (``benchmarks/bench_groupwise.py``, shared 2-core machine); DIS recovers smooth known
 deformations of a real GRID frame to a median of 0.04 px (``tests/landmarks/test_groupwise.py``).
-DeepFlow (``flow="deepflow"``) is offered for clips where accuracy matters more than time; TV-L1
-and Farneback too, for comparison.
+DeepFlow (``flow="deepflow"``) is offered for clips where accuracy matters more than time: on two
+GRID clips (swiz3n, lbbc2a) its lip error against dlib was 1.65 px against DIS's 1.94, at 2.6x
+the time of the whole groupwise loop. TV-L1 and Farneback are offered for comparison.
 
 Sharpness is the variance of the Laplacian of Gaussian (standard deviation 1 px, then the 3x3
 Laplacian) of the grey mean image: registration that aligns edges makes them add up rather than
