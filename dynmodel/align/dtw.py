@@ -93,6 +93,48 @@ class DTWResult:
     window_size: int | None = None
     shape: tuple[int, int] = field(default=(0, 0))
 
+    @property
+    def method(self) -> str:
+        """``"DTW"``, ``"derivative DTW"`` or ``"weighted derivative DTW (wddtw)"``."""
+        if self.weights[1] == self.weights[2] == 0:
+            return "DTW"
+        if self.weights[0] == self.weights[2] == 0:
+            return "derivative DTW"
+        return "weighted derivative DTW (wddtw)"
+
+    def summary(self) -> str:
+        """The result in plain words, one setting per line.
+
+        Examples
+        --------
+        >>> print(dtw([0.0, 1.0, 2.0], [0.0, 2.0], step_pattern="symmetric1").summary())
+        DTW of 3 and 2 frames
+          total cost                 1
+          normalised cost            undefined for symmetric1
+          weights (w0, w1, w2)       1, 0, 0
+          metric, step pattern       sqeuclidean, symmetric1
+          window                     none
+          path                       3 steps; repeated frames 0% and 50%
+        """
+        m, n = self.shape
+        norm = ("undefined for symmetric1" if np.isnan(self.normalized_cost)
+                else f"{self.normalized_cost:.6g} (cost / (M + N))")
+        window = "none" if self.window is None else (
+            f"{self.window}, half-width {self.window_size} frames" if self.window_size is not None else self.window)
+        lines = [
+            f"{self.method} of {m} and {n} frames",
+            f"  total cost                 {self.cost:.6g}",
+            f"  normalised cost            {norm}",
+            f"  weights (w0, w1, w2)       {', '.join(f'{w:.4g}' for w in self.weights)}",
+            f"  metric, step pattern       {self.metric}, {self.step_pattern}",
+            f"  window                     {window}",
+        ]
+        if self.path is not None and len(self.path) > 1:
+            still = np.diff(self.path, axis=0) == 0
+            lines.append(f"  path                       {len(self.path)} steps; repeated frames "
+                         f"{still[:, 0].mean():.0%} and {still[:, 1].mean():.0%}")
+        return "\n".join(lines)
+
 
 def _check_choice(value, allowed, name):
     if value not in allowed:

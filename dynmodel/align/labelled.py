@@ -114,7 +114,7 @@ def alignment_dataset(result: DTWResult, x, y, source: str = "x", target: str = 
             "n_frames_source": int(result.shape[0]),
             "n_frames_target": int(result.shape[1]),
             "fps": float(fps),
-            "method": "weighted derivative DTW (wddtw)" if any(result.weights[1:]) else "DTW",
+            "method": result.method,
             "dynmodel_version": __version__,
             **(attrs or {}),
         },

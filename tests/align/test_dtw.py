@@ -263,3 +263,13 @@ def test_itakura_on_every_small_shape(rng):
                 assert res.cost == pytest.approx(d_ref, rel=1e-12)
                 np.testing.assert_array_equal(res.path, p_ref)
                 assert dtw(x, y, step_pattern=pattern, window="itakura", return_path=False).cost == res.cost
+
+
+def test_summary_in_plain_words(rng):
+    x, y = rng.normal(size=(30, 2)).cumsum(0), rng.normal(size=(25, 2)).cumsum(0)
+    text = dtw(x, y, weights="auto", window="sakoechiba", window_size=8).summary()
+    assert text.startswith("weighted derivative DTW (wddtw) of 30 and 25 frames")
+    assert "sakoechiba, half-width 8 frames" in text and "cost / (M + N)" in text
+    assert dtw(x, y, weights=(0, 1, 0)).method == "derivative DTW"
+    assert "path" not in dtw(x, y, return_path=False).summary()
+    assert "path" not in dtw([1.0], [2.0]).summary()  # a single cell: nothing repeats
