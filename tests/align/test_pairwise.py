@@ -179,3 +179,14 @@ def test_labelled_errors_name_the_sequence(padded_dataset):
         align_trajectories(empty, "s1", "s2")
     with pytest.raises(TypeError, match="'ds' must be a trajectories xarray.Dataset"):
         align_trajectories(xr.DataArray([1.0]), "s1", "s2")
+
+
+def test_alignment_dataset_round_trips_through_the_store(padded_dataset, tmp_path):
+    from dynmodel.io.store import open_dataset, save_dataset
+
+    ds, _ = padded_dataset
+    al = align_trajectories(ds, "s1", "s3", weights="auto", step_pattern="symmetric1")
+    back = open_dataset(save_dataset(al, tmp_path / "al.nc", kind="alignment"), kind="alignment")
+    xr.testing.assert_equal(back[["source_frame", "target_frame", "local_cost"]],
+                                al[["source_frame", "target_frame", "local_cost"]])
+    assert np.isnan(back.attrs["normalized_cost"]) and back.attrs["cost"] == al.attrs["cost"]
