@@ -3,8 +3,8 @@
 1. Homogeneous populations (``dynmodel.dynamics.simulate_aligned``, 11 sequences each, many
    seeds): the typicality p-values should be uniform (Kolmogorov-Smirnov test) and a sequence
    should be flagged at p <= 0.05 about 5 % of the time (binomial 95 % interval given).
-   The Hotelling-F reference (modes fixed in advance) and the residual's approximate p-value
-   are measured alongside, to show why they are not used.
+   The distance's and the residual's own p-values, and the textbook Hotelling-F reference
+   (modes fixed in advance), are measured alongside.
 2. Populations with one planted atypical sequence (timing or amplitude, several sizes): how
    often it is flagged after the Holm correction, and how often another sequence is.
 
@@ -47,7 +47,7 @@ def main(argv=None):
         tables.append(loo_statistics(model, aligned, n_bootstrap=args.bootstrap, random_state=seed).assign(seed=seed))
     null = pd.concat(tables)
     rows = []
-    for col in ("typicality p-value", "distance p-value (Hotelling F, modes fixed)", "residual p-value (approximate)"):
+    for col in ("typicality p-value", "distance p-value", "residual p-value", "distance p-value (Hotelling F, modes fixed)"):
         p = null[col].values
         k = int((p <= 0.05).sum())
         lo, hi = binomial_interval(k, len(p))
@@ -91,15 +91,15 @@ def main(argv=None):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for ax, col in zip(axes[:2], ("typicality p-value", "residual p-value (approximate)")):
+    for ax, col in zip(axes[:2], ("typicality p-value", "residual p-value")):
         ax.hist(null[col], bins=20, range=(0, 1), density=True, color="0.6", edgecolor="white")
         ax.axhline(1, color="k", lw=1)
         ax.set(title=col, xlabel="p-value", ylabel="density")
     ax = axes[2]
-    for col, style in (("typicality p-value", "-"), ("distance p-value (Hotelling F, modes fixed)", "--"),
-                       ("residual p-value (approximate)", ":")):
+    for col, style in (("typicality p-value", "-"), ("distance p-value", "-."), ("residual p-value", ":"),
+                       ("distance p-value (Hotelling F, modes fixed)", "--")):
         p = np.sort(null[col].values)
-        ax.plot(np.linspace(0, 1, len(p)), p, style, label=col.replace(" (approximate)", ""))
+        ax.plot(np.linspace(0, 1, len(p)), p, style, label=col)
     ax.plot([0, 1], [0, 1], color="0.7", lw=0.8)
     ax.set(title="QQ against uniform", xlabel="uniform quantile", ylabel="p-value quantile")
     ax.legend(fontsize=7)

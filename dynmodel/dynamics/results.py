@@ -133,10 +133,10 @@ class TypicalityResults:
                 "none": "no"}[self.correction]
         flagged = self.atypical()
         return (
-            f"Each sequence is judged by a model fitted without it (leave-one-out). The typicality p-value is "
-            f"that of its Mahalanobis distance in {_modes_used(self.table)} modes, whose null distribution "
-            f"is simulated ({self.n_bootstrap} bootstrap draws per sequence, seed {self.random_state}). The residual (what the kept modes miss) is shown with an "
-            f"approximate p-value that is not used for flagging. "
+            f"Each sequence is judged by a model fitted without it (leave-one-out): its Mahalanobis "
+            f"distance in {_modes_used(self.table)} modes and its residual (what those modes miss) are "
+            f"compared with a simulated null ({self.n_bootstrap} draws per sequence, seed "
+            f"{self.random_state}); the typicality p-value combines the two. "
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
             f"{', '.join(flagged) if flagged else 'none'}."
         )
@@ -148,8 +148,8 @@ class TypicalityResults:
         return s
 
 
-_SHOWN = ["distance (Mahalanobis)", "typicality p-value", "corrected p-value", "residual",
-          "residual p-value (approximate)"]
+_SHOWN = ["distance (Mahalanobis)", "distance p-value", "residual", "residual p-value",
+          "typicality p-value", "corrected p-value"]
 
 
 def _modes_used(table) -> str:

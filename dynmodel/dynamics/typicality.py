@@ -7,6 +7,9 @@ far it lies from the others, in the refitted model's units:
 - **distance**: the Mahalanobis distance ``D² = Σ_{j≤q} z_j² / λ_j`` in the kept modes;
 - **residual**: ``Q = ‖f - Σ_{j≤q} z_j e_j‖²``, what the kept modes do not describe.
 
+A sequence can be atypical in the way the others vary (a large distance) or in a way none of
+them does (a large residual); the typicality p-value combines the two.
+
 **Reference distribution.** With ten or so sequences and hundreds of features, the textbook
 references are wrong. Hotelling's prediction form ``T² ~ q(n+1)(n-1)/(n(n-q)) F(q, n-q)``
 assumes modes fixed in advance, but the kept modes are the directions in which the training
@@ -29,10 +32,10 @@ sequences and the choice of modes are accounted for). The model has two parts:
    ``θ₁/h`` in ``h`` further dimensions. Each simulated training sequence carries its own, as
    real ones do, which is what makes their sample variances larger than a new sequence's.
 
-The **typicality p-value** is the simulated tail ``(1 + #{≥})/(B + 1)`` of the distance. The
-residual gets a p-value from the same simulation; its rate of false flags is close to its level,
-but its distribution is less well matched (see the calibration), so it is reported as
-approximate and not used for flagging.
+The **typicality statistic** is the distance plus the residual, each in units of its simulated
+null median (``D²/med + Q/med``), and the **typicality p-value** its simulated tail
+``(1 + #{≥})/(B + 1)``; the distance and the residual also get their own p-values from the same
+simulation (the residual's alone is the least well matched, see the calibration).
 
 ``benchmarks/calibrate_typicality.py`` measures all three references on simulated
 populations (uniformity, false-flag rate, power against a planted atypical sequence).
@@ -206,6 +209,10 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         sim[:, :, :d] = rng.standard_normal((n_bootstrap, n + 1, d)) * np.sqrt(honest)
         d2_b, q_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk)
 
+        # the typicality statistic: distance plus residual, each in units of its null median
+        m_d = max(float(np.median(d2_b)), 1e-300)
+        m_q = max(float(np.median(q_b)), 1e-300)
+
         def tail(value, null):
             return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
 
@@ -214,8 +221,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
             "sequence": name,
             "distance (Mahalanobis)": np.sqrt(d2),
             "residual": residual,
-            "residual p-value (approximate)": tail(residual, q_b),
-            "typicality p-value": tail(d2, d2_b),
+            "distance p-value": tail(d2, d2_b),
+            "residual p-value": tail(residual, q_b),
+            "typicality p-value": tail(d2 / m_d + residual / m_q, d2_b / m_d + q_b / m_q),
             "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
             "modes used": qk,
         })
