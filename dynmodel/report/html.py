@@ -38,6 +38,23 @@ from ..io.store import atomic_path
 __all__ = ["Report", "Section", "figure_to_base64"]
 
 
+def format_number(value: float) -> str:
+    """A number as a table shows it: ``12``, ``0.0731``, ``1.23e-05``, ``98.5``.
+
+    Examples
+    --------
+    >>> [format_number(v) for v in (9547.0, 0.07312, 1.234e-5, 98.47, 2.0e7)]
+    ['9547', '0.0731', '1.23e-05', '98.5', '2e+07']
+    """
+    if value != value:  # NaN
+        return "–"
+    if float(value).is_integer() and abs(value) < 1e7:
+        return str(int(value))
+    if 1e-3 <= abs(value) < 1e5:
+        return f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
+    return f"{value:.3g}"
+
+
 def figure_to_base64(fig, dpi: int = 110) -> str:
     """Render a matplotlib figure to base64-encoded PNG and close it."""
     import matplotlib.pyplot as plt
@@ -71,14 +88,20 @@ class Section:
         self.items.append({"kind": "figure", "data": data, "caption": caption})
         return self
 
-    def table(self, df, caption: str = "", flag_column: str | None = None, float_format: str = "{:.3g}") -> Section:
-        """Add a table; rows where ``flag_column`` is true are highlighted."""
+    def table(self, df, caption: str = "", flag_column: str | None = None) -> Section:
+        """Add a table; rows where ``flag_column`` is true are highlighted.
+
+        Numbers are shown as a reader expects: whole numbers without decimals, others with three
+        significant digits, true/false as yes/no.
+        """
         shown = df.copy()
         styled_rows = None
         if flag_column is not None and flag_column in shown:
             styled_rows = shown[flag_column].astype(bool).tolist()
-        html = shown.to_html(index=False, border=0, float_format=lambda v: float_format.format(v),
-                             na_rep="–", escape=True)
+        for column in shown.columns:
+            if shown[column].dtype == bool:
+                shown[column] = shown[column].map({True: "yes", False: "no"})
+        html = shown.to_html(index=False, border=0, float_format=format_number, na_rep="–", escape=True)
         if styled_rows is not None:
             head, body = html.split("<tbody>", 1)
             rows = iter(styled_rows)
@@ -87,9 +110,14 @@ class Section:
         self.items.append({"kind": "table", "html": html, "caption": caption})
         return self
 
-    def videos(self, entries: list[tuple[str, str]]) -> Section:
-        """Link videos: ``(label, href)`` pairs, href relative to the report."""
-        self.items.append({"kind": "videos", "videos": [{"label": a, "href": b} for a, b in entries]})
+    def videos(self, entries) -> Section:
+        """Link videos: ``(label, href)`` or ``(label, href, poster)`` with href relative to the
+        report and poster a base64 JPEG shown before the video plays."""
+        videos = []
+        for entry in entries:
+            label, href, *rest = entry
+            videos.append({"label": label, "href": href, "poster": rest[0] if rest else None})
+        self.items.append({"kind": "videos", "videos": videos})
         return self
 
     def provenance(self, text: str) -> Section:

@@ -1,0 +1,261 @@
+"""The lower-case functions an analysis script calls, one per step of the pipeline.
+
+An analysis reads top to bottom like an R script::
+
+    import dynmodel as dm
+
+    landmarks = dm.read_landmarks("tracker_output.npz", fps=25)      # or dm.track_landmarks(video, model=...)
+    models = dm.fit_face_models(landmarks)                           # shape, motion space, per-speaker AAMs
+    trajectories = dm.project(models, landmarks, space="motion")
+    aligned = dm.align(trajectories, method="gwddtw", weights="auto")
+    dynamics = dm.fit_dynamics(aligned)
+    print(dynamics.typicality.summary())
+    stimulus = dm.exaggerate(dynamics.model, aligned, "s1", alpha=1.5, trajectories=trajectories)
+    dm.render(stimulus, "stimuli/", models=models)
+
+Every function takes and returns the labelled datasets of ``DESIGN.md``; :func:`save` and
+:func:`load` write and read them (netCDF or Zarr, atomic, schema-checked).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import xarray as xr
+
+from .io.store import open_dataset, save_dataset
+
+__all__ = [
+    "load", "save",
+    "read_landmarks", "track_landmarks", "landmark_groupwise", "interpolate_gaps",
+    "fit_face_models", "load_face_models", "project",
+    "align", "transfer_timing",
+    "fit_dynamics", "load_dynamics", "save_dynamics", "typicality", "exaggerate", "mean_dynamics",
+    "render", "synthesiser", "stimulus_manipulator", "make_stimuli",
+]
+
+
+# -- storage -------------------------------------------------------------------------------------
+
+def save(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = None) -> Path:
+    """Write a dataset atomically (kind defaults to the one recorded in its attrs)."""
+    return save_dataset(ds, path, kind=kind or ds.attrs.get("dynmodel_kind"))
+
+
+def load(path: str | os.PathLike, kind: str | None = None) -> xr.Dataset:
+    """Read a dataset and check it against its schema."""
+    return open_dataset(path, kind=kind)
+
+
+# -- 1. landmarks --------------------------------------------------------------------------------
+
+def read_landmarks(path: str | os.PathLike, fps: float = 25.0, scheme: str | None = None,
+                   speakers=None, sources=None) -> xr.Dataset:
+    """Read tracker output: ``.npz``/``.npy`` arrays, an OpenFace 2.x CSV, or a saved dataset."""
+    from .landmarks import formats
+
+    path = Path(path)
+    if path.suffix in (".nc", ".zarr"):
+        return load(path, kind="landmarks")
+    if path.suffix.lower() == ".csv":
+        if speakers is not None and not isinstance(speakers, str):
+            raise TypeError("an OpenFace CSV holds one sequence: give 'speakers' as one name.")
+        return formats.read_openface_csv(path, fps=fps, speaker=speakers,
+                                         source=None if sources is None else str(sources))
+    if path.suffix.lower() in (".npz", ".npy"):
+        return formats.read_landmark_arrays(path, fps=fps, scheme=scheme, speakers=speakers, sources=sources)
+    raise ValueError(
+        f"Invalid value for 'path': landmark files are .npz/.npy arrays, OpenFace .csv or dynmodel "
+        f".nc/.zarr datasets, got {str(path)!r}."
+    )
+
+
+def track_landmarks(video: str | os.PathLike, model: str | os.PathLike, **kwargs) -> xr.Dataset:
+    """Run MediaPipe's Face Landmarker on every frame of a video (needs ``dynmodel[mediapipe]``)."""
+    from .landmarks import tracker
+
+    return tracker.track_video(video, model_path=model, **kwargs)
+
+
+def landmark_groupwise(video: str | os.PathLike, mean_landmarks=None, corrections=None, **kwargs):
+    """The paper's semi-automatic landmarking: groupwise registration, landmarks from the mean image.
+
+    Returns ``(landmarks, registration)`` datasets.
+    """
+    from .landmarks.groupwise import landmark_video
+
+    return landmark_video(video, mean_landmarks=mean_landmarks, corrections=corrections, **kwargs)
+
+
+def interpolate_gaps(landmarks: xr.Dataset, max_gap: int = 2) -> xr.Dataset:
+    """Fill missing frames of at most ``max_gap`` frames by linear interpolation (reported in attrs)."""
+    from .landmarks.formats import interpolate_gaps as fill
+
+    return fill(landmarks, max_gap=max_gap)
+
+
+# -- 2. face space -------------------------------------------------------------------------------
+
+def fit_face_models(landmarks: xr.Dataset, videos=None, **kwargs):
+    """Joint shape model, shared motion space and one appearance model per speaker."""
+    from .face import fit_face_models as fit
+
+    return fit(landmarks, videos=videos, **kwargs)
+
+
+def load_face_models(folder: str | os.PathLike):
+    """Read face models written by ``FaceModels.save``."""
+    from .face import load_face_models as read
+
+    return read(folder)
+
+
+def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -> xr.Dataset:
+    """Every frame of every sequence into face space: a trajectories dataset."""
+    from .face import project as proj
+
+    return proj(models, landmarks, videos=videos, space=space)
+
+
+# -- 3. alignment --------------------------------------------------------------------------------
+
+def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
+          weights="auto", **kwargs) -> xr.Dataset:
+    """All sequences on one common time base (graph-based weighted derivative DTW by default)."""
+    from .align.common import align_to_common_time_base
+
+    if method in ("dtw", "ddtw", "linear"):
+        weights = None
+    return align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+
+
+def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: xr.Dataset | None = None,
+                    **kwargs) -> xr.Dataset:
+    """``content``'s movement with ``timing``'s timing: a manipulated dataset of ``timing``'s length.
+
+    ``data`` is an aligned dataset (the warp goes through the common time base) or a trajectories
+    dataset (the two are aligned along their shortest graph path).
+    """
+    if "ref_frame" in data.dims:
+        from .dynamics import transfer_timing as through_common
+
+        return through_common(data, content, timing, trajectories=trajectories)
+    from .align.common import transfer_timing as direct
+
+    return direct(data, content, timing, **kwargs)
+
+
+# -- 4. dynamics ---------------------------------------------------------------------------------
+
+def fit_dynamics(aligned: xr.Dataset, **kwargs):
+    """Fit the statistical model of dynamics and judge every sequence's typicality."""
+    from .dynamics import fit_dynamics as fit
+
+    return fit(aligned, **kwargs)
+
+
+def save_dynamics(model, path: str | os.PathLike) -> Path:
+    """Write a fitted dynamics model to netCDF."""
+    from .dynamics import save_model
+
+    return save_model(model, path)
+
+
+def load_dynamics(path: str | os.PathLike):
+    """Read a dynamics model written by :func:`save_dynamics`."""
+    from .dynamics import load_model
+
+    return load_model(path)
+
+
+def typicality(model, aligned: xr.Dataset, level: float = 0.05, **kwargs):
+    """Leave-one-out typicality of every sequence, corrected for testing many."""
+    from .dynamics import typicality as judge
+
+    return judge(model, aligned, level=level, **kwargs)
+
+
+def exaggerate(model, aligned: xr.Dataset, sequence, alpha: float, part: str = "both", modes=None,
+               trajectories: xr.Dataset | None = None) -> xr.Dataset:
+    """``mean + α·(x − mean)`` of one or more sequences' dynamics: a manipulated dataset."""
+    from .dynamics import exaggerate as manipulate
+
+    return manipulate(model, aligned, sequence, alpha, part=part, modes=modes, trajectories=trajectories)
+
+
+def mean_dynamics(model, aligned: xr.Dataset, sequence: str | None = None, part: str = "both",
+                  trajectories: xr.Dataset | None = None) -> xr.Dataset:
+    """The group's mean dynamics shown on one sequence's face."""
+    from .dynamics import mean_dynamics as mean
+
+    return mean(model, aligned, sequence=sequence, part=part, trajectories=trajectories)
+
+
+# -- 5. stimuli ----------------------------------------------------------------------------------
+
+def synthesiser(models, space: str = "motion") -> dict:
+    """Per-speaker frame synthesisers for rendering manipulated trajectories (amplitude changes).
+
+    ``space="motion"`` (the demo's and the default): shared-motion parameters drive each
+    speaker's own appearance model; ``"appearance"`` or ``"shape"``: the speaker's own AAM
+    parameters. Returns ``{speaker: synthesiser}``, as :func:`render` and :func:`make_stimuli` take.
+    """
+    from .render.synthesis import aam_synthesiser, motion_synthesiser
+
+    if space == "motion":
+        return {spk: motion_synthesiser(models.motion, aam, spk) for spk, aam in models.appearance.items()}
+    return {spk: aam_synthesiser(aam, space=space) for spk, aam in models.appearance.items()}
+
+
+def render(manipulated: xr.Dataset, folder: str | os.PathLike, models=None, mode: str = "auto",
+           **kwargs) -> dict:
+    """Render every sequence of a manipulated dataset as MP4 (H.264 + AAC) and WAV in ``folder``.
+
+    ``models`` (face models) are needed when the amplitude changed; timing-only manipulations
+    retime the real frames.
+    """
+    from .render import render_dataset
+
+    synth = synthesiser(models, space=manipulated.attrs.get("space", "motion")) if models is not None else None
+    return render_dataset(manipulated, folder, mode=mode, synthesiser=synth, **kwargs)
+
+
+def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Dataset | None = None):
+    """The function that turns each entry of a stimulus plan into a manipulated dataset.
+
+    Plan entries (see :mod:`dynmodel.render.stimuli`) use the manipulations ``"exaggerate"``
+    (``level`` = α; ``part`` = ``"both"``, ``"timing"`` or ``"amplitude"``; optional ``modes``),
+    ``"mean"`` (the group's mean dynamics on the sequence's face) and ``"transfer"``
+    (``timing_from`` = the sequence whose timing is used).
+    """
+    allowed = ("exaggerate", "mean", "transfer")
+
+    def manipulate(spec):
+        params = dict(spec.parameters)
+        part = params.get("part", params.get("component", "both"))
+        if spec.manipulation not in allowed:
+            raise ValueError(f"Invalid value for 'manipulation' of stimulus {spec.stimulus_id!r}: allowed are "
+                             f"{list(allowed)}, got {spec.manipulation!r}.")
+        if spec.manipulation == "transfer":
+            if "timing_from" not in params:
+                raise ValueError(f"stimulus {spec.stimulus_id!r}: a 'transfer' needs 'timing_from'.")
+            return transfer_timing(aligned, spec.sequence, str(params["timing_from"]), trajectories=trajectories)
+        if model is None:
+            raise ValueError(f"stimulus {spec.stimulus_id!r}: '{spec.manipulation}' needs a dynamics model.")
+        if spec.manipulation == "mean":
+            return mean_dynamics(model, aligned, spec.sequence, part=part, trajectories=trajectories)
+        if spec.level is None:
+            raise ValueError(f"stimulus {spec.stimulus_id!r}: 'exaggerate' needs a 'level' (alpha).")
+        return exaggerate(model, aligned, spec.sequence, float(spec.level), part=part,
+                          modes=params.get("modes"), trajectories=trajectories)
+
+    return manipulate
+
+
+def make_stimuli(plan, manipulator, folder: str | os.PathLike, models=None, space: str = "motion", **kwargs):
+    """A folder of stimuli from a plan, with a manifest and counterbalanced presentation orders."""
+    from .render.stimuli import make_stimulus_set
+
+    synth = synthesiser(models, space=space) if models is not None else None
+    return make_stimulus_set(plan, manipulator, folder, synthesiser=synth, **kwargs)

@@ -1,0 +1,321 @@
+"""The ``dynmodel`` command: one subcommand per stage of the pipeline, and the demo.
+
+Each subcommand reads and writes the datasets of ``DESIGN.md`` (netCDF files, checked against
+``data_schema/``), so the stages can be run one at a time, inspected, and re-run::
+
+    dynmodel landmarks tracker_output.npz -o landmarks.nc
+    dynmodel models landmarks.nc -o models/
+    dynmodel project landmarks.nc --models models/ -o trajectories.nc
+    dynmodel align trajectories.nc -o aligned.nc
+    dynmodel dynamics aligned.nc -o dynamics.nc
+    dynmodel manipulate aligned.nc --dynamics dynamics.nc --sequence lbbc2a --exaggerate 1.5 -o stim.nc
+    dynmodel render stim.nc --models models/ -o stimuli/
+    dynmodel stimuli plan.toml --aligned aligned.nc --dynamics dynamics.nc -o stimulus_set/
+    dynmodel report run_folder/ -o report.html
+    dynmodel demo
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+from pathlib import Path
+
+from . import __version__
+
+EXAMPLES = __doc__.split("::", 1)[1]
+
+
+def _weights(text: str):
+    if text == "auto":
+        return "auto"
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"weights are 'auto' or three numbers w0,w1,w2 (got {text!r})")
+    return values
+
+
+def _say(text: str) -> None:
+    print(text, flush=True)
+
+
+# -- subcommands ---------------------------------------------------------------------------------
+
+def cmd_landmarks(args) -> None:
+    from . import api
+
+    if args.method == "import":
+        if len(args.inputs) != 1:
+            raise SystemExit("dynmodel landmarks --method import: give one tracker-output file.")
+        ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme)
+    elif args.method == "tracker":
+        if not args.model:
+            raise SystemExit("dynmodel landmarks --method tracker needs --model PATH (MediaPipe's "
+                             "face_landmarker.task; dynmodel never downloads it).")
+        import xarray as xr
+
+        parts = [api.track_landmarks(v, model=args.model) for v in args.inputs]
+        ds = xr.concat(parts, dim="sequence") if len(parts) > 1 else parts[0]
+    else:  # groupwise
+        if len(args.inputs) != 1:
+            raise SystemExit("dynmodel landmarks --method groupwise: give one video.")
+        ds, registration = api.landmark_groupwise(args.inputs[0], mean_landmarks=args.mean_landmarks,
+                                                  corrections=args.corrections)
+        reg_path = Path(args.output).with_name(Path(args.output).stem + "_registration.nc")
+        api.save(registration, reg_path)
+        flagged = int(registration["flagged"].sum()) if "flagged" in registration else 0
+        _say(f"registration: {reg_path} ({flagged} frame(s) flagged for review)")
+    if args.interpolate_gaps:
+        ds = api.interpolate_gaps(ds, max_gap=args.interpolate_gaps)
+        _say(ds.attrs.get("gap_interpolation", ""))
+    path = api.save(ds, args.output, kind="landmarks")
+    missing = int((~ds["valid"]).sum() - (ds.sizes["frame"] * ds.sizes["sequence"] - int(ds["n_frames"].sum())))
+    _say(f"landmarks: {path} — {ds.sizes['sequence']} sequence(s), {ds.sizes['landmark']} points "
+         f"({ds.attrs['scheme']}), {missing} frame(s) without a detection")
+
+
+def cmd_models(args) -> None:
+    from . import api
+
+    landmarks = api.load(args.landmarks, kind="landmarks")
+    models = api.fit_face_models(landmarks, shape_variance=args.shape_variance,
+                                 texture_variance=args.texture_variance, motion_variance=args.motion_variance)
+    folder = models.save(args.output)
+    _say(f"face models: {folder}")
+    _say(models.summary().to_string(index=False))
+
+
+def cmd_project(args) -> None:
+    from . import api
+
+    landmarks = api.load(args.landmarks, kind="landmarks")
+    models = api.load_face_models(args.models)
+    traj = api.project(models, landmarks, space=args.space)
+    path = api.save(traj, args.output, kind="trajectories")
+    _say(f"trajectories: {path} — {traj.sizes['sequence']} sequence(s) × {traj.sizes['mode']} {args.space} modes")
+
+
+def cmd_align(args) -> None:
+    from . import api
+
+    traj = api.load(args.trajectories, kind="trajectories")
+    kwargs = {"step_pattern": args.step_pattern}
+    if args.window:
+        kwargs.update(window=args.window, window_size=args.window_size)
+    aligned = api.align(traj, method=args.method, reference=args.reference, weights=args.weights,
+                        normalized=args.normalized, **kwargs)
+    path = api.save(aligned, args.output, kind="aligned")
+    _say(f"aligned: {path} — reference {aligned.attrs['reference']}, {aligned.sizes['ref_frame']} frames")
+    for name, p, c, f in zip(aligned["sequence"].values, aligned["path"].values, aligned["cost"].values,
+                             aligned["frozen_fraction"].values):
+        _say(f"  {name:>16}: {p:<40} cost {c:10.4g}  frozen {100 * f:4.1f} %")
+
+
+def cmd_dynamics(args) -> None:
+    from . import api
+
+    aligned = api.load(args.aligned, kind="aligned")
+    result = api.fit_dynamics(aligned, part=args.part, variance=args.variance, level=args.level,
+                              n_bootstrap=args.n_bootstrap)
+    path = api.save_dynamics(result.model, args.output)
+    _say(f"dynamics model: {path}")
+    _say(result.typicality.summary().as_text())
+    if args.table:
+        from .io.store import atomic_path
+
+        with atomic_path(args.table) as tmp:
+            result.typicality.to_dataframe().to_csv(tmp, index=False)
+        _say(f"typicality table: {args.table}")
+
+
+def cmd_manipulate(args) -> None:
+    from . import api
+
+    aligned = api.load(args.aligned, kind="aligned")
+    traj = api.load(args.trajectories, kind="trajectories") if args.trajectories else None
+    if args.timing_from:
+        out = api.transfer_timing(aligned, content=args.sequence, timing=args.timing_from, trajectories=traj)
+    else:
+        if not args.dynamics:
+            raise SystemExit("dynmodel manipulate: --exaggerate and --mean need --dynamics MODEL.nc "
+                             "(made by 'dynmodel dynamics').")
+        model = api.load_dynamics(args.dynamics)
+        if args.mean:
+            out = api.mean_dynamics(model, aligned, sequence=args.sequence, part=args.part, trajectories=traj)
+        elif args.exaggerate is not None:
+            out = api.exaggerate(model, aligned, args.sequence, args.exaggerate, part=args.part, trajectories=traj)
+        else:
+            raise SystemExit("dynmodel manipulate: say what to do: --exaggerate ALPHA, --mean or --timing-from NAME.")
+    path = api.save(out, args.output, kind="manipulated")
+    for name, text, n in zip(out["sequence"].values, out["manipulation"].values, out["n_frames"].values):
+        _say(f"manipulated: {path} — {name}: {text} ({int(n)} frames)")
+
+
+def cmd_render(args) -> None:
+    from . import api
+
+    manipulated = api.load(args.manipulated, kind="manipulated")
+    models = api.load_face_models(args.models) if args.models else None
+    written = api.render(manipulated, args.output, models=models, mode=args.mode)
+    for name, files in written.items():
+        _say(f"{name}: {files['video']}" + (f" + {files['audio']}" if files.get("audio") else ""))
+
+
+def cmd_stimuli(args) -> None:
+    from . import api
+    from .render.stimuli import read_plan
+
+    aligned = api.load(args.aligned, kind="aligned")
+    model = api.load_dynamics(args.dynamics) if args.dynamics else None
+    traj = api.load(args.trajectories, kind="trajectories") if args.trajectories else None
+    models = api.load_face_models(args.models) if args.models else None
+    plan = read_plan(args.plan)
+    manipulator = api.stimulus_manipulator(aligned, model=model, trajectories=traj)
+    result = api.make_stimuli(plan, manipulator, args.output, models=models)
+    _say(f"stimulus set: {result.folder} — {len(result.manifest)} stimuli; manifest {result.manifest_path}")
+
+
+def cmd_report(args) -> None:
+    from .report.run import report_from_folder
+
+    path = report_from_folder(args.folder, args.output)
+    _say(f"report: {path}")
+
+
+def cmd_demo(args) -> None:
+    from .demo import run_demo
+
+    run_demo(args.output, n_render=args.render, progress=not args.quiet)
+
+
+# -- the parser ----------------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="dynmodel",
+        description="Measure, model and manipulate the timing of facial movement: landmarks → face "
+                    "space → alignment on a common time base → model of dynamics → stimuli with the "
+                    "speech kept in sync → reports.",
+        epilog="Typical run, one stage at a time:" + textwrap.indent(EXAMPLES, "  "),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"dynmodel {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("landmarks", help="landmarks for every frame: import tracker output, run a tracker, or groupwise propagation")
+    p.add_argument("inputs", nargs="+", help="tracker output (.npz/.npy/OpenFace .csv) or video(s)")
+    p.add_argument("-o", "--output", required=True, help="landmarks dataset to write (.nc)")
+    p.add_argument("--method", choices=["import", "tracker", "groupwise"], default="import",
+                   help="import tracker output (default), run MediaPipe on videos, or the paper's groupwise propagation")
+    p.add_argument("--fps", type=float, default=25.0, help="frame rate of the tracked videos (import only; default 25)")
+    p.add_argument("--scheme", help="landmark scheme (default: from the number of points)")
+    p.add_argument("--model", help="MediaPipe face_landmarker.task file (--method tracker)")
+    p.add_argument("--mean-landmarks", help="landmarks of the mean image (.pts/.csv; --method groupwise)")
+    p.add_argument("--corrections", help="corrected frames (.pts folder or .csv; --method groupwise)")
+    p.add_argument("--interpolate-gaps", type=int, default=0, metavar="N",
+                   help="fill gaps of at most N missing frames by linear interpolation (reported)")
+    p.set_defaults(func=cmd_landmarks)
+
+    p = sub.add_parser("models", help="fit the face models: joint shape model, shared motion space, per-speaker AAMs")
+    p.add_argument("landmarks", help="landmarks dataset (.nc); videos from its 'source' coordinate")
+    p.add_argument("-o", "--output", required=True, help="folder for the models")
+    p.add_argument("--shape-variance", type=float, default=0.95)
+    p.add_argument("--texture-variance", type=float, default=0.99)
+    p.add_argument("--motion-variance", type=float, default=0.95)
+    p.set_defaults(func=cmd_models)
+
+    p = sub.add_parser("project", help="every frame into face space: the trajectories dataset")
+    p.add_argument("landmarks")
+    p.add_argument("--models", required=True, help="folder written by 'dynmodel models'")
+    p.add_argument("--space", choices=["motion", "shape", "appearance"], default="motion",
+                   help="motion (default: comparable across speakers), shape, or appearance")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_project)
+
+    p = sub.add_parser("align", help="all sequences on one common time base (graph-based weighted derivative DTW)")
+    p.add_argument("trajectories")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--method", choices=["gwddtw", "wddtw", "ddtw", "dtw", "linear"], default="gwddtw",
+                   help="gwddtw: graph-based (default); wddtw: weighted derivative DTW; ddtw; dtw; linear")
+    p.add_argument("--reference", help="sequence whose time base is the common one (default: the graph's medoid)")
+    p.add_argument("--weights", type=_weights, default="auto", help="'auto' (default) or w0,w1,w2")
+    p.add_argument("--normalized", action="store_true", help="length-normalised costs on the graph's edges")
+    p.add_argument("--step-pattern", default="symmetric2", help="symmetric1, symmetric2 (default) or a slope-constrained one")
+    p.add_argument("--window", choices=["sakoechiba", "itakura"], help="global constraint")
+    p.add_argument("--window-size", type=int, help="Sakoe-Chiba band half-width in frames")
+    p.set_defaults(func=cmd_align)
+
+    p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")
+    p.add_argument("aligned")
+    p.add_argument("-o", "--output", required=True, help="dynamics model to write (.nc)")
+    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
+    p.add_argument("--variance", type=float, default=0.95, help="variance kept by the PCA (default 0.95)")
+    p.add_argument("--level", type=float, default=0.05, help="flag atypical sequences at this level (default 0.05)")
+    p.add_argument("--n-bootstrap", type=int, default=999)
+    p.add_argument("--table", help="also write the typicality table as CSV")
+    p.set_defaults(func=cmd_dynamics)
+
+    p = sub.add_parser("manipulate", help="exaggerate, reduce or average dynamics, or transfer another speaker's timing")
+    p.add_argument("aligned")
+    p.add_argument("--sequence", required=True, help="whose face and voice the stimulus shows")
+    p.add_argument("--dynamics", help="dynamics model (.nc) for --exaggerate and --mean")
+    p.add_argument("--trajectories", help="original trajectories (exact source values; optional)")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--exaggerate", type=float, metavar="ALPHA", help="mean + ALPHA·(x − mean): >1 exaggerates, <1 reduces")
+    what.add_argument("--mean", action="store_true", help="the group's mean dynamics on this face")
+    what.add_argument("--timing-from", metavar="NAME", help="this sequence's movement with NAME's timing")
+    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_manipulate)
+
+    p = sub.add_parser("render", help="render manipulated sequences as MP4 (H.264 + AAC) and WAV, speech in sync")
+    p.add_argument("manipulated")
+    p.add_argument("-o", "--output", required=True, help="folder for the videos")
+    p.add_argument("--models", help="face models folder (needed when amplitude changed)")
+    p.add_argument("--mode", choices=["auto", "retime", "synthesis"], default="auto",
+                   help="retime real frames (timing only), synthesise (amplitude), or auto (default)")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("stimuli", help="a stimulus set from a plan: videos, manifest, counterbalanced orders")
+    p.add_argument("plan", help="plan file (.toml/.json/.csv); see dynmodel.render.stimuli.read_plan")
+    p.add_argument("--aligned", required=True)
+    p.add_argument("--dynamics", help="dynamics model (.nc), for exaggeration levels and mean dynamics")
+    p.add_argument("--trajectories")
+    p.add_argument("--models", help="face models folder (needed for amplitude manipulations)")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_stimuli)
+
+    p = sub.add_parser("report", help="an HTML report of a run folder (the datasets and stimuli in it)")
+    p.add_argument("folder")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("demo", help="the whole pipeline on the bundled GRID clips: report and stimuli out")
+    p.add_argument("-o", "--output", default="dynmodel-demo", help="output folder (default ./dynmodel-demo)")
+    p.add_argument("--render", type=int, default=2, help="how many speakers to make stimuli of (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        args.func(args)
+    except (ValueError, TypeError, FileNotFoundError, KeyError) as err:
+        # the library's errors already say what was wrong and what is allowed
+        print(f"dynmodel {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
