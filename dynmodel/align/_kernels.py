@@ -291,6 +291,27 @@ def _sq_diff_add8(w, r, o_w, x, yr, f, o_x, o_y, n):
 
 
 @nb.njit(cache=True)
+def _sq_diff_first(w, r, o_w, x, yr, f, width, o_x, o_y, n):
+    """Write the squared distance over features ``f .. f + width - 1`` (``width`` 1 to 8)."""
+    if width == 1:
+        _sq_diff(w, r, o_w, x, yr, f, o_x, o_y, n)
+    elif width == 2:
+        _sq_diff2(w, r, o_w, x, yr, f, o_x, o_y, n)
+    elif width == 3:
+        _sq_diff3(w, r, o_w, x, yr, f, o_x, o_y, n)
+    elif width == 4:
+        _sq_diff4(w, r, o_w, x, yr, f, o_x, o_y, n)
+    elif width == 5:
+        _sq_diff5(w, r, o_w, x, yr, f, o_x, o_y, n)
+    elif width == 6:
+        _sq_diff6(w, r, o_w, x, yr, f, o_x, o_y, n)
+    elif width == 7:
+        _sq_diff7(w, r, o_w, x, yr, f, o_x, o_y, n)
+    else:
+        _sq_diff8(w, r, o_w, x, yr, f, o_x, o_y, n)
+
+
+@nb.njit(cache=True)
 def _fused4(c, r0, r1, r2, w, l0, has_acc, x, yr, f, g, lo, o_y, n, wd, sym1):
     """The last 4 features of the local cost and the DP step of symmetric1/2, in one pass."""
     f1 = f + 1
@@ -477,14 +498,9 @@ def _local_costs(w, l0, x, yr, n_cols, group_start, group_weight, take_sqrt, d, 
         direct = g == 0 and not take_sqrt
         r = l0 if direct else _TMP
         o_r = o_w if direct else z
-        _sq_diff(w, r, o_r, x, yr, k0, o_x, o_y, n)
-        f = k0 + 1
-        while f + 4 <= k1:
-            _sq_diff_add4(w, r, o_r, x, yr, f, o_x, o_y, n)
-            f += 4
-        while f < k1:
-            _sq_diff_add(w, r, o_r, x, yr, f, o_x, o_y, n)
-            f += 1
+        _sq_diff_first(w, r, o_r, x, yr, k0, (k1 - k0 - 1) % 8 + 1, o_x, o_y, n)
+        for f in range(k0 + (k1 - k0 - 1) % 8 + 1, k1, 8):
+            _sq_diff_add8(w, r, o_r, x, yr, f, o_x, o_y, n)
         if direct:
             if gw != 1.0:
                 _scale(w, l0, o_w, gw, n)
@@ -559,22 +575,8 @@ def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps
             # features 0 .. nf-5 into w (a first pass of 1 to 8 features, then 8 at a time,
             # in order), the last 4 fused with the DP step: 2 passes up to 12 features
             head = (nf - 5) % 8 + 1 if nf > 4 else 0
-            if head == 1:
-                _sq_diff(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 2:
-                _sq_diff2(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 3:
-                _sq_diff3(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 4:
-                _sq_diff4(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 5:
-                _sq_diff5(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 6:
-                _sq_diff6(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 7:
-                _sq_diff7(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
-            elif head == 8:
-                _sq_diff8(w, l0, o_w, x, yr, 0, ulo, o_y, npad)
+            if head:
+                _sq_diff_first(w, l0, o_w, x, yr, 0, head, ulo, o_y, npad)
             for f in range(head, nf - 4, 8):
                 _sq_diff_add8(w, l0, o_w, x, yr, f, ulo, o_y, npad)
             _fused4(c, r0, r1, r2, w, l0, nf > 4, x, yr, nf - 4, g0, ulo, o_y, npad,
