@@ -14,7 +14,8 @@ time) and the sequence's own ``h`` (reference frame → source time), ``τ = h �
 of the source before the first and after the last aligned frame (when the alignment does not
 start and end at the corners) play at their own speed. When the timing is unchanged,
 ``τ(f) = f`` exactly, and with the original ``trajectories`` given the output trajectory is the
-source's own, exactly. The renderer retimes real frames at ``τ`` when ``amplitude_changed`` is
+source's own, exactly (and at ``α = 0`` it is the mean amplitude plus the source's own detail
+between reference frames). The renderer retimes real frames at ``τ`` when ``amplitude_changed`` is
 False and synthesises from the trajectory when it is True; the audio is warped by ``τ`` too.
 
 Examples
@@ -292,7 +293,9 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     The paper's "s7 warped to s2": output frame ``f`` is ``timing``'s frame ``f``; it shows
     ``content`` at the source time ``h_content(h_timing⁻¹(f))``, so the output has ``timing``'s
     length (when both alignments start and end at the corners) and ``content``'s frames and
-    audio, warped.
+    audio, warped. The warp is :func:`dynmodel.align.common.transfer_timing`'s (through the
+    common time base); this function adds the source trajectories and the fields the renderer
+    reads (``amplitude_changed`` False: retime the real frames).
 
     Parameters
     ----------
