@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+
+import numpy as np
 import textwrap
 from pathlib import Path
 
@@ -45,6 +47,23 @@ def _say(text: str) -> None:
 
 # -- subcommands ---------------------------------------------------------------------------------
 
+_VIDEO_SUFFIXES = (".mp4", ".mpg", ".mpeg", ".avi", ".mov", ".mkv", ".webm")
+
+
+def _videos_in(folder: str, names) -> dict:
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"--videos: no such folder {str(folder)!r}.")
+    found = {}
+    for name in names:
+        hits = [folder / f"{name}{s}" for s in _VIDEO_SUFFIXES if (folder / f"{name}{s}").exists()]
+        if not hits:
+            raise FileNotFoundError(f"--videos: no video for sequence {name!r} in {str(folder)!r} "
+                                    f"(looked for {name}{{{','.join(_VIDEO_SUFFIXES)}}}).")
+        found[name] = str(hits[0].resolve())
+    return found
+
+
 def cmd_landmarks(args) -> None:
     from . import api
 
@@ -52,30 +71,61 @@ def cmd_landmarks(args) -> None:
         if len(args.inputs) != 1:
             raise SystemExit("dynmodel landmarks --method import: give one tracker-output file.")
         ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme)
+        if args.videos:
+            names = [str(n) for n in ds["sequence"].values]
+            ds = ds.assign_coords(source=("sequence", [_videos_in(args.videos, names)[n] for n in names]))
     elif args.method == "tracker":
         if not args.model:
             raise SystemExit("dynmodel landmarks --method tracker needs --model PATH (MediaPipe's "
                              "face_landmarker.task; dynmodel never downloads it).")
         import xarray as xr
 
-        parts = [api.track_landmarks(v, model=args.model) for v in args.inputs]
+        parts = [api.track_landmarks(v, model=args.model, max_frames=args.max_frames) for v in args.inputs]
         ds = xr.concat(parts, dim="sequence") if len(parts) > 1 else parts[0]
     else:  # groupwise
         if len(args.inputs) != 1:
             raise SystemExit("dynmodel landmarks --method groupwise: give one video.")
-        ds, registration = api.landmark_groupwise(args.inputs[0], mean_landmarks=args.mean_landmarks,
-                                                  corrections=args.corrections)
-        reg_path = Path(args.output).with_name(Path(args.output).stem + "_registration.nc")
-        api.save(registration, reg_path)
-        flagged = int(registration["flagged"].sum()) if "flagged" in registration else 0
-        _say(f"registration: {reg_path} ({flagged} frame(s) flagged for review)")
+        if not args.mean_landmarks and not args.model:
+            _register_only(args)
+            return
+        ds, registration = api.landmark_groupwise(
+            args.inputs[0], mean_landmarks=args.mean_landmarks, corrections=args.corrections,
+            tracker_model=args.model, max_frames=args.max_frames, progress=not args.quiet)
+        stem = Path(args.output).with_suffix("")
+        api.save(registration, f"{stem}_registration.nc", kind="deformations")
+        flagged = np.flatnonzero(registration["flagged"].values).tolist()
+        _say(f"registration: {stem}_registration.nc — {len(flagged)} frame(s) flagged for review: {flagged}")
+        if flagged:
+            from .io import media
+            from .report.contact_sheet import write_contact_sheet
+
+            frames = media.read_video(args.inputs[0], max_frames=args.max_frames).frames
+            sheet = write_contact_sheet(f"{stem}_review.html", frames, ds["landmarks"].values[0], registration,
+                                        title=Path(args.inputs[0]).name)
+            _say(f"review the flagged frames in {sheet}; write corrections as described there and re-run "
+                 f"with --corrections FILE")
     if args.interpolate_gaps:
         ds = api.interpolate_gaps(ds, max_gap=args.interpolate_gaps)
         _say(ds.attrs.get("gap_interpolation", ""))
     path = api.save(ds, args.output, kind="landmarks")
-    missing = int((~ds["valid"]).sum() - (ds.sizes["frame"] * ds.sizes["sequence"] - int(ds["n_frames"].sum())))
+    padding = ds.sizes["frame"] * ds.sizes["sequence"] - int(ds["n_frames"].sum())
+    missing = int((~ds["valid"]).sum()) - padding
     _say(f"landmarks: {path} — {ds.sizes['sequence']} sequence(s), {ds.sizes['landmark']} points "
          f"({ds.attrs['scheme']}), {missing} frame(s) without a detection")
+
+
+def _register_only(args) -> None:
+    """Step 1 of groupwise landmarking: the mean image for the user to landmark."""
+    from . import api
+    from .landmarks.groupwise import register_video, save_mean_image
+
+    registration = register_video(args.inputs[0], max_frames=args.max_frames, progress=not args.quiet)
+    stem = Path(args.output).with_suffix("")
+    api.save(registration, f"{stem}_registration.nc", kind="deformations")
+    image = save_mean_image(registration, f"{stem}_mean.png")
+    _say(f"mean image: {image}\nregistration: {stem}_registration.nc\n"
+         f"Next: place the landmarks on the mean image (a .pts file, or a CSV with columns landmark,x,y), "
+         f"then run\n  dynmodel landmarks {args.inputs[0]} --method groupwise --mean-landmarks FILE -o {args.output}")
 
 
 def cmd_models(args) -> None:
@@ -103,7 +153,7 @@ def cmd_align(args) -> None:
     from . import api
 
     traj = api.load(args.trajectories, kind="trajectories")
-    kwargs = {"step_pattern": args.step_pattern}
+    kwargs = {"step_pattern": args.step_pattern} if args.step_pattern else {}
     if args.window:
         kwargs.update(window=args.window, window_size=args.window_size)
     aligned = api.align(traj, method=args.method, reference=args.reference, weights=args.weights,
@@ -176,7 +226,8 @@ def cmd_stimuli(args) -> None:
     plan = read_plan(args.plan)
     manipulator = api.stimulus_manipulator(aligned, model=model, trajectories=traj)
     result = api.make_stimuli(plan, manipulator, args.output, models=models)
-    _say(f"stimulus set: {result.folder} — {len(result.manifest)} stimuli; manifest {result.manifest_path}")
+    _say(f"stimulus set: {result.folder} — {len(result.manifest)} stimuli; manifest {result.folder / 'manifest.csv'}, "
+         f"PsychoPy conditions files in {result.folder / 'conditions'}")
 
 
 def cmd_report(args) -> None:
@@ -216,8 +267,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", help="MediaPipe face_landmarker.task file (--method tracker)")
     p.add_argument("--mean-landmarks", help="landmarks of the mean image (.pts/.csv; --method groupwise)")
     p.add_argument("--corrections", help="corrected frames (.pts folder or .csv; --method groupwise)")
+    p.add_argument("--videos", help="folder of the videos the landmarks were tracked on (import; "
+                   "files named after the sequences), needed later for texture models and rendering")
+    p.add_argument("--max-frames", type=int, help="only the first N frames of each video")
     p.add_argument("--interpolate-gaps", type=int, default=0, metavar="N",
                    help="fill gaps of at most N missing frames by linear interpolation (reported)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_landmarks)
 
     p = sub.add_parser("models", help="fit the face models: joint shape model, shared motion space, per-speaker AAMs")
@@ -244,7 +299,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reference", help="sequence whose time base is the common one (default: the graph's medoid)")
     p.add_argument("--weights", type=_weights, default="auto", help="'auto' (default) or w0,w1,w2")
     p.add_argument("--normalized", action="store_true", help="length-normalised costs on the graph's edges")
-    p.add_argument("--step-pattern", default="symmetric2", help="symmetric1, symmetric2 (default) or a slope-constrained one")
+    p.add_argument("--step-pattern", help="symmetric1 (the paper's, default), symmetric2 or symmetricP1 "
+                   "(slope-constrained: limits frozen frames)")
     p.add_argument("--window", choices=["sakoechiba", "itakura"], help="global constraint")
     p.add_argument("--window-size", type=int, help="Sakoe-Chiba band half-width in frames")
     p.set_defaults(func=cmd_align)

@@ -63,3 +63,8 @@ def __dir__():
 
 
 __all__ = _ENGINE
+
+# ``dynmodel.align(...)`` calls dynmodel.api.align (see dynmodel/_callable.py)
+from .._callable import make_callable  # noqa: E402
+
+make_callable(__name__, "align")

@@ -52,3 +52,8 @@ __all__ = [
     "synthesise_frames",
     "warp_audio",
 ]
+
+# ``dynmodel.render(...)`` calls dynmodel.api.render (see dynmodel/_callable.py)
+from .._callable import make_callable  # noqa: E402
+
+make_callable(__name__, "render")
