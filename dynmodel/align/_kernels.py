@@ -114,15 +114,18 @@ def transpose_window(row_lo, row_hi, n_cols):
 # into the diagonal loop it does not). They take whole 2-D arrays and row numbers rather than
 # views (making a view per diagonal costs more than a short diagonal's arithmetic) and index
 # with unsigned integers (no negative-index wraparound test in the loop). Every loop runs over a
-# multiple of _LANES cells: the few cells computed past the end of a diagonal land in padding
-# and are never read (the guard cells are written afterwards), which spares the scalar
-# remainder loop on short diagonals.
+# multiple of _LANES cells, and at least _MIN_TRIP: the few cells computed past the end of a
+# diagonal land in padding and are never read (the guard cells are written afterwards), which
+# spares the scalar loops that LLVM runs for remainders and for short trip counts (a 16-cell
+# diagonal took 2.3 ns per cell in scalar code, 0.8 in vector code).
 #
 # Buffers: ``c`` (4, size) holds the accumulated cost of diagonals d, d-1, d-2, d-3 in rows
 # ``r0..r3``; ``w`` (3, size) holds local costs of diagonals d and d-1 (rows ``l0``, ``l1``) and a
 # scratch row (``_TMP``). Position ``i + 2`` of a row is row ``i`` of the matrix.
 
 _LANES = 8
+_MIN_TRIP = 32  # LLVM's vector loop needs about 20 iterations; shorter loops would run scalar
+_PADCOLS = _MIN_TRIP + _LANES  # zero columns after each sequence (room for the junk cells)
 _U1 = np.uint64(1)
 _U2 = np.uint64(2)
 _TMP = 2
@@ -130,7 +133,9 @@ _TMP = 2
 
 @nb.njit(cache=True)
 def _padded(n_len):
-    return np.uint64((n_len + _LANES - 1) // _LANES * _LANES)
+    if n_len <= 0:
+        return np.uint64(0)
+    return np.uint64(max((n_len + _LANES - 1) // _LANES * _LANES, _MIN_TRIP))
 
 
 @nb.njit(cache=True)
@@ -536,14 +541,14 @@ def _local_extended(w, l0, x, yr, group_start, group_weight, take_sqrt, d, lo, h
 def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps, offsets):
     """The diagonal sweep over padded inputs; fills ``steps`` (packed by diagonal) if given.
 
-    ``x`` is (features, M + _LANES) and ``yr`` (features, N + _LANES), the last _LANES columns
+    ``x`` is (features, M + _PADCOLS) and ``yr`` (features, N + _PADCOLS), the last _PADCOLS columns
     being padding (any finite value).
     """
-    m = x.shape[1] - _LANES
-    n = yr.shape[1] - _LANES
+    m = x.shape[1] - _PADCOLS
+    n = yr.shape[1] - _PADCOLS
     nf = x.shape[0]
     with_steps = steps.shape[0] > 0
-    size = m + 2 * _PAD + 2 * _LANES
+    size = m + 2 * _PAD + 2 * _PADCOLS
     c = np.full((4, size), np.inf)
     w = np.full((3, size), np.inf)
     plain = group_weight.shape[0] == 1 and not take_sqrt and pattern != SYMMETRIC_P1 and not with_steps
@@ -608,11 +613,11 @@ def _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps
 
 @nb.njit(cache=True)
 def pad_features(a, feature_multiple=1):
-    """``a`` (features, frames) with _LANES zero columns appended (input layout of the kernels),
+    """``a`` (features, frames) with _PADCOLS zero columns appended (input layout of the kernels),
     and zero rows up to a multiple of ``feature_multiple`` features (zeros add nothing to the
     squared distance; 4 lets the single-group kernel take 4 features per pass)."""
     nf = (a.shape[0] + feature_multiple - 1) // feature_multiple * feature_multiple
-    out = np.zeros((nf, a.shape[1] + _LANES))
+    out = np.zeros((nf, a.shape[1] + _PADCOLS))
     out[: a.shape[0], : a.shape[1]] = a
     return out
 
@@ -627,7 +632,7 @@ def feature_multiple(group_start, take_sqrt, pattern):
 def distance(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi):
     """Accumulated cost ``C(M-1, N-1)`` in O(M) memory (``+inf`` if no path reaches it).
 
-    ``x`` (features, M + _LANES) and ``yr`` (features, N + _LANES) as made by
+    ``x`` (features, M + _PADCOLS) and ``yr`` (features, N + _PADCOLS) as made by
     :func:`pad_features` (``yr`` from ``y`` reversed in time).
     """
     return _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi,
@@ -637,14 +642,14 @@ def distance(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi):
 @nb.njit(cache=True, nogil=True)
 def distance_and_path(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi):
     """Accumulated cost and the optimal warping path ``(K, 2)`` from ``(0, 0)`` to the corner."""
-    m = x.shape[1] - _LANES
-    n = yr.shape[1] - _LANES
+    m = x.shape[1] - _PADCOLS
+    n = yr.shape[1] - _PADCOLS
     nd = m + n - 1
     offsets = np.empty(nd + 1, np.int64)
     offsets[0] = 0
     for d in range(nd):
         offsets[d + 1] = offsets[d] + max(0, dhi[d] - dlo[d] + 1)
-    steps = np.empty(offsets[nd] + _LANES, np.int8)
+    steps = np.empty(offsets[nd] + _PADCOLS, np.int8)
     cost = _sweep(x, yr, group_start, group_weight, take_sqrt, pattern, dlo, dhi, steps, offsets)
     path = np.empty((nd, 2), np.int64)
     if not np.isfinite(cost):
@@ -694,7 +699,7 @@ def pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, 
                        pair_weights, take_sqrt, pattern, window, band):
     """Accumulated costs of the pairs ``(a, b)`` of sequences stored end to end in ``flat``.
 
-    Sequence ``s`` is the C-contiguous ``(n_features, lengths[s] + _LANES)`` block (see
+    Sequence ``s`` is the C-contiguous ``(n_features, lengths[s] + _PADCOLS)`` block (see
     :func:`pad_features`) starting at
     ``starts[s]`` of ``flat``; ``flat_reversed`` holds each block reversed in time at the same
     place. Each pair is aligned with the shorter sequence first (memory linear in it); the window
@@ -713,12 +718,12 @@ def pairwise_distances(flat, flat_reversed, starts, lengths, n_features, pairs, 
         mb = lengths[b]
         row_lo, row_hi = window_rows(window, ma, mb, band)
         if ma <= mb:
-            x = flat[starts[a] : starts[a] + n_features * (ma + _LANES)].reshape((n_features, ma + _LANES))
-            yr = flat_reversed[starts[b] : starts[b] + n_features * (mb + _LANES)].reshape((n_features, mb + _LANES))
+            x = flat[starts[a] : starts[a] + n_features * (ma + _PADCOLS)].reshape((n_features, ma + _PADCOLS))
+            yr = flat_reversed[starts[b] : starts[b] + n_features * (mb + _PADCOLS)].reshape((n_features, mb + _PADCOLS))
             dlo, dhi = diagonal_bounds(row_lo, row_hi, mb)
         else:
-            x = flat[starts[b] : starts[b] + n_features * (mb + _LANES)].reshape((n_features, mb + _LANES))
-            yr = flat_reversed[starts[a] : starts[a] + n_features * (ma + _LANES)].reshape((n_features, ma + _LANES))
+            x = flat[starts[b] : starts[b] + n_features * (mb + _PADCOLS)].reshape((n_features, mb + _PADCOLS))
+            yr = flat_reversed[starts[a] : starts[a] + n_features * (ma + _PADCOLS)].reshape((n_features, ma + _PADCOLS))
             col_lo, col_hi = transpose_window(row_lo, row_hi, mb)
             dlo, dhi = diagonal_bounds(col_lo, col_hi, ma)
         out[p] = distance(x, yr, group_start, pair_weights[p], take_sqrt, pattern, dlo, dhi)

@@ -155,7 +155,7 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
     if fm > 1:
         group_start = np.array([0, n_features], np.int64)
     lengths = np.array([f.shape[1] for f in feats], np.int64)
-    starts = np.concatenate([[0], np.cumsum((lengths + K._LANES) * n_features)[:-1]]).astype(np.int64)
+    starts = np.concatenate([[0], np.cumsum((lengths + K._PADCOLS) * n_features)[:-1]]).astype(np.int64)
     flat = np.concatenate([p.ravel() for p in padded])
     flat_reversed = np.concatenate([K.pad_features(f[:, ::-1], fm).ravel() for f in feats])
     costs = _run_in_threads(
