@@ -177,19 +177,25 @@ def typicality(model, aligned: xr.Dataset, level: float = 0.05, **kwargs):
 
 
 def exaggerate(model, aligned: xr.Dataset, sequence, alpha: float, part: str = "both", modes=None,
-               trajectories: xr.Dataset | None = None) -> xr.Dataset:
-    """``mean + α·(x − mean)`` of one or more sequences' dynamics: a manipulated dataset."""
+               trajectories: xr.Dataset | None = None, keep_duration: bool = False) -> xr.Dataset:
+    """``mean + α·(x − mean)`` of one or more sequences' dynamics: a manipulated dataset.
+
+    Timing is modelled as log rates, so exaggerating timing also changes a sequence's length;
+    ``keep_duration=True`` keeps the source's length (only *when* things happen changes).
+    """
     from .dynamics import exaggerate as manipulate
 
-    return manipulate(model, aligned, sequence, alpha, part=part, modes=modes, trajectories=trajectories)
+    return manipulate(model, aligned, sequence, alpha, part=part, modes=modes, trajectories=trajectories,
+                      keep_duration=keep_duration)
 
 
 def mean_dynamics(model, aligned: xr.Dataset, sequence: str | None = None, part: str = "both",
-                  trajectories: xr.Dataset | None = None) -> xr.Dataset:
+                  trajectories: xr.Dataset | None = None, keep_duration: bool = False) -> xr.Dataset:
     """The group's mean dynamics shown on one sequence's face."""
     from .dynamics import mean_dynamics as mean
 
-    return mean(model, aligned, sequence=sequence, part=part, trajectories=trajectories)
+    return mean(model, aligned, sequence=sequence, part=part, trajectories=trajectories,
+                keep_duration=keep_duration)
 
 
 # -- 5. stimuli ----------------------------------------------------------------------------------
@@ -225,7 +231,8 @@ def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Datas
     """The function that turns each entry of a stimulus plan into a manipulated dataset.
 
     Plan entries (see :mod:`dynmodel.render.stimuli`) use the manipulations ``"exaggerate"``
-    (``level`` = α; ``part`` = ``"both"``, ``"timing"`` or ``"amplitude"``; optional ``modes``),
+    (``level`` = α; ``part`` = ``"both"``, ``"timing"`` or ``"amplitude"``; optional ``modes`` and
+    ``keep_duration``),
     ``"mean"`` (the group's mean dynamics on the sequence's face) and ``"transfer"``
     (``timing_from`` = the sequence whose timing is used).
     """
@@ -243,12 +250,14 @@ def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Datas
             return transfer_timing(aligned, spec.sequence, str(params["timing_from"]), trajectories=trajectories)
         if model is None:
             raise ValueError(f"stimulus {spec.stimulus_id!r}: '{spec.manipulation}' needs a dynamics model.")
+        keep = bool(params.get("keep_duration", False))
         if spec.manipulation == "mean":
-            return mean_dynamics(model, aligned, spec.sequence, part=part, trajectories=trajectories)
+            return mean_dynamics(model, aligned, spec.sequence, part=part, trajectories=trajectories,
+                                 keep_duration=keep)
         if spec.level is None:
             raise ValueError(f"stimulus {spec.stimulus_id!r}: 'exaggerate' needs a 'level' (alpha).")
         return exaggerate(model, aligned, spec.sequence, float(spec.level), part=part,
-                          modes=params.get("modes"), trajectories=trajectories)
+                          modes=params.get("modes"), trajectories=trajectories, keep_duration=keep)
 
     return manipulate
 

@@ -195,9 +195,11 @@ def cmd_manipulate(args) -> None:
                              "(made by 'dynmodel dynamics').")
         model = api.load_dynamics(args.dynamics)
         if args.mean:
-            out = api.mean_dynamics(model, aligned, sequence=args.sequence, part=args.part, trajectories=traj)
+            out = api.mean_dynamics(model, aligned, sequence=args.sequence, part=args.part, trajectories=traj,
+                                    keep_duration=args.keep_duration)
         elif args.exaggerate is not None:
-            out = api.exaggerate(model, aligned, args.sequence, args.exaggerate, part=args.part, trajectories=traj)
+            out = api.exaggerate(model, aligned, args.sequence, args.exaggerate, part=args.part, trajectories=traj,
+                                 keep_duration=args.keep_duration)
         else:
             raise SystemExit("dynmodel manipulate: say what to do: --exaggerate ALPHA, --mean or --timing-from NAME.")
     path = api.save(out, args.output, kind="manipulated")
@@ -325,6 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--mean", action="store_true", help="the group's mean dynamics on this face")
     what.add_argument("--timing-from", metavar="NAME", help="this sequence's movement with NAME's timing")
     p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
+    p.add_argument("--keep-duration", action="store_true",
+                   help="keep the sequence's length when timing changes (only when things happen changes)")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_manipulate)
 
