@@ -89,7 +89,7 @@ def _run_in_threads(run, work, n_jobs):
     return out
 
 
-def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sqeuclidean",
+def pairwise_costs(sequences, *, names=None, pairs=None, weights=(1.0, 0.0, 0.0), metric="sqeuclidean",
                    step_pattern="symmetric2", window=None, window_size=None,
                    weights_method="permutation", seed=0, normalized=False, n_jobs=None) -> np.ndarray:
     """The ``(n, n)`` matrix of DTW costs between all pairs of ``n`` sequences.
@@ -100,6 +100,9 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
         The sequences (lengths may differ, features may not).
     names : list of str, optional
         Names used in error messages (default: the mapping's keys or "sequence k").
+    pairs : iterable of (int, int), optional
+        Compute only these pairs (default all ``i < j``); the entries of the other pairs are
+        NaN (the diagonal stays 0). :mod:`dynmodel.align.distributed` runs blocks of pairs so.
     weights, metric, step_pattern, window, window_size, weights_method, seed
         As in :func:`dynmodel.align.dtw.dtw`; ``weights="auto"`` estimates them per pair.
     normalized : bool
@@ -111,7 +114,7 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
     -------
     ndarray, shape (n, n)
         Symmetric, zero on the diagonal; entry ``(i, j)`` is ``dtw(s_i, s_j, ...).cost`` for
-        ``i < j``.
+        ``i < j`` (for a given pair ``(i, j)``, both entries hold ``dtw(s_i, s_j, ...).cost``).
 
     Raises
     ------
@@ -129,7 +132,30 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
     _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")
     arrays, names = _as_list(sequences, names)
     n = len(arrays)
-    pairs = _check_pairs(None, n)
+    index = _check_pairs(pairs, n)
+    costs = pair_costs(arrays, names, index, weights=weights, metric=metric, step_pattern=step_pattern,
+                       window=window, window_size=window_size, weights_method=weights_method, seed=seed,
+                       normalized=normalized, n_jobs=n_jobs)
+    out = np.zeros((n, n)) if pairs is None else np.where(np.eye(n, dtype=bool), 0.0, np.nan)
+    out[index[:, 0], index[:, 1]] = costs
+    out[index[:, 1], index[:, 0]] = costs
+    return out
+
+
+def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeuclidean",
+               step_pattern="symmetric2", window=None, window_size=None, weights_method="permutation",
+               seed=0, normalized=False, n_jobs=None, no_path="raise") -> np.ndarray:
+    """The costs of the index ``pairs`` (an ``(n_pairs, 2)`` int64 array) of checked sequences.
+
+    The one way to the distance kernel: :func:`pairwise_costs` and the blocks of
+    :mod:`dynmodel.align.distributed` both call it. ``arrays`` are as returned by
+    :func:`~dynmodel.align.dtw.check_sequence`. A window too narrow for a pair raises; a pair
+    the step pattern leaves without a warping path raises (``no_path="raise"``) or gets ``inf``
+    (``no_path="inf"``).
+    """
+    _check_choice(metric, METRICS, "metric")
+    _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     lengths = [len(a) for a in arrays]
     kinds = [check_window(window, window_size, lengths[a], lengths[b], (names[a], names[b]))
              for a, b in pairs.tolist()]
@@ -163,8 +189,11 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
                                          group_start, pair_weights[sel], take_sqrt,
                                          STEP_PATTERNS[step_pattern], kind, band),
         lengths[pairs[:, 0]] * lengths[pairs[:, 1]], n_jobs)
-    out = np.zeros((n, n))
-    for (a, b), c in zip(pairs.tolist(), costs.tolist()):
+    out = np.empty(len(pairs))
+    for k, ((a, b), c) in enumerate(zip(pairs.tolist(), costs.tolist())):
+        if not np.isfinite(c) and no_path == "inf":
+            out[k] = np.inf
+            continue
         if not np.isfinite(c):
             raise ValueError(
                 f"no warping path joins the corners of sequences {names[a]!r} ({lengths[a]} frames) and "
@@ -173,7 +202,7 @@ def pairwise_costs(sequences, *, names=None, weights=(1.0, 0.0, 0.0), metric="sq
             )
         if normalized:
             c = c / normalization(step_pattern, lengths[a], lengths[b])
-        out[a, b] = out[b, a] = c
+        out[k] = c
     return out
 
 
