@@ -196,8 +196,8 @@ def _dynamics_record(record, dynamics, aligned) -> None:
 
     typ = dynamics.typicality
     table = typ.to_dataframe()
-    timing = DynamicsModel(part="timing").fit(aligned).mode_curves()
-    amplitude = DynamicsModel(part="amplitude").fit(aligned).mode_curves()
+    timing = DynamicsModel(part="timing").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
+    amplitude = DynamicsModel(part="amplitude").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
     record.figure("Dynamics", dynamics_figures.dynamics_figure(
         timing, amplitude, table, fps=float(aligned.attrs["fps"]), aligned_time_maps=aligned["time_map"]),
         "Mean dynamics (black) with the first timing mode (left) and the first amplitude mode of "
