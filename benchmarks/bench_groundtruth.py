@@ -57,12 +57,12 @@ METHODS = [
     ("DTW", "dtw", None, {}),
     ("DTW, symmetric2", "dtw", None, {"step_pattern": "symmetric2"}),
     ("derivative DTW", "ddtw", None, {}),
-    ("weighted DTW, w = 1", "wddtw", (1.0, 1.0, 1.0), {}),
-    ("weighted DTW, auto w", "wddtw", "auto", {}),
-    ("graph DTW, w = 1", "gwddtw", (1.0, 1.0, 1.0), {}),
-    ("graph DTW, auto w", "gwddtw", "auto", {}),
-    ("graph DTW, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
-    ("graph DTW, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
+    ("weighted derivative DTW, w = 1", "wddtw", (1.0, 1.0, 1.0), {}),
+    ("weighted derivative DTW, auto w", "wddtw", "auto", {}),
+    ("graph wddtw, w = 1", "gwddtw", (1.0, 1.0, 1.0), {}),
+    ("graph wddtw, auto w", "gwddtw", "auto", {}),
+    ("graph wddtw, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
+    ("graph wddtw, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
     ("graph derivative DTW", "gwddtw", (0.0, 1.0, 0.0), {}),
 ]
 
@@ -195,13 +195,13 @@ def grid_run(figdir, space):
     print("|---|---|---:|---:|---:|---:|")
     results = {}
     reference = None  # the medoid of the first (graph) row's graph, then the same for every row
-    for label, method, weights, extra in (("graph DTW, auto w", "gwddtw", "auto", {}),
-                                          ("graph DTW, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
-                                          ("graph DTW, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
+    for label, method, weights, extra in (("graph wddtw, auto w", "gwddtw", "auto", {}),
+                                          ("graph wddtw, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
+                                          ("graph wddtw, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
                                           ("graph derivative DTW", "gwddtw", (0.0, 1.0, 0.0), {}),
                                           ("linear stretching", "linear", None, {}), ("DTW", "dtw", None, {}),
                                           ("derivative DTW", "ddtw", None, {}),
-                                          ("weighted DTW, auto w", "wddtw", "auto", {})):
+                                          ("weighted derivative DTW, auto w", "wddtw", "auto", {})):
         t0 = time.perf_counter()
         ds = align_to_common_time_base(trajectories, method=method, weights=weights, reference=reference, **extra)
         reference = ds.attrs["reference"]
@@ -211,8 +211,8 @@ def grid_run(figdir, space):
         via = np.mean([p.count("→") > 1 for p in others])
         print(f"| {label} | {ds.attrs['reference']} | {_spread(ds):.4f} | "
               f"{float(ds.frozen_fraction.mean()):.3f} | {via:.0%} | {seconds:.2f} |")
-    graph = results["graph DTW, auto w"]
-    print("\npaths chosen (graph DTW, auto weights, symmetric1, reference = medoid):")
+    graph = results["graph wddtw, auto w"]
+    print("\npaths chosen (graph wddtw, auto weights, symmetric1, reference = medoid):")
     for p, c, f in zip(graph.path.values, graph.cost.values, graph.frozen_fraction.values):
         print(f"  {p:40s} cost {c:9.4g}  frozen {f:.0%}")
     # transfers between every ordered pair (k's content on m's timing) through the same graph
