@@ -84,7 +84,7 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
                         f"({landmarks.attrs.get('gap_interpolation', 'no gap filling')}).")
 
     step("face models: joint shape model, shared motion space, one appearance model per speaker")
-    models = api.fit_face_models(landmarks)
+    models = api.fit_face_models(landmarks, progress=progress)
     models.save(out / "models")
     record.table("Face space", models.summary().reset_index(), "What each face model keeps.", name="face_models")
 
@@ -115,7 +115,7 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
         ],
     }
     manipulator = api.stimulus_manipulator(aligned, model=dynamics.model, trajectories=trajectories)
-    stimulus_set = api.make_stimuli(plan, manipulator, out / "stimuli", models=models)
+    stimulus_set = api.make_stimuli(plan, manipulator, out / "stimuli", models=models, progress=progress)
     manifest = stimulus_set.manifest
     shown = manifest[["stimulus_id", "speaker", "manipulation", "level", "manipulation_detail",
                       "render_mode", "n_frames", "duration_s", "video_file"]].rename(columns={

@@ -131,7 +131,8 @@ def hold_out(landmarks: xr.Dataset, every: int = 5, offset: int = 0) -> tuple[xr
 
 def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_variance: float = 0.95,
                     texture_variance: float = 0.99, appearance_variance: float = 0.98,
-                    motion_variance: float = 0.95, hold_out_every: int | None = None) -> FaceModels:
+                    motion_variance: float = 0.95, hold_out_every: int | None = None,
+                    progress: bool = True) -> FaceModels:
     """Fit the joint shape model, the shared motion space and one appearance model per speaker.
 
     Parameters
@@ -144,6 +145,8 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
         Fractions of variance kept by each model.
     hold_out_every : int, optional
         Leave every n-th frame out of every fit (to measure reconstruction on unseen frames).
+    progress : bool
+        Show a progress bar over the speakers' appearance models.
     """
     C.check_landmarks_ds(landmarks)
     held = ""
@@ -154,7 +157,10 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
     motion = MotionSpace(variance=motion_variance).fit(landmarks)
     speakers = [str(s) for s in landmarks[D.SPEAKER].values]
     appearance = {}
-    for spk in sorted(set(speakers)):
+    from tqdm.auto import tqdm
+
+    for spk in tqdm(sorted(set(speakers)), desc="appearance models", unit="speaker", disable=not progress,
+                    leave=False):
         sel = landmarks.isel({D.SEQUENCE: [k for k, s in enumerate(speakers) if s == spk]})
         appearance[spk] = AppearanceModel(variance=appearance_variance, shape_variance=shape_variance,
                                           texture_variance=texture_variance).fit(sel, videos)

@@ -308,7 +308,8 @@ def _one_sequence(ds: xr.Dataset, spec: StimulusSpec) -> str:
 
 
 def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], folder,
-                      synthesiser=None, mode: str | None = None, flow: str = "dis") -> StimulusSet:
+                      synthesiser=None, mode: str | None = None, flow: str = "dis",
+                      progress: bool = True) -> StimulusSet:
     """Make every stimulus of a plan, with its manifest and counterbalanced orders.
 
     Parameters
@@ -328,11 +329,15 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
         Overrides the plan's ``mode``.
     flow : str
         Optical flow method for retiming.
+    progress : bool
+        Show a progress bar over the stimuli.
 
     Returns
     -------
     StimulusSet
     """
+    from tqdm.auto import tqdm
+
     plan = read_plan(plan)
     if not callable(manipulator):
         raise TypeError(f"'manipulator' must be callable spec -> dataset, got {type(manipulator).__name__}.")
@@ -343,7 +348,7 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
     mode = mode or plan.mode
     rows = []
     with store.atomic_path(folder, directory=True) as tmp:
-        for spec in plan.stimuli:
+        for spec in tqdm(plan.stimuli, desc="stimuli", unit="stimulus", disable=not progress, leave=False):
             ds = manipulator(spec)
             if not isinstance(ds, xr.Dataset):
                 raise TypeError(f"the manipulator returned {type(ds).__name__} for "
