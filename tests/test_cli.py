@@ -153,3 +153,14 @@ def test_entry_point_help():
     for command in ("landmarks", "models", "project", "align", "dynamics", "manipulate", "render", "stimuli",
                     "report", "demo"):
         assert command in out.stdout
+
+
+def test_landmarks_with_the_mediapipe_tracker(tmp_path):
+    pytest.importorskip("mediapipe", reason="the optional mediapipe package is not installed")
+    from pathlib import Path
+
+    model = Path(__file__).parent / "data" / "models" / "face_landmarker.task"
+    run("landmarks", data.grid_video_path("lbbc2a"), "--method", "tracker", "--model", model,
+        "--max-frames", 5, "-o", tmp_path / "mp.nc")
+    ds = store.open_dataset(tmp_path / "mp.nc", kind="landmarks")
+    assert ds.attrs["scheme"] == "mediapipe478" and ds.sizes["frame"] == 5 and bool(ds["valid"].all())
