@@ -5,14 +5,15 @@ checks it, fits the mixed model
 
     rating ~ C(level) + (1 | participant) + (1 | speaker)
 
-and writes a report to reports/generated/04_ratings/. Run it on the SIMULATED example:
+and writes a report to reports/generated/04_ratings/ (``--out`` for another folder). Run it on
+the SIMULATED example:
 
     python analyses/04_analyse_ratings.py analyses/data/ratings_SIMULATED.csv
 
 or on your own file in the same format.
 """
 
-import sys
+import argparse
 from pathlib import Path
 
 import dynmodel as dm
@@ -21,8 +22,13 @@ from dynmodel.report.figures.ratings import plot_ratings_by_level
 from dynmodel.report.html import Report
 
 here = Path(__file__).resolve().parent
-ratings_file = Path(sys.argv[1]) if len(sys.argv) > 1 else here / "data" / "ratings_SIMULATED.csv"
-out = here.parent / "reports" / "generated" / "04_ratings"
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("ratings", nargs="?", type=Path, default=here / "data" / "ratings_SIMULATED.csv",
+                    help="ratings CSV (default: the SIMULATED example, analyses/data/ratings_SIMULATED.csv)")
+parser.add_argument("--out", type=Path, default=here.parent / "reports" / "generated" / "04_ratings",
+                    help="output folder (default reports/generated/04_ratings/)")
+args = parser.parse_args()
+ratings_file, out = args.ratings, args.out
 
 # load and validate (every problem in the file is listed at once)
 table = ratings.read_ratings(ratings_file)
