@@ -3,7 +3,9 @@
 The engine: classic DTW, derivative DTW and weighted derivative DTW ("wddtw", the paper's eq. 4,
 with the automatic weights of eqs. 5-10) over numba kernels, on numpy arrays
 (:func:`dtw`, :func:`pairwise_costs`, :func:`pairwise_alignments`) and on labelled trajectories
-datasets (:func:`align_trajectories`, :func:`pairwise_cost_matrix`). The graph-based alignment,
+datasets (:func:`align_trajectories`, :func:`pairwise_cost_matrix`); all pairs on a dask
+cluster, with the same results (:func:`pairwise_costs_distributed`,
+:func:`alignment_graph_distributed`, :mod:`.distributed`; dask is imported only when called). The graph-based alignment,
 time maps and the common time base (:mod:`.graph`, :mod:`.timemap`, :mod:`.common`,
 :mod:`.synthetic`) are reachable from here too, imported when first used.
 
@@ -19,6 +21,7 @@ Examples
 from importlib import import_module
 
 from .derivatives import derivative
+from .distributed import alignment_graph_distributed, pairwise_costs_distributed
 from .dtw import DTWResult, dtw
 from .labelled import align_trajectories, alignment_dataset, pairwise_cost_matrix
 from .pairwise import pairwise_alignments, pairwise_costs
@@ -34,6 +37,8 @@ _ENGINE = [
     "align_trajectories",
     "pairwise_cost_matrix",
     "alignment_dataset",
+    "pairwise_costs_distributed",
+    "alignment_graph_distributed",
 ]
 _LAZY_MODULES = ("common", "graph", "timemap", "synthetic")
 
