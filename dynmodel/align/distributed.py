@@ -12,7 +12,9 @@ pair runs.
 Where the sequences come from:
 
 - arrays in memory (a list or a mapping): they are checked on the client, then scattered once to
-  every worker (``client.scatter(..., broadcast=True)``); a task receives only its block's ones;
+  every worker as one object (``client.scatter(..., broadcast=True)``), from which each task
+  takes its block's sequences (one future per sequence cost more to scatter than the DTW of 300
+  sequences on 2 cores);
 - a trajectories dataset opened lazily from a Zarr store (``dynmodel.io.store.open_dataset(path,
   load=False)``, or the store's path itself): each task reads its block's sequences from the
   store, so the corpus never sits in the client's memory (the workers must see the same path:
@@ -130,8 +132,8 @@ def _run_block(rows, cols, arrays, names, dtw_kwargs, no_path):
     return rows, cols, costs
 
 
-def _block_in_memory(rows, cols, arrays, names, dtw_kwargs, no_path="raise"):
-    return _run_block(rows, cols, list(arrays), list(names), dtw_kwargs, no_path)
+def _block_in_memory(rows, cols, arrays, idx, names, dtw_kwargs, no_path="raise"):
+    return _run_block(rows, cols, [arrays[k] for k in idx], list(names), dtw_kwargs, no_path)
 
 
 def _block_from_store(rows, cols, path, positions, names, var, modes, dtw_kwargs, no_path="raise"):
@@ -218,18 +220,19 @@ def _block_size(client, n, block_size):
 def _matrix_in_memory(client, arrays, names, block_size, progress, dtw_kwargs, no_path="raise"):
     n = len(arrays)
     spans = _spans(n, _block_size(client, n, block_size))
-    # once, under keys of this call (hash=False: a later call with the same arrays must not share them)
-    scattered = client.scatter(list(arrays), broadcast=True, hash=False)
+    # once, as one object held by every worker (a task takes its block's sequences from it), under
+    # a key of this call (hash=False: a later call with the same arrays must not share it)
+    [scattered] = client.scatter([list(arrays)], broadcast=True, hash=False)
 
     def run(rows, cols):
         idx = _members(rows, cols)
-        return client.submit(_block_in_memory, rows, cols, [scattered[k] for k in idx],
-                             [names[k] for k in idx], dtw_kwargs, no_path, pure=False)
+        return client.submit(_block_in_memory, rows, cols, scattered, idx, [names[k] for k in idx],
+                             dtw_kwargs, no_path, pure=False)
 
     try:
         return _costs(client, run, spans, progress, n)
     finally:
-        client.cancel(scattered)
+        client.cancel([scattered])
 
 
 def _labelled(costs, names, var, normalized, dtw_kwargs):
