@@ -31,9 +31,12 @@ from dynmodel.report.run import RunRecord, report_from_folder
 repo = Path(__file__).resolve().parents[1]
 parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 parser.add_argument("--aligned", type=Path, default=repo / "reports" / "generated" / "01_align_speakers",
-                    help="01's output folder (aligned.nc, trajectories.nc); default reports/generated/01_align_speakers/")
-parser.add_argument("--level", type=float, default=0.05, help="flag sequences atypical at this level (default 0.05)")
-parser.add_argument("--n-bootstrap", type=int, default=999, help="draws of the simulated null per sequence (default 999)")
+                    help="01's output folder (aligned.nc, trajectories.nc); "
+                         "default reports/generated/01_align_speakers/")
+parser.add_argument("--level", type=float, default=0.05,
+                    help="flag sequences atypical at this level (default 0.05)")
+parser.add_argument("--n-bootstrap", type=int, default=999,
+                    help="draws of the simulated null per sequence (default 999)")
 parser.add_argument("--out", type=Path, default=repo / "reports" / "generated" / "02_model_dynamics",
                     help="output folder (default reports/generated/02_model_dynamics/)")
 args = parser.parse_args()
@@ -79,7 +82,8 @@ record.text("Dynamics", summary.parts[0][1])  # the model in words
 _dynamics_record(record, dynamics, aligned)
 record.provenance("Provenance", f"dynmodel {dm.__version__}; level {args.level:g}, "
                                 f"{dynamics.typicality.correction} correction, {args.n_bootstrap} draws, seed "
-                                f"{dynamics.typicality.random_state}; aligned: {(args.aligned / 'aligned.nc').resolve()}")
+                                f"{dynamics.typicality.random_state}; aligned: "
+                                f"{(args.aligned / 'aligned.nc').resolve()}")
 report = report_from_folder(out)
 flagged = dynamics.typicality.atypical()
 print(f"atypical at {100 * args.level:g} %: {', '.join(flagged) if flagged else 'none'}")

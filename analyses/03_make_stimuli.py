@@ -95,7 +95,8 @@ shown = manifest[["stimulus_id", "speaker", "manipulation", "level", "manipulati
     "n_frames": "frames", "duration_s": "seconds"})
 print(f"plan {args.plan.name}: {len(plan.stimuli)} stimuli; {balance}")
 if atypical:
-    print(f"note: {', '.join(atypical)} flagged atypical ({flag}) by 02: a stimulus set usually starts from typical speakers")
+    print(f"note: {', '.join(atypical)} flagged atypical ({flag}) by 02: a stimulus set usually starts "
+          "from typical speakers")
 print(shown.to_string(index=False))
 
 # write the report
