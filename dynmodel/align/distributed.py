@@ -182,8 +182,23 @@ def _zarr_source(ds: xr.Dataset):
     return None
 
 
-def _costs(client, run, spans, progress, n):
-    """Submit one task per block, gather the blocks as they finish (tqdm bar), fill the matrix."""
+def _block_matrix(rows, cols, costs) -> np.ndarray:
+    """A block's costs as its ``(rows, cols)`` sub-matrix (symmetric, zero diagonal, on the diagonal)."""
+    (r0, r1), (c0, c1) = rows, cols
+    if rows != cols:
+        return np.asarray(costs, dtype=np.float64).reshape(r1 - r0, c1 - c0)
+    block = np.zeros((r1 - r0, r1 - r0))
+    pairs = _block_pairs(rows, cols)
+    block[pairs[:, 0], pairs[:, 1]] = costs
+    block[pairs[:, 1], pairs[:, 0]] = costs
+    return block
+
+
+def _costs(client, run, spans, progress, n, write=None):
+    """Submit one task per block, gather the blocks as they finish (tqdm bar), fill the matrix.
+
+    ``write(rows, cols, block)`` receives each block instead (the matrix is then not built).
+    """
     from distributed import as_completed
     from tqdm.auto import tqdm
 
@@ -191,15 +206,18 @@ def _costs(client, run, spans, progress, n):
     # the biggest blocks first, so that the small diagonal ones fill the gaps at the end
     blocks.sort(key=lambda b: -len(_block_pairs(*b)))
     futures = [run(rows, cols) for rows, cols in blocks]
-    out = np.zeros((n, n))
+    out = np.zeros((n, n)) if write is None else None
     bar = tqdm(total=len(futures), desc="DTW blocks", unit="block", disable=not progress)
     try:
         for future in as_completed(futures, loop=client.loop):
             rows, cols, costs = future.result()
-            members = np.array(_members(rows, cols))
-            pairs = members[_block_pairs(rows, cols)]
-            out[pairs[:, 0], pairs[:, 1]] = costs
-            out[pairs[:, 1], pairs[:, 0]] = costs
+            block = _block_matrix(rows, cols, costs)
+            if write is not None:
+                write(rows, cols, block)
+            else:
+                out[slice(*rows), slice(*cols)] = block
+                out[slice(*cols), slice(*rows)] = block.T
+            future.release()
             bar.update()
     except BaseException:
         client.cancel(futures)
@@ -207,6 +225,29 @@ def _costs(client, run, spans, progress, n):
     finally:
         bar.close()
     return out
+
+
+def _zarr_writer(path, names, block_size, name, attrs):
+    """An atomic Zarr store of the ``(sequence, peer)`` matrix, chunks of one block, filled block by block."""
+    import dask.array as da
+    import zarr
+
+    from ..io.store import atomic_path
+
+    n = len(names)
+    context = atomic_path(path, directory=True)
+    tmp = context.__enter__()
+    lazy = da.zeros((n, n), chunks=(block_size, block_size))
+    ds = xr.Dataset({name: ((D.SEQUENCE, D.PEER), lazy, attrs)}, coords={D.SEQUENCE: names, D.PEER: names})
+    ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True, compute=False)  # metadata and labels only
+    array = zarr.open_group(str(tmp), mode="r+", zarr_format=2)[name]
+
+    def write(rows, cols, block):
+        array[slice(*rows), slice(*cols)] = block
+        if rows != cols:
+            array[slice(*cols), slice(*rows)] = block.T
+
+    return context, write
 
 
 def _block_size(client, n, block_size):
@@ -217,9 +258,8 @@ def _block_size(client, n, block_size):
     return int(block_size)
 
 
-def _matrix_in_memory(client, arrays, names, block_size, progress, dtw_kwargs, no_path="raise"):
+def _matrix_in_memory(client, arrays, names, spans, progress, dtw_kwargs, no_path="raise", write=None):
     n = len(arrays)
-    spans = _spans(n, _block_size(client, n, block_size))
     # once, as one object held by every worker (a task takes its block's sequences from it), under
     # a key of this call (hash=False: a later call with the same arrays must not share it)
     [scattered] = client.scatter([list(arrays)], broadcast=True, hash=False)
@@ -230,25 +270,41 @@ def _matrix_in_memory(client, arrays, names, block_size, progress, dtw_kwargs, n
                              dtw_kwargs, no_path, pure=False)
 
     try:
-        return _costs(client, run, spans, progress, n)
+        return _costs(client, run, spans, progress, n, write)
     finally:
         client.cancel([scattered])
 
 
-def _labelled(costs, names, var, normalized, dtw_kwargs):
+def _label_attrs(var, dtw_kwargs) -> dict:
     attrs = {k: (v if isinstance(v, (str, int, float)) else str(v)) for k, v in dtw_kwargs.items()}
-    return xr.DataArray(
-        costs,
-        dims=(D.SEQUENCE, D.PEER),
-        coords={D.SEQUENCE: names, D.PEER: names},
-        name="normalized_cost" if normalized else "cost",
-        attrs={"variable": var, "dynmodel_version": __version__, **attrs},
-    )
+    return {"variable": var, "dynmodel_version": __version__, **attrs}
+
+
+def _labelled(costs, names, name, attrs):
+    return xr.DataArray(costs, dims=(D.SEQUENCE, D.PEER), coords={D.SEQUENCE: names, D.PEER: names},
+                        name=name, attrs=attrs)
+
+
+def _gather(compute, names, block_size, out, name, attrs):
+    """``compute(write)`` into memory (``out=None``) or, block by block, into the Zarr store ``out``."""
+    if out is None:
+        return compute(None)
+    path = os.fspath(out)
+    if not path.rstrip("/").endswith(".zarr"):
+        raise ValueError(f"Invalid value for 'out': the path of a '.zarr' store, got {path!r}.")
+    context, write = _zarr_writer(path, names, block_size, name, attrs)
+    try:
+        compute(write)
+    except BaseException as err:
+        context.__exit__(type(err), err, err.__traceback__)  # no half-written store left
+        raise
+    context.__exit__(None, None, None)
+    return xr.open_zarr(path)[name]
 
 
 def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progress=True, names=None,
                                var="trajectory", modes=None, subset=None, normalized=False, n_jobs=1,
-                               **dtw_kwargs):
+                               out=None, **dtw_kwargs):
     """All-pairs DTW costs computed on a dask cluster, block by block.
 
     Parameters
@@ -276,6 +332,11 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     n_jobs : int
         Threads of the kernel within one task (default 1: the cluster's threads are the
         parallelism).
+    out : path-like, optional
+        A ``.zarr`` store to write the matrix into, block by block as the blocks finish (chunks
+        of one block), for matrices larger than the client's memory (50 000 sequences: 20 GB).
+        Written atomically (``dynmodel.io.store.atomic_path``); the matrix is returned lazily
+        from it.
     **dtw_kwargs
         ``weights``, ``metric``, ``step_pattern``, ``window``, ``window_size``,
         ``weights_method``, ``seed`` as in :func:`~dynmodel.align.pairwise.pairwise_costs`
@@ -285,7 +346,8 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     -------
     ndarray (n, n) or xarray.DataArray (sequence, peer)
         Equal, bit for bit, to ``pairwise_costs`` (arrays) or ``pairwise_cost_matrix`` (a
-        dataset, returned labelled as it does).
+        dataset, returned labelled as it does); with ``out``, a lazy ``(sequence, peer)``
+        DataArray read from the store (labelled by ``names`` for arrays).
 
     Raises
     ------
@@ -311,6 +373,7 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     client = _get_client(client)
     _check_seed(dtw_kwargs)
     kernel_kwargs = {**dtw_kwargs, "normalized": normalized, "n_jobs": n_jobs}
+    name = "normalized_cost" if normalized else "cost"
     if isinstance(sequences, (str, os.PathLike)):
         from ..io import store
 
@@ -320,7 +383,11 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
         sequences = store.open_dataset(path, kind="trajectories", load=False)
     if not isinstance(sequences, xr.Dataset):
         arrays, names = _as_list(sequences, names)  # checked here: the error names the sequence
-        return _matrix_in_memory(client, arrays, names, block_size, progress, kernel_kwargs)
+        size = _block_size(client, len(arrays), block_size)
+        costs = _gather(lambda write: _matrix_in_memory(client, arrays, names, _spans(len(arrays), size), progress,
+                                                        kernel_kwargs, write=write),
+                        names, size, out, name, _label_attrs(var, dtw_kwargs))
+        return costs
 
     from .labelled import _sequence
 
@@ -332,14 +399,17 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
         raise ValueError(f"Invalid value for 'subset': no sequences {unknown}; the dataset has {all_names}.")
     source = _zarr_source(ds)
     if source is None:  # in memory: as pairwise_cost_matrix
-        arrays, seq_names = _as_list([_sequence(ds, name, var, modes) for name in seq_names], seq_names)
-        costs = _matrix_in_memory(client, arrays, seq_names, block_size, progress, kernel_kwargs)
-        return _labelled(costs, seq_names, var, normalized, dtw_kwargs)
+        arrays, seq_names = _as_list([_sequence(ds, s, var, modes) for s in seq_names], seq_names)
+        size = _block_size(client, len(arrays), block_size)
+        costs = _gather(lambda write: _matrix_in_memory(client, arrays, seq_names, _spans(len(arrays), size),
+                                                        progress, kernel_kwargs, write=write),
+                        seq_names, size, out, name, _label_attrs(var, dtw_kwargs))
+        return costs if out is not None else _labelled(costs, seq_names, name, _label_attrs(var, dtw_kwargs))
 
     _check_layout(ds, var, modes)  # here, without reading the data; the tasks check the values
     where = {name: k for k, name in enumerate(all_names)}
     n = len(seq_names)
-    spans = _spans(n, _block_size(client, n, block_size))
+    size = _block_size(client, n, block_size)
 
     def run(rows, cols):
         idx = _members(rows, cols)
@@ -347,8 +417,9 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
         return client.submit(_block_from_store, rows, cols, source, [where[b] for b in block], block, var,
                              modes, kernel_kwargs, pure=False)
 
-    costs = _costs(client, run, spans, progress, n)
-    return _labelled(costs, seq_names, var, normalized, dtw_kwargs)
+    costs = _gather(lambda write: _costs(client, run, _spans(n, size), progress, n, write),
+                    seq_names, size, out, name, _label_attrs(var, dtw_kwargs))
+    return costs if out is not None else _labelled(costs, seq_names, name, _label_attrs(var, dtw_kwargs))
 
 
 class _PathsOnDemand(dict):
@@ -430,7 +501,8 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     seqs = _as_sequences(sequences)
     names = list(seqs)
     arrays, names = _as_list([seqs[name] for name in names], names)
-    cost = _matrix_in_memory(client, arrays, names, block_size, progress,
+    spans = _spans(len(arrays), _block_size(client, len(arrays), block_size))
+    cost = _matrix_in_memory(client, arrays, names, spans, progress,
                              {**kw, "normalized": normalized, "n_jobs": 1}, no_path="inf")
     n = len(names)
     unaligned = [(names[i], names[j]) for i in range(n) for j in range(i + 1, n) if not np.isfinite(cost[i, j])]

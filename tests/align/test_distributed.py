@@ -123,6 +123,30 @@ def test_zarr_store_read_by_the_workers(client, tmp_path):
     xr.testing.assert_identical(sub, pairwise_cost_matrix(ds, sequences=names, normalized=True))
 
 
+def test_matrix_written_block_by_block_into_a_zarr_store(client, unequal, tmp_path):
+    got = pairwise_costs_distributed(unequal, client, block_size=3, progress=False, out=tmp_path / "c.zarr")
+    assert got.chunks is not None and got.dims == (D.SEQUENCE, D.PEER) and got.name == "cost"
+    np.testing.assert_array_equal(got.values, pairwise_costs(unequal))
+    assert got.encoding["chunks"] == (3, 3)
+    ds = _trajectories(np.random.default_rng(8))
+    path = store.save_dataset(ds, tmp_path / "t.zarr", kind="trajectories")
+    lazy = store.open_dataset(path, load=False)
+    got = pairwise_costs_distributed(lazy, client, block_size=2, normalized=True, progress=False,
+                                     out=tmp_path / "n.zarr")
+    xr.testing.assert_identical(got.load(), pairwise_cost_matrix(ds, normalized=True))
+    with pytest.raises(ValueError, match="'out'.*'.zarr'"):
+        pairwise_costs_distributed(unequal, client, out=tmp_path / "c.nc")
+    bad = [x.copy() for x in unequal]
+    bad[2][0, 0] = np.inf
+    with pytest.raises(ValueError, match="sequence 'seq2'"):
+        pairwise_costs_distributed(bad, client, names=[f"seq{k}" for k in range(8)], out=tmp_path / "bad.zarr")
+    assert not (tmp_path / "bad.zarr").exists()
+    with pytest.raises(ValueError, match="no warping path"):  # found by a worker, after the store was begun
+        pairwise_costs_distributed([np.zeros(5), np.zeros(30), np.zeros(8)], client, step_pattern="symmetricP1",
+                                   progress=False, out=tmp_path / "nopath.zarr")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.zarr", "n.zarr", "t.zarr"]  # no half-written store
+
+
 def test_in_memory_dataset_labelled_as_pairwise_cost_matrix(client):
     ds = _trajectories(np.random.default_rng(2), n=5)
     got = pairwise_costs_distributed(ds, client, block_size=2, step_pattern="symmetric1", progress=False)
