@@ -32,8 +32,8 @@ import pandas as pd
 import dynmodel as dm
 from dynmodel.align import dtw
 from dynmodel.align.graph import sequences_from_dataset
-from dynmodel.cli import _videos_in  # sequence name -> video file in a folder
-from dynmodel.demo import _alignment_record  # the demo's alignment figures and table
+from dynmodel.cli import find_videos  # sequence name -> video file in a folder
+from dynmodel.sections import record_alignment  # the alignment figures and table
 from dynmodel.landmarks.formats import load_grid_landmarks
 from dynmodel.report.figures.dtw import alignment_figure
 from dynmodel.report.run import RunRecord, report_from_folder
@@ -63,7 +63,7 @@ else:
     data_text = f"{args.landmarks}"
     if args.videos:
         names = [str(n) for n in landmarks["sequence"].values]
-        videos = _videos_in(args.videos, names)
+        videos = find_videos(args.videos, names)
         landmarks = landmarks.assign_coords(source=("sequence", [videos[n] for n in names]))
 landmarks = dm.interpolate_gaps(landmarks, max_gap=args.max_gap)
 
@@ -123,7 +123,7 @@ record.text("Data", f"{len(names)} sequences, {landmarks.sizes['landmark']} land
                     f"({landmarks.attrs.get('gap_interpolation', 'no gap filling')}).")
 record.table("Face space", models.summary().reset_index(), "What each speaker's appearance model keeps; the shared "
              f"motion space keeps {trajectories.sizes['mode']} modes.", name="face_models")
-_alignment_record(record, trajectories, aligned)
+record_alignment(record, trajectories, aligned)
 record.figure("Alignment", alignment_figure(
     x, y, {"classic DTW": classic.path, "weighted derivative DTW, automatic weights": weighted.path},
     names=tuple(pair), feature=0, fps=float(aligned.attrs["fps"]),

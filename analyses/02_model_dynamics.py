@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import dynmodel as dm
-from dynmodel.demo import _dynamics_record  # the demo's dynamics figure and tables
+from dynmodel.sections import record_dynamics  # the dynamics figure and tables
 from dynmodel.io.store import atomic_path
 from dynmodel.report.run import RunRecord, report_from_folder
 
@@ -79,7 +79,7 @@ record.text("Data", f"{len(names)} sequences on the common time base of {aligned
                     f"({aligned.sizes['ref_frame']} frames, {aligned.sizes['mode']} motion modes); "
                     f"aligned by {aligned.attrs['method']}.")
 record.text("Dynamics", summary.parts[0][1])  # the model in words
-_dynamics_record(record, dynamics, aligned)
+record_dynamics(record, dynamics, aligned)
 record.provenance("Provenance", f"dynmodel {dm.__version__}; level {args.level:g}, "
                                 f"{dynamics.typicality.correction} correction, {args.n_bootstrap} draws, seed "
                                 f"{dynamics.typicality.random_state}; aligned: "

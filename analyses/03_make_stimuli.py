@@ -31,10 +31,8 @@ import numpy as np
 import pandas as pd
 
 import dynmodel as dm
-from dynmodel.demo import _stimulus_videos, _sync_record  # the demo's contact sheets and sync table
-from dynmodel.render import sync
+from dynmodel.sections import record_stimuli, record_sync  # contact sheets, videos, sync table
 from dynmodel.render.stimuli import presentation_orders, read_plan
-from dynmodel.report.figures import stimuli as stimulus_figures
 from dynmodel.report.run import RunRecord, report_from_folder
 
 repo = Path(__file__).resolve().parents[1]
@@ -110,8 +108,8 @@ record.table("Plan", typicality.loc[sorted(used)].reset_index()[
 record.table("Stimuli", shown, "The stimulus set (stimuli/manifest.csv has checksums of every file; "
              "stimuli/conditions/ has one PsychoPy conditions file per participant, in counterbalanced order).",
              name="manifest")
-_stimulus_videos(record, out, manifest, landmarks, stimulus_figures)
-sync_table = _sync_record(record, out, manifest, landmarks, stimulus_figures, sync)
+record_stimuli(record, out, manifest, landmarks)
+sync_table = record_sync(record, out, manifest, landmarks)
 record.provenance("Provenance", f"dynmodel {dm.__version__}; plan {args.plan.resolve()}; aligned "
                                 f"{(args.aligned / 'aligned.nc').resolve()}; dynamics "
                                 f"{(args.dynamics / 'dynamics_model.nc').resolve()}")

@@ -50,7 +50,8 @@ def _say(text: str) -> None:
 _VIDEO_SUFFIXES = (".mp4", ".mpg", ".mpeg", ".avi", ".mov", ".mkv", ".webm")
 
 
-def _videos_in(folder: str, names) -> dict:
+def find_videos(folder: str, names) -> dict:
+    """The video of each sequence in ``folder`` (files named after the sequences)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(f"--videos: no such folder {str(folder)!r}.")
@@ -73,7 +74,7 @@ def cmd_landmarks(args) -> None:
         ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme)
         if args.videos:
             names = [str(n) for n in ds["sequence"].values]
-            ds = ds.assign_coords(source=("sequence", [_videos_in(args.videos, names)[n] for n in names]))
+            ds = ds.assign_coords(source=("sequence", [find_videos(args.videos, names)[n] for n in names]))
     elif args.method == "tracker":
         if not args.model:
             raise SystemExit("dynmodel landmarks --method tracker needs --model PATH (MediaPipe's "

@@ -1,0 +1,162 @@
+"""Report sections of a run: the figures and tables of each pipeline stage, for a RunRecord.
+
+``dynmodel demo`` and the scripts in ``analyses/`` record their reports with these, so that a
+figure looks the same wherever a study makes it. Each function takes a
+:class:`dynmodel.report.run.RunRecord` and the stage's results and adds a section's items.
+(Unlike :mod:`dynmodel.report`, which draws from files alone, this module sits on top of the
+pipeline: it may call the stages, e.g. to refit a timing-only model for a figure.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["record_face_space", "record_alignment", "record_dynamics", "record_stimuli", "record_sync",
+           "face_box"]
+
+
+def record_face_space(record, models, landmarks, speakers) -> None:
+    """Motion-space modes, one speaker's appearance modes and reconstructions, held-out PSNR."""
+    from .face import synthesis
+    from .face.evaluation import heldout_reconstruction
+    from .report.figures import face as face_figures
+
+    speaker = speakers[0]
+    aam = models.appearance[speaker]
+    record.figure("Face space", face_figures.shape_modes_figure(models.motion),
+                  "The first modes of the shared motion space (every speaker's own mean removed) at "
+                  "±2 standard deviations: the same mode is the same movement for every speaker.",
+                  name="motion_modes")
+    record.figure("Face space", face_figures.appearance_modes_figure(aam),
+                  f"The first appearance modes (shape and texture together) of {speaker}'s model at "
+                  "−2, 0 and +2 standard deviations.", name="appearance_modes")
+    idx, originals, recon = synthesis.reconstruct(aam, landmarks, sequence=speaker)
+    record.figure("Face space", face_figures.reconstruction_figure(originals, recon, idx),
+                  f"Original (top) and model-reconstructed (bottom) frames of {speaker}.",
+                  name="reconstruction")
+    held = heldout_reconstruction(landmarks.sel(sequence=list(speakers)), every=5)
+    record.table("Face space", held.reset_index().rename(columns={"index": "speaker"}),
+                 "Reconstruction of frames the models did not see: every 5th frame was left out of a "
+                 "refit of each speaker's appearance model (PSNR in dB; higher is better).",
+                 name="heldout_psnr")
+
+
+def record_alignment(record, trajectories, aligned) -> None:
+    """Mode 1 before and after alignment, the alignment graph, the time maps and the paths table."""
+    from .report.figures import timebase
+
+    record.figure("Alignment", timebase.mode_before_after_figure(trajectories, aligned, mode=1),
+                  "First motion mode of every sequence before (top) and after (bottom) alignment.",
+                  name="mode1_before_after")
+    record.figure("Alignment", timebase.graph_paths_figure(aligned),
+                  "The alignment graph: nodes are sequences, edge widths their alignment costs; the "
+                  "highlighted edges are the paths each sequence takes to the reference.", name="graph")
+    record.figure("Alignment", timebase.time_maps_figure(aligned),
+                  "Time maps: the source frame shown at each frame of the common time base.", name="time_maps")
+    table = pd.DataFrame({
+        "sequence": aligned["sequence"].values.astype(str),
+        "frames": aligned["n_frames"].values,
+        "path to the reference": aligned["path"].values.astype(str),
+        "alignment cost": aligned["cost"].values,
+        "frozen frames (%)": 100 * aligned["frozen_fraction"].values,
+    })
+    record.table("Alignment", table, f"Paths through the alignment graph to the reference "
+                 f"{aligned.attrs.get('reference')} ({aligned.attrs.get('method')}).", name="alignment")
+
+
+def record_dynamics(record, dynamics, aligned) -> None:
+    """Mean dynamics with the first timing and amplitude modes, the modes table, typicality."""
+    from .dynamics import DynamicsModel
+    from .report.figures import dynamics as dynamics_figures
+
+    typ = dynamics.typicality
+    table = typ.to_dataframe()
+    timing = DynamicsModel(part="timing").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
+    amplitude = DynamicsModel(part="amplitude").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
+    record.figure("Dynamics", dynamics_figures.dynamics_figure(
+        timing, amplitude, table, fps=float(aligned.attrs["fps"]), aligned_time_maps=aligned["time_map"]),
+        "Mean dynamics (black) with the first timing mode (left) and the first amplitude mode of "
+        "motion mode 1 (middle) at ±2 standard deviations, and every sequence's typicality (right).",
+        name="dynamics")
+    record.table("Dynamics", dynamics.model.modes_table(), "Modes of the joint model of timing and amplitude.",
+                 name="dynamics_modes")
+    record.table("Dynamics", table.reset_index(), "Typicality of every speaker's dynamics, judged by a model "
+                 "fitted without that speaker (leave-one-out), corrected for testing many. Highlighted rows "
+                 "are atypical.", name="typicality", flag_column=typ.flag_column)
+
+
+def face_box(landmarks, sequence: str, margin: float = 0.25) -> tuple[slice, slice]:
+    """Rows and columns of the frame around a sequence's face (all its frames' landmarks)."""
+    xy = landmarks["landmarks"].sel(sequence=sequence).values.reshape(-1, 2)
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    dx, dy = margin * (x1 - x0), margin * (y1 - y0)
+    return slice(max(int(y0 - dy), 0), int(y1 + dy)), slice(max(int(x0 - dx), 0), int(x1 + dx))
+
+
+def record_stimuli(record, out, manifest, landmarks) -> None:
+    """Links to every stimulus (with a poster frame) and a contact sheet per source sequence.
+
+    ``out`` is the folder holding the stimulus set in ``out/stimuli``.
+    """
+    from .io import media
+    from .report.figures import stimuli as stimulus_figures
+
+    entries = []
+    for sequence, part in manifest.groupby("source_sequence", sort=False):
+        source = str(landmarks["source"].sel(sequence=sequence).values)
+        rows = {f"{sequence} original": media.read_video(source).frames}
+        for _, row in part.iterrows():
+            frames = media.read_video(out / "stimuli" / row["video_file"]).frames
+            rows[str(row["stimulus_id"])] = frames
+            entries.append((str(row["stimulus_id"]), out / "stimuli" / row["video_file"], frames[len(frames) // 2]))
+        record.figure("Stimuli", stimulus_figures.contact_sheet(rows, n_columns=8, crop=face_box(landmarks, sequence)),
+                      f"Frames of {sequence}'s stimuli beside the original, cropped to the face and sampled "
+                      "evenly over each video (so a column is the same fraction of every video).",
+                      name=f"contact_{sequence}")
+    record.videos("Stimuli", entries)
+
+
+def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
+    """Lag between mouth opening and speech envelope before and after each manipulation.
+
+    Returns the table (also recorded): a change of lag within ±1 frame means the speech stayed in
+    sync with the face.
+    """
+    from .io import media
+    from .io.store import open_dataset
+    from .render import sync
+    from .report.figures import stimuli as stimulus_figures
+
+    rows = []
+    fps = float(landmarks.attrs["fps"])
+    for _, row in manifest.iterrows():
+        seq = str(row["source_sequence"])
+        source = str(landmarks["source"].sel(sequence=seq).values)
+        n = int(landmarks["n_frames"].sel(sequence=seq))
+        mouth_before = sync.mouth_opening(landmarks["landmarks"].sel(sequence=seq).values[:n])
+        speech_before = sync.speech_envelope(media.read_audio(source), fps, n_frames=n)
+        lag_before = sync.envelope_lag(mouth_before, speech_before)
+        dataset = out / "stimuli" / row["dataset_file"]
+        manipulated = open_dataset(dataset, kind="manipulated")
+        tm = manipulated["time_map"].values[0]
+        tm = tm[np.isfinite(tm)]
+        # the mouth of the stimulus: the source's mouth at the mapped source times
+        mouth_after = np.interp(tm, np.arange(n), mouth_before)
+        speech_after = sync.speech_envelope(media.read_audio(out / "stimuli" / row["video_file"]), fps,
+                                            n_frames=len(tm))
+        lag_after = sync.envelope_lag(mouth_after, speech_after)
+        rows.append({"stimulus": row["stimulus_id"], "lag before (frames)": lag_before,
+                     "lag after (frames)": lag_after, "change in lag (frames)": lag_after - lag_before})
+        if row["manipulation"] == "transfer":
+            record.figure("Sync", stimulus_figures.sync_figure(
+                mouth_before, speech_before, mouth_after, speech_after, fps, lag_before=lag_before,
+                lag_after=lag_after, time_map=tm, title=f"{row['stimulus_id']}: mouth and speech"),
+                "Mouth opening and speech envelope of the source clip (top) and of the stimulus with "
+                "another speaker's timing (middle), whose time map is at the bottom.", name=f"sync_{row['stimulus_id']}")
+    table = pd.DataFrame(rows)
+    record.table("Sync", table, "Lag of the speech envelope behind the mouth opening, in frames, in the "
+                 "source clip and in each stimulus; a change within ±1 frame means the speech stayed in "
+                 "sync with the face.", name="sync")
+    return table
