@@ -166,7 +166,8 @@ def _check_layout(ds: xr.Dataset, var: str, modes) -> None:
 
 
 def _check_seed(dtw_kwargs):
-    if dtw_kwargs.get("weights") == "auto" and dtw_kwargs.get("weights_method", "permutation") == "permutation":
+    weights = dtw_kwargs.get("weights")
+    if isinstance(weights, str) and dtw_kwargs.get("weights_method", "permutation") == "permutation":
         seed = dtw_kwargs.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ValueError(
@@ -175,9 +176,9 @@ def _check_seed(dtw_kwargs):
             )
 
 
-def _zarr_source(ds: xr.Dataset):
+def _zarr_source(ds: xr.Dataset, var: str):
     source = ds.encoding.get("source")
-    if source and str(source).rstrip("/").endswith(".zarr") and ds[list(ds.data_vars)[0]].chunks is not None:
+    if source and str(source).rstrip("/").endswith(".zarr") and var in ds and ds[var].chunks is not None:
         return str(source)
     return None
 
@@ -220,7 +221,7 @@ def _costs(client, run, spans, progress, n, write=None):
             future.release()
             bar.update()
     except BaseException:
-        client.cancel(futures)
+        client.cancel([f for f in futures if not f.done()])
         raise
     finally:
         bar.close()
@@ -237,10 +238,14 @@ def _zarr_writer(path, names, block_size, name, attrs):
     n = len(names)
     context = atomic_path(path, directory=True)
     tmp = context.__enter__()
-    lazy = da.zeros((n, n), chunks=(block_size, block_size))
-    ds = xr.Dataset({name: ((D.SEQUENCE, D.PEER), lazy, attrs)}, coords={D.SEQUENCE: names, D.PEER: names})
-    ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True, compute=False)  # metadata and labels only
-    array = zarr.open_group(str(tmp), mode="r+", zarr_format=2)[name]
+    try:
+        lazy = da.zeros((n, n), chunks=(block_size, block_size))
+        ds = xr.Dataset({name: ((D.SEQUENCE, D.PEER), lazy, attrs)}, coords={D.SEQUENCE: names, D.PEER: names})
+        ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True, compute=False)  # metadata and labels only
+        array = zarr.open_group(str(tmp), mode="r+", zarr_format=2)[name]
+    except BaseException as err:
+        context.__exit__(type(err), err, err.__traceback__)
+        raise
 
     def write(rows, cols, block):
         array[slice(*rows), slice(*cols)] = block
@@ -397,7 +402,7 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     unknown = sorted(set(seq_names) - set(all_names))
     if unknown:
         raise ValueError(f"Invalid value for 'subset': no sequences {unknown}; the dataset has {all_names}.")
-    source = _zarr_source(ds)
+    source = _zarr_source(ds, var)
     if source is None:  # in memory: as pairwise_cost_matrix
         arrays, seq_names = _as_list([_sequence(ds, s, var, modes) for s in seq_names], seq_names)
         size = _block_size(client, len(arrays), block_size)

@@ -28,6 +28,8 @@ distributed = pytest.importorskip("distributed")
 
 @pytest.fixture(scope="module")
 def client():
+    # compile (or load) the kernels here first, so that the two workers find them in numba's cache
+    pairwise_costs([np.sin(np.arange(9.0)), np.cos(np.arange(8.0))], weights="auto")
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                        dashboard_address=None)
     c = distributed.Client(cluster, set_as_default=False)
