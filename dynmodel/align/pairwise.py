@@ -127,6 +127,10 @@ def pairwise_costs(sequences, *, names=None, pairs=None, weights=(1.0, 0.0, 0.0)
     >>> pairwise_costs([np.zeros(4), np.ones(5)], step_pattern="symmetric1")
     array([[0., 5.],
            [5., 0.]])
+    >>> pairwise_costs([np.zeros(4), np.ones(5), np.ones(3)], pairs=[(0, 2)], step_pattern="symmetric1")
+    array([[ 0., nan,  4.],
+           [nan,  0., nan],
+           [ 4., nan,  0.]])
     """
     _check_choice(metric, METRICS, "metric")
     _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")

@@ -11,6 +11,8 @@ import dask
 import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dynmodel import _dims as D
 from dynmodel import data, datasets
@@ -221,3 +223,20 @@ def test_bad_arguments(client, unequal, tmp_path):
         pairwise_costs_distributed(ds, client, subset=["s1", "nope"])
     with pytest.raises(ValueError, match="no warping path joins the corners of sequences 'sequence 0'"):
         pairwise_costs_distributed([np.zeros(5), np.zeros(30)], client, step_pattern="symmetricP1", progress=False)
+
+
+@given(n=st.integers(1, 40), block_size=st.integers(1, 45))
+@settings(max_examples=60, deadline=None)
+def test_blocks_cover_every_pair_once(n, block_size):
+    from dynmodel.align.distributed import _block_matrix, _block_pairs, _members, _spans
+
+    spans = _spans(n, block_size)
+    seen = []
+    for k, rows in enumerate(spans):
+        for cols in spans[k:]:
+            members = np.array(_members(rows, cols))
+            pairs = members[_block_pairs(rows, cols)]
+            seen += [tuple(p) for p in pairs.tolist()]
+            block = _block_matrix(rows, cols, np.arange(len(pairs), dtype=float) + 1)
+            assert block.shape == (rows[1] - rows[0], cols[1] - cols[0])
+    assert sorted(seen) == [(i, j) for i in range(n) for j in range(i + 1, n)]
