@@ -137,13 +137,24 @@ def _block_in_memory(rows, cols, arrays, idx, names, dtw_kwargs, no_path="raise"
 
 
 def _block_from_store(rows, cols, path, positions, names, var, modes, dtw_kwargs, no_path="raise"):
-    """Read the block's sequences from the Zarr store (no dask inside the task), then run it."""
-    from .labelled import _sequence
+    """Read the block's sequences from the Zarr store (no dask inside the task), then run it.
 
+    Each sequence is its valid slice, as ``labelled._sequence`` gives it (one array op for the
+    block instead of one ``sel`` per sequence).
+    """
     with xr.open_zarr(path, chunks=None) as store:
         keep = [v for v in (var, D.N_FRAMES) if v in store]
         sub = store[keep].isel({D.SEQUENCE: list(positions)}).load()
-    arrays, names = _as_list([_sequence(sub, name, var, modes) for name in names], names)
+    da = sub[var] if modes is None else sub[var].sel({D.MODE: list(np.atleast_1d(modes))})
+    values = np.asarray(da.transpose(D.SEQUENCE, D.FRAME, ...).values, dtype=np.float64)
+    n_frames = sub[D.N_FRAMES].values if D.N_FRAMES in sub else np.full(len(names), values.shape[1])
+    arrays = []
+    for k, name in enumerate(names):
+        n = int(n_frames[k])
+        if n < 1:
+            raise ValueError(f"sequence {name!r} is empty (n_frames = {n}).")
+        arrays.append(values[k, :n])
+    arrays, names = _as_list(arrays, names)
     return _run_block(rows, cols, arrays, names, dtw_kwargs, no_path)
 
 
