@@ -75,11 +75,13 @@ def _get_client(client):
     try:
         from distributed import get_client
     except ImportError as err:  # pragma: no cover - distributed is a dependency
-        raise ImportError("pairwise_costs_distributed needs dask.distributed (pip install 'dask[distributed]').") from err
+        raise ImportError("pairwise_costs_distributed needs dask.distributed "
+                          "(pip install 'dask[distributed]').") from err
     try:
         return get_client()
     except (ValueError, RuntimeError) as err:
-        raise ValueError(f"'client' is None and there is no current dask client: pass client=, or {_CLUSTER_HINT}.") from err
+        raise ValueError(f"'client' is None and there is no current dask client: pass client=, "
+                         f"or {_CLUSTER_HINT}.") from err
 
 
 def default_block_size(n: int, n_threads: int, max_block: int = 256) -> int:
@@ -161,7 +163,8 @@ def _block_from_store(rows, cols, path, positions, names, var, modes, dtw_kwargs
 def _check_layout(ds: xr.Dataset, var: str, modes) -> None:
     """The checks of ``labelled._sequence`` that need no data: the variable, its dims, the modes."""
     if var not in ds:
-        raise ValueError(f"Invalid value for 'var': the dataset has no variable {var!r} (it has {list(ds.data_vars)}).")
+        raise ValueError(f"Invalid value for 'var': the dataset has no variable {var!r} "
+                         f"(it has {list(ds.data_vars)}).")
     da = ds[var]
     if D.SEQUENCE not in da.dims or D.FRAME not in da.dims or da.ndim not in (2, 3):
         raise ValueError(
@@ -503,7 +506,8 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     >>> with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
     ...                   dashboard_address=None) as cluster, Client(cluster) as client:
     ...     g = alignment_graph_distributed(seqs, client, weights=(1, 0, 0), progress=False)
-    >>> path_text(shortest_path(g, "c", "a")), np.array_equal(g.cost, alignment_graph(seqs, weights=(1, 0, 0)).cost)
+    >>> local = alignment_graph(seqs, weights=(1, 0, 0))
+    >>> path_text(shortest_path(g, "c", "a")), np.array_equal(g.cost, local.cost)
     ('c → b → a', True)
     """
     from .graph import AlignmentGraph, _as_sequences
