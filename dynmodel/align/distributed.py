@@ -515,6 +515,10 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     if normalized and step_pattern == "symmetric1":
         raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
                          "('symmetric2', 'symmetricP1'); got step_pattern='symmetric1'.")
+    for unsupported in ("pairs", "n_jobs"):
+        if unsupported in dtw_kwargs:
+            raise TypeError(f"alignment_graph_distributed takes no {unsupported!r}: it aligns all pairs on the "
+                            "cluster (use alignment_graph for a sparse graph).")
     client = _get_client(client)
     kw = {"weights": weights, "step_pattern": step_pattern, **dtw_kwargs}
     _check_seed(kw)

@@ -183,6 +183,8 @@ def test_graph_pairs_without_a_path_get_no_edge(client):
     g = alignment_graph_distributed(seqs, client, progress=False, **kw)
     np.testing.assert_array_equal(g.cost, alignment_graph(seqs, **kw).cost)
     assert ("short", "long") in g.parameters["unaligned_pairs"]
+    with pytest.raises(TypeError, match="no 'pairs'"):
+        alignment_graph_distributed(seqs, client, pairs=[("short", "mid")])
 
 
 def test_no_client_says_how_to_start_one(unequal):
