@@ -80,20 +80,22 @@ def _check_array(name: str, what: str, da: xr.DataArray, spec: dict) -> list[str
     if dtype and da.dtype.kind not in _DTYPE_KINDS[dtype]:
         out.append(f"{what} '{name}' has dtype {da.dtype}, expected {dtype}")
         return out
+    # xarray reductions, so that a lazy (dask / Zarr) dataset is checked chunk by chunk and is
+    # never loaded whole
     if da.dtype.kind in "fc":
-        values = np.asarray(da.values)
-        if spec.get("nan", "forbidden") != "allowed" and np.isnan(values).any():
-            n = int(np.isnan(values).sum())
-            out.append(f"{what} '{name}' has {n} NaN value(s), which this kind does not allow")
-        if np.isinf(values).any():
-            out.append(f"{what} '{name}' has {int(np.isinf(values).sum())} infinite value(s)")
-    if da.dtype.kind in "fciu" and da.size:
-        values = np.asarray(da.values, dtype=float)
-        finite = values[np.isfinite(values)]
-        if "min" in spec and finite.size and finite.min() < spec["min"]:
-            out.append(f"{what} '{name}' has values below {spec['min']} (min {finite.min():g})")
-        if "max" in spec and finite.size and finite.max() > spec["max"]:
-            out.append(f"{what} '{name}' has values above {spec['max']} (max {finite.max():g})")
+        n_nan = int(da.isnull().sum())
+        if spec.get("nan", "forbidden") != "allowed" and n_nan:
+            out.append(f"{what} '{name}' has {n_nan} NaN value(s), which this kind does not allow")
+        n_inf = int(np.isinf(da).sum())
+        if n_inf:
+            out.append(f"{what} '{name}' has {n_inf} infinite value(s)")
+    if da.dtype.kind in "fciu" and da.size and ("min" in spec or "max" in spec):
+        finite = da.where(np.isfinite(da)) if da.dtype.kind in "fc" else da
+        low, high = float(finite.min()), float(finite.max())
+        if "min" in spec and low < spec["min"]:
+            out.append(f"{what} '{name}' has values below {spec['min']} (min {low:g})")
+        if "max" in spec and high > spec["max"]:
+            out.append(f"{what} '{name}' has values above {spec['max']} (max {high:g})")
     return out
 
 

@@ -69,3 +69,19 @@ def test_kind_mismatch_and_schema_check_on_read(tmp_path, grid_landmarks):
     broken.to_netcdf(tmp_path / "edited.nc", engine="h5netcdf")
     with pytest.raises(schema.SchemaError, match="edited.nc: not a valid 'landmarks'"):
         store.open_dataset(tmp_path / "edited.nc")
+
+
+def test_lazy_zarr_is_checked_without_loading_it(tmp_path, rng):
+    """Opening a Zarr store lazily validates it chunk by chunk: the data stay dask arrays."""
+    ds = datasets.trajectories_dataset({f"s{k}": rng.normal(size=(20, 3)) for k in range(6)}, fps=25.0)
+    path = store.save_dataset(ds.chunk({"sequence": 2}), tmp_path / "t.zarr", kind="trajectories")
+    lazy = store.open_dataset(path, load=False)
+    assert lazy["trajectory"].chunks is not None  # still lazy after the schema check
+    xr.testing.assert_identical(lazy.load().drop_attrs(), ds.drop_attrs())
+    # a violation inside a chunk is still found
+    bad = ds.copy(deep=True)
+    bad["trajectory"][3, 5, 1] = np.inf
+    bad_path = tmp_path / "bad.zarr"
+    bad.chunk({"sequence": 2}).to_zarr(bad_path, zarr_format=2, consolidated=True)
+    with pytest.raises(schema.SchemaError, match="1 infinite value"):
+        store.open_dataset(bad_path, kind="trajectories", load=False)
