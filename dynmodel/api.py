@@ -43,9 +43,15 @@ def save(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = None) -> Pa
     return save_dataset(ds, path, kind=kind or ds.attrs.get("dynmodel_kind"))
 
 
-def load(path: str | os.PathLike, kind: str | None = None) -> xr.Dataset:
-    """Read a dataset and check it against its schema."""
-    return open_dataset(path, kind=kind)
+def load(path: str | os.PathLike, kind: str | None = None, lazy: bool | None = None) -> xr.Dataset:
+    """Read a dataset and check it against its schema.
+
+    netCDF files are loaded into memory; Zarr stores stay lazy (dask arrays, read chunk by chunk)
+    unless ``lazy=False``.
+    """
+    if lazy is None:
+        lazy = Path(path).suffix == ".zarr"
+    return open_dataset(path, kind=kind, load=not lazy)
 
 
 # -- 1. landmarks --------------------------------------------------------------------------------
