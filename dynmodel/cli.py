@@ -3,7 +3,7 @@
 Each subcommand reads and writes the datasets of ``DESIGN.md`` (netCDF files, checked against
 ``data_schema/``), so the stages can be run one at a time, inspected, and re-run::
 
-    dynmodel landmarks tracker_output.npz -o landmarks.nc
+    dynmodel landmarks tracker_output.npz --videos videos/ -o landmarks.nc
     dynmodel models landmarks.nc -o models/
     dynmodel project landmarks.nc --models models/ -o trajectories.nc
     dynmodel align trajectories.nc -o aligned.nc
@@ -287,16 +287,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_models)
 
     p = sub.add_parser("project", help="every frame into face space: the trajectories dataset")
-    p.add_argument("landmarks")
+    p.add_argument("landmarks", help="landmarks dataset, from 'dynmodel landmarks'")
     p.add_argument("--models", required=True, help="folder written by 'dynmodel models'")
     p.add_argument("--space", choices=["motion", "shape", "appearance"], default="motion",
                    help="motion (default: comparable across speakers), shape, or appearance")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, help="trajectories dataset to write (.nc)")
     p.set_defaults(func=cmd_project)
 
     p = sub.add_parser("align", help="all sequences on one common time base (graph-based weighted derivative DTW)")
-    p.add_argument("trajectories")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("trajectories", help="trajectories dataset (.nc or .zarr), from 'dynmodel project'")
+    p.add_argument("-o", "--output", required=True, help="aligned dataset to write (.nc)")
     p.add_argument("--method", choices=["gwddtw", "wddtw", "ddtw", "dtw", "linear"], default="gwddtw",
                    help="gwddtw: graph-based (default); wddtw: weighted derivative DTW; ddtw; dtw; linear")
     p.add_argument("--reference", help="sequence whose time base is the common one (default: the graph's medoid)")
@@ -309,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_align)
 
     p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")
-    p.add_argument("aligned")
+    p.add_argument("aligned", help="aligned dataset, from 'dynmodel align'")
     p.add_argument("-o", "--output", required=True, help="dynamics model to write (.nc)")
     p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
     p.add_argument("--variance", type=float, default=0.95, help="variance kept by the PCA (default 0.95)")
@@ -319,7 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_dynamics)
 
     p = sub.add_parser("manipulate", help="exaggerate, reduce or average dynamics, or transfer another speaker's timing")
-    p.add_argument("aligned")
+    p.add_argument("aligned", help="aligned dataset, from 'dynmodel align'")
     p.add_argument("--sequence", required=True, help="whose face and voice the stimulus shows")
     p.add_argument("--dynamics", help="dynamics model (.nc) for --exaggerate and --mean")
     p.add_argument("--trajectories", help="original trajectories (exact source values; optional)")
@@ -327,14 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--exaggerate", type=float, metavar="ALPHA", help="mean + ALPHA·(x − mean): >1 exaggerates, <1 reduces")
     what.add_argument("--mean", action="store_true", help="the group's mean dynamics on this face")
     what.add_argument("--timing-from", metavar="NAME", help="this sequence's movement with NAME's timing")
-    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
+    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both",
+                   help="what to manipulate (default both)")
     p.add_argument("--keep-duration", action="store_true",
                    help="keep the sequence's length when timing changes (only when things happen changes)")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_manipulate)
 
     p = sub.add_parser("render", help="render manipulated sequences as MP4 (H.264 + AAC) and WAV, speech in sync")
-    p.add_argument("manipulated")
+    p.add_argument("manipulated", help="manipulated dataset, from 'dynmodel manipulate'")
     p.add_argument("-o", "--output", required=True, help="folder for the videos")
     p.add_argument("--models", help="face models folder (needed when amplitude changed)")
     p.add_argument("--mode", choices=["auto", "retime", "synthesis"], default="auto",
