@@ -32,10 +32,30 @@ sequences and the choice of modes are accounted for). The model has two parts:
    ``θ₁/h`` in ``h`` further dimensions. Each simulated training sequence carries its own, as
    real ones do, which is what makes their sample variances larger than a new sequence's.
 
-The **typicality statistic** is the distance plus the residual, each in units of its simulated
-null median (``D²/med + Q/med``), and the **typicality p-value** its simulated tail
-``(1 + #{≥})/(B + 1)``; the distance and the residual also get their own p-values from the same
-simulation (the residual's alone is the least well matched, see the calibration).
+**Two corrections make the null honest in the whole range, not just the tail** (measured by
+``benchmarks/calibrate_typicality.py``; the numbers are in ``benchmarks/README.md``):
+
+3. *the residual is studentized*. The raw residual was compared with a null whose overall size
+   came from the estimates above, and that size was too large for ordinary sequences (and
+   noisy: ten sequences estimate it): the residual p-values piled up near 1 (KS against the
+   uniform ``p = 2e-54`` on 3,300 p-values) and so did the combined ones (``7e-11``). The
+   residual is now measured relative to the training set's own *leave-one-out* residual level
+   ``Q̄ = mean_i Q_i``, where ``Q_i`` is the residual of training sequence ``i`` against the
+   ``q`` modes of the other ``n - 1`` (:func:`_residual_level`; the judged sequence takes no
+   part in it). The ratio ``Q/Q̄`` is computed in the same way on every simulated draw (the
+   level re-estimated from that draw's simulated training set), so the overall size of the
+   simulated population cancels, as it already does in ``D²`` (studentized by the draw's own
+   eigenvalues);
+4. *the null's parameters carry their uncertainty* (:func:`_predictive_scales`). Each draw
+   divides the estimated variances by a fresh draw of the known random factor of their
+   estimator (a fiducial distribution of a scale), so the null is that of a population *given
+   the estimates* rather than one equal to them; without this the tail was a little liberal.
+
+The **typicality statistic** is the distance plus the studentized residual, each in units of
+its simulated null median (``D²/med + (Q/Q̄)/med``); the same combination is computed on
+every simulated draw, and the **typicality p-value** is its Monte Carlo tail
+``(1 + #{≥})/(B + 1)``. The distance and the studentized residual also get their own p-values
+from the same draws (the residual's alone is the least well matched, see the calibration).
 
 ``benchmarks/calibrate_typicality.py`` measures all three references on simulated
 populations (uniformity, false-flag rate, power against a planted atypical sequence).
@@ -78,19 +98,43 @@ def _span(features):
     return mu, u[:, keep] * s[keep], vt[keep], s[keep] ** 2 / (len(features) - 1)
 
 
-def _in_span_stats(coords_train, coords_new, q):
+def _in_span_stats(coords_train, coords_new, q, level=False):
     """D² and in-span residual of new rows against training rows, batched.
 
     ``coords_train`` (B, n, d), ``coords_new`` (B, d): coordinates in a common basis of the span.
+    With ``level``, also the training rows' own leave-one-out residual level
+    (:func:`_residual_level`).
     """
     mu = coords_train.mean(1, keepdims=True)
-    _, s, vt = np.linalg.svd(coords_train - mu, full_matrices=False)
+    u, s, vt = np.linalg.svd(coords_train - mu, full_matrices=False)
     lam = s[:, :q] ** 2 / (coords_train.shape[1] - 1)
     y = coords_new - mu[:, 0]
     z = np.einsum("bjd,bd->bj", vt[:, :q], y)
     d2 = (z ** 2 / lam).sum(1)
-    q_in = (y ** 2).sum(1) - (z ** 2).sum(1)
-    return d2, np.maximum(q_in, 0.0)
+    q_in = np.maximum((y ** 2).sum(1) - (z ** 2).sum(1), 0.0)
+    if level:
+        return d2, q_in, _residual_level(u * s[:, None, :], q, centred=True)
+    return d2, q_in
+
+
+def _residual_level(coords_train, q, centred=False):
+    """Mean leave-one-out residual of a set of rows, batched: ``(B, n, d)`` -> ``(B,)``.
+
+    Each row is judged against the other ``n - 1`` exactly as a new sequence is judged against
+    the training set (``q`` modes refitted without it), so this is an honest, out-of-sample
+    measure of how large a residual is *in this set*. The rows are first reduced to their
+    coordinates in their own centred span (exact: every row minus the others' mean lies in it).
+    """
+    rows = coords_train
+    if not centred:
+        u, s, _ = np.linalg.svd(coords_train - coords_train.mean(1, keepdims=True), full_matrices=False)
+        rows = u * s[:, None, :]
+    n = rows.shape[1]
+    total = np.zeros(rows.shape[0])
+    for i in range(n):
+        _, q_i = _in_span_stats(np.delete(rows, i, 1), rows[:, i], q)
+        total += q_i
+    return total / n
 
 
 def _outside_null(train):
@@ -136,6 +180,25 @@ def _honest_variances(train, robust=True):
             z2[i, z.size:] = z[-1] ** 2
     centre = np.median(z2, axis=0) / st.chi2.ppf(0.5, 1) if robust else z2.mean(0)
     return centre / (1 + 1 / (n - 1))
+
+
+def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
+    """Variances of the simulated population on every draw, with their estimation uncertainty.
+
+    ``θ₁`` (hence ``g``) is a mean of ``n`` leave-one-out residuals, each about ``g·χ²_h``, and
+    each honest variance a median of ``n`` squared coordinates over the median of ``χ²₁``: so the
+    estimate is the truth times a known random factor ``W`` (``χ²_{nh}/(nh)``, the median of
+    ``n`` ``χ²₁`` over 0.455). Each draw divides the estimates by a fresh ``W`` (the fiducial
+    distribution of a scale), so the null is that of the population *given the estimates*, not of
+    a population equal to them. Returns arrays broadcasting to ``(n_draws, 1, 1)`` and
+    ``(n_draws, 1, d)``.
+    """
+    var_unique = np.full((n_draws, 1, 1), float(g_unique))
+    if g_unique > 0:
+        dof = n * h
+        var_unique = var_unique / (rng.chisquare(dof, (n_draws, 1, 1)) / dof)
+    w = np.median(rng.chisquare(1, (n_draws, n, len(honest))), axis=1) / st.chi2.ppf(0.5, 1)
+    return var_unique, honest[None, None, :] / w[:, None, :]
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model"):
@@ -197,21 +260,29 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         outside = max(float(y @ y - c @ c), 0.0)
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
-        g, hh = _outside_null(train)
+        # (the leave-one-out quantities live in the span of the training rows: computed there)
+        g, hh = _outside_null(coords)
         # null: n + 1 draws of shared variation (honest variances, in the training span) plus
         # variation unique to each sequence (the size and effective dimension of what lies
         # outside the span of the others), the PCA refitted on every draw
-        honest = _honest_variances(train)[: coords.shape[1]]
+        honest = _honest_variances(coords)[: coords.shape[1]]
         unique = int(min(max(round(hh), 1), _MAX_UNIQUE)) if g > 0 else 0
         g_unique = g * hh / unique if unique else 0.0
         d = coords.shape[1]
-        sim = rng.standard_normal((n_bootstrap, n + 1, d + unique)) * np.sqrt(g_unique)
-        sim[:, :, :d] = rng.standard_normal((n_bootstrap, n + 1, d)) * np.sqrt(honest)
-        d2_b, q_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk)
+        var_unique, var_shared = _predictive_scales(g_unique, hh, honest, n, n_bootstrap, rng)
+        sim = rng.standard_normal((n_bootstrap, n + 1, d + unique)) * np.sqrt(var_unique)
+        sim[:, :, :d] = rng.standard_normal((n_bootstrap, n + 1, d)) * np.sqrt(var_shared)
+        d2_b, q_b, level_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk, level=True)
+        # the residual relative to the training set's own leave-one-out residuals (a ratio, so
+        # the overall size of the simulated null cancels; computed the same way on every draw)
+        level = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
+        level_b = np.maximum(level_b, 1e-300)
+        ratio, ratio_b = residual / level, q_b / level_b
 
-        # the typicality statistic: distance plus residual, each in units of its null median
+        # the typicality statistic: distance plus relative residual, each in units of its null
+        # median, referred to the same combination on every simulated draw
         m_d = max(float(np.median(d2_b)), 1e-300)
-        m_q = max(float(np.median(q_b)), 1e-300)
+        m_q = max(float(np.median(ratio_b)), 1e-300)
 
         def tail(value, null):
             return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
@@ -222,8 +293,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
             "distance (Mahalanobis)": np.sqrt(d2),
             "residual": residual,
             "distance p-value": tail(d2, d2_b),
-            "residual p-value": tail(residual, q_b),
-            "typicality p-value": tail(d2 / m_d + residual / m_q, d2_b / m_d + q_b / m_q),
+            "residual p-value": tail(ratio, ratio_b),
+            "typicality p-value": tail(d2 / m_d + ratio / m_q, d2_b / m_d + ratio_b / m_q),
             "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
             "modes used": qk,
         })
