@@ -89,15 +89,17 @@ def _null_p_values(n_populations=40, n_bootstrap=99):
 def test_typicality_p_values_are_uniform_on_a_homogeneous_population():
     """Calibration in the whole range, not just the tail (seeded; the full measurement with
     3,300 p-values is benchmarks/calibrate_typicality.py). The previous null (residual not
-    studentized, fixed null parameters) failed the upper-decile check: 74 of 440 above 0.9."""
+    studentized, fixed null parameters) fails the upper-decile check: 74 of 440 at or above 0.9
+    (binomial p = 2e-4; 56 now)."""
     p = _null_p_values()
     n = len(p)
     assert st.kstest(p, "uniform").pvalue > 0.001
     # Monte Carlo p-values (1 + #)/(B + 1) with B = 99: P(p <= 0.05) is exactly 0.05 under the null
     lo, hi = st.binom.ppf([0.025, 0.975], n, 0.05)
     assert lo <= (p <= 0.05).sum() <= hi
-    # no pile-up near 1 (a conservative bulk: what the old null did)
-    assert st.binomtest(int((p > 0.9).sum()), n, 0.1).pvalue > 0.001
+    # no pile-up near 1 (a conservative bulk: what the old null did). p is on the grid
+    # k/(B+1), k = 1..B+1, uniform under the null, so P(p >= 0.9) = 11/100 exactly
+    assert st.binomtest(int((p >= 0.9 - 1e-9).sum()), n, 0.11).pvalue > 0.001
     assert st.binomtest(int((p <= 0.5).sum()), n, 0.5).pvalue > 0.001
 
 
