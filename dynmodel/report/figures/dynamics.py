@@ -49,17 +49,16 @@ def dynamics_figure(timing_curves, amplitude_curves, typicality=None, face_mode=
         *when* things happen (a log-rate mode also changes the overall duration, which would
         otherwise dominate the picture); the title says so.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
 
     n_panels = 3 if typicality is not None else 2
-    fig, axes = plt.subplots(1, n_panels, figsize=(4.6 * n_panels, 3.9))
+    fig = Figure(figsize=(4.6 * n_panels, 3.9))  # no pyplot: the user's backend is left alone
+    axes = fig.subplots(1, n_panels)
     tm = timing_curves["time_map"].isel(dynamics_mode=0)
     sds = tm["sd"].values
     r = np.arange(tm.sizes["ref_frame"])
-    cmap = plt.get_cmap("coolwarm")
+    cmap = colormaps["coolwarm"]
     span = max(abs(sds).max(), 1e-9)
     ax = axes[0]
 

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
 __all__ = ["plot_ratings_by_level"]
 
@@ -28,7 +25,8 @@ def plot_ratings_by_level(table: pd.DataFrame, fitted: pd.DataFrame | None = Non
     >>> len(fig.axes)
     1
     """
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = Figure(figsize=(6, 4))  # no pyplot: no global backend state, nothing to close
+    ax = fig.add_subplot()
     for speaker, part in table.groupby("speaker"):
         m = part.groupby("level")["rating"].mean()
         ax.plot(m.index, m.values, color="0.7", lw=1, marker=".", label=None)
