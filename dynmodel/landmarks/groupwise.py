@@ -354,6 +354,17 @@ def _mean_landmarks_from(mean_landmarks, mean_image, tracker_model):
     return np.asarray(mean_landmarks, dtype=np.float64), "array"
 
 
+def _read_video(video_path: Path, max_frames: int | None):
+    """The frames of a video to register; at least two."""
+    video = media.read_video(video_path, max_frames=max_frames)
+    if len(video) < 2:
+        raise ValueError(
+            f"Invalid value for 'video_path': {str(video_path)!r} has {len(video)} frame; "
+            "groupwise registration needs at least 2."
+        )
+    return video
+
+
 def register_video(video_path: str | os.PathLike, n_iterations: int = 8, flow: str = "dis",
                    progress: bool = True, max_frames: int | None = None) -> xr.Dataset:
     """Groupwise registration of the frames of a video (step 1 of :func:`landmark_video`).
@@ -364,12 +375,7 @@ def register_video(video_path: str | os.PathLike, n_iterations: int = 8, flow: s
     pass it back as ``registration`` so that later runs skip the registration.
     """
     video_path = Path(video_path)
-    video = media.read_video(video_path, max_frames=max_frames)
-    if len(video) < 2:
-        raise ValueError(
-            f"Invalid value for 'video_path': {str(video_path)!r} has {len(video)} frame; "
-            "groupwise registration needs at least 2."
-        )
+    video = _read_video(video_path, max_frames)
     ds = register_groupwise(video.frames, n_iterations=n_iterations, flow=flow, fps=video.fps, progress=progress)
     ds.attrs["source"] = str(video_path)
     return ds
@@ -477,12 +483,7 @@ def landmark_video(
     if method not in METHODS:
         raise ValueError(f"Invalid value for 'method': allowed are {list(METHODS)}, got {method!r}.")
     video_path = Path(video_path)
-    video = media.read_video(video_path, max_frames=max_frames)
-    if len(video) < 2:
-        raise ValueError(
-            f"Invalid value for 'video_path': {str(video_path)!r} has {len(video)} frame; "
-            "groupwise registration needs at least 2."
-        )
+    video = _read_video(video_path, max_frames)
     frames = video.frames
     points = origin = None
     if mean_landmarks is not None:  # read and check before the (long) registration
