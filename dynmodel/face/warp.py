@@ -222,18 +222,24 @@ def _check_image(image: np.ndarray) -> np.ndarray:
     return image
 
 
+def _check_shape(shape, frame: ReferenceFrame, why: str) -> np.ndarray:
+    """``shape`` as float64, with as many points as the reference frame and no NaN."""
+    shape = np.asarray(shape, dtype=np.float64)
+    if shape.shape != frame.shape.shape:
+        raise ValueError(f"landmark sets of different sizes: the reference frame has {len(frame.shape)} points, "
+                         f"the shape has {shape.shape}.")
+    if not np.isfinite(shape).all():
+        raise ValueError(f"Invalid value for 'shape': NaN coordinates ({why}).")
+    return shape
+
+
 def sample_texture(image: np.ndarray, shape: np.ndarray, frame: ReferenceFrame) -> np.ndarray:
     """The texture of ``image`` inside ``shape``, sampled at the frame's pixels: ``(pixel, channel)`` float32.
 
     Bilinear interpolation; positions outside the image take the nearest edge pixel.
     """
     image = _check_image(image)
-    shape = np.asarray(shape, dtype=np.float64)
-    if shape.shape != frame.shape.shape:
-        raise ValueError(f"landmark sets of different sizes: the reference frame has {len(frame.shape)} points, "
-                         f"the shape has {shape.shape}.")
-    if not np.isfinite(shape).all():
-        raise ValueError("Invalid value for 'shape': NaN coordinates (a frame with no face has no texture).")
+    shape = _check_shape(shape, frame, "a frame with no face has no texture")
     pos = (frame.sampler @ shape).astype(np.float32)
     src = image if image.dtype in (np.uint8, np.float32) else image.astype(np.float32)
     out = cv2.remap(src, pos[None, :, 0].copy(), pos[None, :, 1].copy(), cv2.INTER_LINEAR,
@@ -283,12 +289,7 @@ def warp_to_shape(ref_image: np.ndarray, shape: np.ndarray, frame: ReferenceFram
         Row and column of the box's top-left pixel in the image.
     """
     ref_image = _check_image(ref_image)
-    shape = np.asarray(shape, dtype=np.float64)
-    if shape.shape != frame.shape.shape:
-        raise ValueError(f"landmark sets of different sizes: the reference frame has {len(frame.shape)} points, "
-                         f"the shape has {shape.shape}.")
-    if not np.isfinite(shape).all():
-        raise ValueError("Invalid value for 'shape': NaN coordinates.")
+    shape = _check_shape(shape, frame, "a frame with no face cannot be drawn")
     mapx, mapy, y0, x0 = _warp_maps(frame.shape, shape, frame.triangles, height, width)
     coverage = mapx >= 0
     if not coverage.size:
