@@ -79,7 +79,7 @@ def record_dynamics(record, dynamics, aligned) -> None:
         "Mean dynamics (black) with the first timing mode (left) and the first amplitude mode of "
         "motion mode 1 (middle) at ±2 standard deviations, and every sequence's typicality (right).",
         name="dynamics")
-    record.table("Dynamics", dynamics.model.modes_table(), "Modes of the joint model of timing and amplitude.",
+    record.table("Dynamics", dynamics.model.modes_table().reset_index(), "Modes of the joint model of timing and amplitude.",
                  name="dynamics_modes")
     record.table("Dynamics", table.reset_index(), "Typicality of every speaker's dynamics, judged by a model "
                  "fitted without that speaker (leave-one-out), corrected for testing many. Highlighted rows "
