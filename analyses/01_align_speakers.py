@@ -30,8 +30,8 @@ import numpy as np
 import pandas as pd
 
 import dynmodel as dm
-from dynmodel.align import dtw
-from dynmodel.align.graph import sequences_from_dataset
+from dynmodel.alignment import dtw
+from dynmodel.alignment.graph import sequences_from_dataset
 from dynmodel.cli import find_videos  # sequence name -> video file in a folder
 from dynmodel.sections import record_alignment  # the alignment figures and table
 from dynmodel.landmarks.formats import load_grid_landmarks

@@ -3,7 +3,7 @@
 Reads what 01_align_speakers.py and 02_model_dynamics.py wrote (landmarks, trajectories, the
 common time base, the face models, the dynamics model and its typicality table) and a stimulus
 plan (a TOML file: which speakers, which manipulation, which levels, how many participants, which
-counterbalancing design; the format is in dynmodel/render/stimuli.py). It checks the plan
+counterbalancing design; the format is in dynmodel/rendering/stimuli.py). It checks the plan
 against the data, makes every stimulus (the dynamics model exaggerates or reduces timing and
 amplitude; a transfer puts one speaker's movement on another's timing; the speech is warped with
 the same time map), measures the lag between mouth opening and speech envelope before and after
@@ -32,7 +32,7 @@ import pandas as pd
 
 import dynmodel as dm
 from dynmodel.sections import record_stimuli, record_sync  # contact sheets, videos, sync table
-from dynmodel.render.stimuli import presentation_orders, read_plan
+from dynmodel.rendering.stimuli import presentation_orders, read_plan
 from dynmodel.report.run import RunRecord, report_from_folder
 
 repo = Path(__file__).resolve().parents[1]

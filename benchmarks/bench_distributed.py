@@ -4,9 +4,9 @@ The problem: all pairs of 300 ten-dimensional random-walk sequences of 100-150 f
 pairs), classic DTW (squared Euclidean, ``symmetric2``), and the same with automatic weights
 (``weights="auto"``, the paper's eqs. 5-10) on the first 100 of them. Runs:
 
-- local: :func:`dynmodel.align.pairwise_costs`, a thread pool over the GIL-free kernel, on all
+- local: :func:`dynmodel.alignment.pairwise_costs`, a thread pool over the GIL-free kernel, on all
   the machine's cores and on one thread;
-- cluster: :func:`dynmodel.align.pairwise_costs_distributed` on a ``LocalCluster`` of 2 worker
+- cluster: :func:`dynmodel.alignment.pairwise_costs_distributed` on a ``LocalCluster`` of 2 worker
   processes x 1 thread on loopback, the sequences scattered from memory, and read by the
   workers from a Zarr store (``dynmodel.io.store``, opened lazily).
 
@@ -58,7 +58,7 @@ def main():
     from distributed import Client, LocalCluster
 
     from dynmodel import datasets
-    from dynmodel.align import pairwise_cost_matrix, pairwise_costs, pairwise_costs_distributed
+    from dynmodel.alignment import pairwise_cost_matrix, pairwise_costs, pairwise_costs_distributed
     from dynmodel.io import store
 
     seqs = family(n)

@@ -69,7 +69,7 @@ def cases(x1, y1, x10, y10, family):
     from tslearn.metrics import cdist_dtw, dtw_path
     from tslearn.metrics import dtw as tslearn_dtw
 
-    from dynmodel.align import dtw, pairwise_costs
+    from dynmodel.alignment import dtw, pairwise_costs
 
     iu = np.triu_indices(len(family), 1)
     fam_t = [np.ascontiguousarray(s.T) for s in family]  # aeon: (channels, time)
@@ -136,7 +136,7 @@ def cold_compile_seconds():
     """dynmodel's first calls with an empty numba cache, in a fresh interpreter."""
     code = (
         "import time, numpy as np; t0 = time.perf_counter()\n"
-        "from dynmodel.align import dtw, pairwise_costs\n"
+        "from dynmodel.alignment import dtw, pairwise_costs\n"
         "x = np.random.default_rng(0).normal(size=(50, 2)); t1 = time.perf_counter()\n"
         "dtw(x[:, 0], x[:40, 0], return_path=False, step_pattern='symmetric1'); dtw(x[:, 0], x[:40, 0], step_pattern='symmetric1')\n"
         "dtw(x, x[:40], step_pattern='symmetric1'); pairwise_costs([x, x[:40], x[:30]], step_pattern='symmetric1')\n"

@@ -6,7 +6,7 @@ Run as ``python benchmarks/bench_groundtruth.py`` (``--seeds 10`` for more famil
 also aligns the eleven bundled GRID clips and writes the figures of
 :mod:`dynmodel.report.figures.timebase` to DIR).
 
-Data: :func:`dynmodel.align.synthetic.synthetic_family` — every member is one multivariate
+Data: :func:`dynmodel.alignment.synthetic.synthetic_family` — every member is one multivariate
 movement (3 modes, 5 bumps each) played through its own random smooth warp and length, with
 its own per-mode gain (on a continuum across the family), offset, linear drift and noise. The
 true time map between any two members is known. Three scenarios:
@@ -17,7 +17,7 @@ true time map between any two members is known. Three scenarios:
 - ``strong amplitude``: gain spread 1.0, offsets 0.5, drift 0.6, noise 0.05.
 
 Every sequence is put on the time base of ``s1`` (an arbitrary member: the same reference for
-every method) with :func:`dynmodel.align.common.align_to_common_time_base`, monotone-spline time
+every method) with :func:`dynmodel.alignment.common.align_to_common_time_base`, monotone-spline time
 maps (``smooth=True``), the squared Euclidean metric and the ``symmetric1`` step pattern (the
 paper's eq. 3, the default of the common time base) unless the row says otherwise; "graph
 derivative DTW" is the graph with weights ``(0, 1, 0)``. The error of a sequence is the mean absolute difference, in the source's
@@ -41,9 +41,9 @@ import time
 
 import numpy as np
 
-from dynmodel.align import timemap as tm
-from dynmodel.align.common import align_to_common_time_base
-from dynmodel.align.synthetic import synthetic_family
+from dynmodel.alignment import timemap as tm
+from dynmodel.alignment.common import align_to_common_time_base
+from dynmodel.alignment.synthetic import synthetic_family
 
 SCENARIOS = {
     "warp only": dict(gain_spread=0.0, offset_spread=0.0, drift=0.0, noise=0.0),
@@ -216,7 +216,7 @@ def grid_run(figdir, space):
     for p, c, f in zip(graph.path.values, graph.cost.values, graph.frozen_fraction.values):
         print(f"  {p:40s} cost {c:9.4g}  frozen {f:.0%}")
     # transfers between every ordered pair (k's content on m's timing) through the same graph
-    from dynmodel.align.graph import AlignmentGraph, shortest_path_tree
+    from dynmodel.alignment.graph import AlignmentGraph, shortest_path_tree
 
     names = [str(n) for n in graph.sequence.values]
     g = AlignmentGraph(names, [int(n) for n in graph.n_frames.values], graph.edge_cost.values, {})

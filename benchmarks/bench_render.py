@@ -16,10 +16,10 @@ over the mouth box of the 8 held-out frames whose mouth moves most (where interp
 
 Synthesis renders all 75 frames of the clip from its appearance parameters with the speaker's
 :class:`dynmodel.face.AppearanceModel` (fitted on the clip), on the retimed real frame as
-background, through :func:`dynmodel.render.render_sequence`; and, for the overhead of the
+background, through :func:`dynmodel.rendering.render_sequence`; and, for the overhead of the
 sequence renderer, the same frames by calling :func:`dynmodel.face.synthesis.render` directly.
 
-Audio: WSOLA (:func:`dynmodel.render.warp_audio`) on the clip's 44.1 kHz and 16 kHz speech with
+Audio: WSOLA (:func:`dynmodel.rendering.warp_audio`) on the clip's 44.1 kHz and 16 kHz speech with
 the same time map, as a real-time factor (seconds of output per second of compute), beside
 ``scipy.signal.resample`` to the same length (changes the pitch; a lower bound of any method).
 """
@@ -34,7 +34,7 @@ import numpy as np
 import dynmodel._dims  # noqa: F401  (imports the core first)
 from dynmodel import data
 from dynmodel.io import media
-from dynmodel.render import FrameInterpolator, manipulated_dataset, render_sequence, warp_audio
+from dynmodel.rendering import FrameInterpolator, manipulated_dataset, render_sequence, warp_audio
 
 
 def slow_middle(n_source, factor=1.5):
@@ -152,7 +152,7 @@ def main():
         s_w, _ = best_time(lambda: warp_audio(audio, tm, 25.0), args.repeat)
         n = int(round(n_out / 25.0 * rate))
         s_r, _ = best_time(lambda: signal.resample(audio.samples, n), args.repeat)
-        print(f"{'WSOLA (dynmodel.render.warp_audio)':40s} {rate:8d} {n_out / 25.0 / s_w:12.0f} {1.0:6.2f}")
+        print(f"{'WSOLA (dynmodel.rendering.warp_audio)':40s} {rate:8d} {n_out / 25.0 / s_w:12.0f} {1.0:6.2f}")
         print(f"{'peer: scipy.signal.resample (pitch!)':40s} {rate:8d} {n_out / 25.0 / s_r:12.0f} {s_w / s_r:6.2f}")
 
     # encoding

@@ -1,7 +1,7 @@
 """The dynamics model on the eleven bundled GRID clips: mean dynamics, first modes, typicality.
 
 dlib-68 landmarks -> shared motion space (``dynmodel.face.motion.MotionSpace``, 95 % variance)
--> common time base (``dynmodel.align.common.align_to_common_time_base``: graph DTW, automatic
+-> common time base (``dynmodel.alignment.common.align_to_common_time_base``: graph DTW, automatic
 weights, medoid reference) -> ``fit_dynamics`` (joint timing+amplitude model, ``min_rate``
 floor) and separate timing and amplitude models for the figure.
 
@@ -28,7 +28,7 @@ def main(argv=None):
     import matplotlib
 
     matplotlib.use("Agg")
-    from dynmodel.align.common import align_to_common_time_base
+    from dynmodel.alignment.common import align_to_common_time_base
     from dynmodel.dynamics import DynamicsModel, fit_dynamics, typicality
     from dynmodel.face.motion import MotionSpace
     from dynmodel.io import store

@@ -129,7 +129,7 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
           weights="auto", **kwargs) -> xr.Dataset:
     """All sequences on one common time base (graph-based weighted derivative DTW by default)."""
-    from .align.common import align_to_common_time_base
+    from .alignment.common import align_to_common_time_base
 
     if method in ("dtw", "ddtw", "linear"):
         weights = None
@@ -147,7 +147,7 @@ def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: x
         from .dynamics import transfer_timing as through_common
 
         return through_common(data, content, timing, trajectories=trajectories)
-    from .align.common import transfer_timing as direct
+    from .alignment.common import transfer_timing as direct
 
     return direct(data, content, timing, **kwargs)
 
@@ -213,7 +213,7 @@ def synthesiser(models, space: str = "motion") -> dict:
     speaker's own appearance model; ``"appearance"`` or ``"shape"``: the speaker's own AAM
     parameters. Returns ``{speaker: synthesiser}``, as :func:`render` and :func:`make_stimuli` take.
     """
-    from .render.synthesis import aam_synthesiser, motion_synthesiser
+    from .rendering.synthesis import aam_synthesiser, motion_synthesiser
 
     if space == "motion":
         return {spk: motion_synthesiser(models.motion, aam, spk) for spk, aam in models.appearance.items()}
@@ -227,7 +227,7 @@ def render(manipulated: xr.Dataset, folder: str | os.PathLike, models=None, mode
     ``models`` (face models) are needed when the amplitude changed; timing-only manipulations
     retime the real frames.
     """
-    from .render import render_dataset
+    from .rendering import render_dataset
 
     synth = synthesiser(models, space=manipulated.attrs.get("space", "motion")) if models is not None else None
     return render_dataset(manipulated, folder, mode=mode, synthesiser=synth, **kwargs)
@@ -236,7 +236,7 @@ def render(manipulated: xr.Dataset, folder: str | os.PathLike, models=None, mode
 def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Dataset | None = None):
     """The function that turns each entry of a stimulus plan into a manipulated dataset.
 
-    Plan entries (see :mod:`dynmodel.render.stimuli`) use the manipulations ``"exaggerate"``
+    Plan entries (see :mod:`dynmodel.rendering.stimuli`) use the manipulations ``"exaggerate"``
     (``level`` = α; ``part`` = ``"both"``, ``"timing"`` or ``"amplitude"``; optional ``modes`` and
     ``keep_duration``),
     ``"mean"`` (the group's mean dynamics on the sequence's face) and ``"transfer"``
@@ -270,7 +270,7 @@ def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Datas
 
 def make_stimuli(plan, manipulator, folder: str | os.PathLike, models=None, space: str = "motion", **kwargs):
     """A folder of stimuli from a plan, with a manifest and counterbalanced presentation orders."""
-    from .render.stimuli import make_stimulus_set
+    from .rendering.stimuli import make_stimulus_set
 
     synth = synthesiser(models, space=space) if models is not None else None
     return make_stimulus_set(plan, manipulator, folder, synthesiser=synth, **kwargs)

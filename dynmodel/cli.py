@@ -220,7 +220,7 @@ def cmd_render(args) -> None:
 
 def cmd_stimuli(args) -> None:
     from . import api
-    from .render.stimuli import read_plan
+    from .rendering.stimuli import read_plan
 
     aligned = api.load(args.aligned, kind="aligned")
     model = api.load_dynamics(args.dynamics) if args.dynamics else None
@@ -343,7 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("stimuli", help="a stimulus set from a plan: videos, manifest, counterbalanced orders")
-    p.add_argument("plan", help="plan file (.toml/.json/.csv); see dynmodel.render.stimuli.read_plan")
+    p.add_argument("plan", help="plan file (.toml/.json/.csv); see dynmodel.rendering.stimuli.read_plan")
     p.add_argument("--aligned", required=True)
     p.add_argument("--dynamics", help="dynamics model (.nc), for exaggeration levels and mean dynamics")
     p.add_argument("--trajectories")

@@ -126,7 +126,7 @@ def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
     """
     from .io import media
     from .io.store import open_dataset
-    from .render import sync
+    from .rendering import sync
     from .report.figures import stimuli as stimulus_figures
 
     rows = []

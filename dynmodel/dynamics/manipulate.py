@@ -40,7 +40,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
-from ..align.timemap import resample
+from ..alignment.timemap import resample
 from ..schema import validate
 from .model import PARTS, DynamicsModel, _check_part, _log_rate
 
@@ -293,7 +293,7 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     The paper's "s7 warped to s2": output frame ``f`` is ``timing``'s frame ``f``; it shows
     ``content`` at the source time ``h_content(h_timing⁻¹(f))``, so the output has ``timing``'s
     length (when both alignments start and end at the corners) and ``content``'s frames and
-    audio, warped. The warp is :func:`dynmodel.align.common.transfer_timing`'s (through the
+    audio, warped. The warp is :func:`dynmodel.alignment.common.transfer_timing`'s (through the
     common time base); this function adds the source trajectories and the fields the renderer
     reads (``amplitude_changed`` False: retime the real frames).
 
@@ -318,12 +318,12 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     >>> int(out.n_frames[0]) == int(aligned.n_frames.sel(sequence="s3"))
     True
     """
-    from ..align.common import transfer_timing as _transfer_on_common_time_base
+    from ..alignment.common import transfer_timing as _transfer_on_common_time_base
 
     _check_sequence(aligned, content, "content")
     _check_sequence(aligned, timing, "timing")
     validate(aligned, "aligned")
-    # the warp h_content ∘ h_timing⁻¹ through the common time base is dynmodel.align's
+    # the warp h_content ∘ h_timing⁻¹ through the common time base is dynmodel.alignment's
     out = _transfer_on_common_time_base(aligned, content=content, timing=timing)
     if trajectories is not None:
         n = int(out[D.N_FRAMES].values[0])

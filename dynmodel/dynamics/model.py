@@ -58,6 +58,7 @@ from ..schema import validate
 
 __all__ = ["DynamicsModel", "NotFittedError", "PARTS"]
 
+
 PARTS = ("both", "timing", "amplitude")
 
 

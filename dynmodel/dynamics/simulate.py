@@ -10,7 +10,7 @@ Every sequence says the same content (a smooth multivariate movement of "content
 
 The sequences are put on the time base of one of them (the reference) with the true time maps
 ``h_k = w_k ∘ w_ref⁻¹`` and resampled there, which gives an ``aligned`` dataset exactly as
-:mod:`dynmodel.align` would, plus the original ``trajectories``. The coefficients ``b`` and
+:mod:`dynmodel.alignment` would, plus the original ``trajectories``. The coefficients ``b`` and
 ``a`` are standard normal, so the population is homogeneous; ``plant`` makes one sequence
 atypical by adding ``size`` standard deviations to each of its timing or amplitude
 coefficients.

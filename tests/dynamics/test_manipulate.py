@@ -4,7 +4,7 @@ from hypothesis import given, settings, strategies as hs
 
 from dynmodel import _dims as D
 from dynmodel import schema
-from dynmodel.align.timemap import resample
+from dynmodel.alignment.timemap import resample
 from dynmodel.dynamics import (DynamicsModel, exaggerate, manipulated_dynamics, mean_dynamics,
                                transfer_timing)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dynmodel.align.common import align_to_common_time_base
-from dynmodel.align.synthetic import synthetic_family
+from dynmodel.alignment.common import align_to_common_time_base
+from dynmodel.alignment.synthetic import synthetic_family
 from dynmodel.report.figures import timebase as F
 
 

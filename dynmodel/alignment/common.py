@@ -1,0 +1,338 @@
+"""The common time base: every sequence on the frames of one reference, and transfer of timing.
+
+:func:`align_to_common_time_base` maps every sequence of a ``trajectories`` dataset onto one
+reference sequence (given by name, or the medoid of the alignment graph) and returns the
+``aligned`` dataset of ``data_schema/aligned.toml``: each trajectory resampled on the
+reference's frames (``ref_frame``), the time maps that did it, the graph path taken, its cost
+and the fraction of frozen frames the raw warping path would have shown.
+
+Methods (``method=``):
+
+- ``"gwddtw"`` graph-based weighted derivative DTW (the paper's GWDTW, default): the pairwise
+  alignments of all sequences form a graph; each sequence goes to the reference along its
+  shortest path (the shortest-path tree from the reference) and the warps are composed;
+- ``"wddtw"`` weighted derivative DTW straight to the reference (``weights`` as given);
+- ``"ddtw"`` derivative DTW (Keogh & Pazzani: first derivative only, weights ``(0, 1, 0)``);
+- ``"dtw"`` plain DTW on the signal (weights ``(1, 0, 0)``);
+- ``"linear"`` linear stretching of every sequence to the reference's length.
+
+:func:`transfer_timing` puts sequence k's content on sequence m's time base (the paper's "s7
+warped to s2": the result has m's length).
+
+Defaults: automatic weights, the squared Euclidean metric, the paper's ``symmetric1`` step
+pattern (eq. 3) and total (not length-normalised) costs as graph edges, monotone-spline time
+maps. On the seeded ground-truth benchmark (``benchmarks/bench_groundtruth.py``) plain DTW is
+the most accurate when sequences differ only in timing, and the graph with derivative or
+automatic weights when their amplitudes differ too; ``symmetric1`` beat ``symmetric2`` in every
+scenario.
+
+Examples
+--------
+>>> from dynmodel.alignment.synthetic import synthetic_family
+>>> fam = synthetic_family(n_sequences=4, n_frames=30, seed=0)
+>>> aligned = align_to_common_time_base(fam.trajectories, reference="s1", method="linear")
+>>> dict(aligned.sizes)
+{'sequence': 4, 'ref_frame': 23, 'mode': 3}
+>>> aligned["path"].values.tolist()
+['s1', 's2 → s1', 's3 → s1', 's4 → s1']
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from .. import _dims as D
+from ..io.store import KIND_ATTR
+from . import timemap as tm
+from .graph import (ARROW, PEER, AlignmentGraph, alignment_graph, medoid, path_text,
+                    sequences_from_dataset, shortest_path, shortest_path_tree, warp_along_path)
+
+__all__ = ["align_to_common_time_base", "transfer_timing", "METHODS"]
+
+METHODS = ("gwddtw", "wddtw", "ddtw", "dtw", "linear")
+_FIXED_WEIGHTS = {"dtw": (1.0, 0.0, 0.0), "ddtw": (0.0, 1.0, 0.0)}
+
+
+def _check_method(method, weights):
+    if method not in METHODS:
+        raise ValueError(f"Invalid value for 'method': allowed are {list(METHODS)}, got {method!r}.")
+    if method in _FIXED_WEIGHTS or method == "linear":
+        if weights is not None and not (isinstance(weights, str) and weights == "auto"):
+            raise ValueError(
+                f"'weights' applies to the methods 'wddtw' and 'gwddtw'; method {method!r} does not "
+                f"take weights (got {weights!r})."
+            )
+        return _FIXED_WEIGHTS.get(method)
+    if weights is None:
+        return "auto"
+    if isinstance(weights, str):
+        if weights != "auto":
+            raise ValueError(f"Invalid value for 'weights': allowed are 'auto' or (w0, w1, w2), got {weights!r}.")
+        return weights
+    w = tuple(float(v) for v in weights)
+    if len(w) != 3 or not all(np.isfinite(w)) or min(w) < 0 or sum(w) == 0:
+        raise ValueError(f"'weights' must be three non-negative numbers, not all zero, got {weights!r}.")
+    return w
+
+
+def _method_text(method, weights, smooth, normalized, dtw_kwargs) -> str:
+    if method == "linear":
+        return "linear"
+    parts = [f"weights={weights if isinstance(weights, str) else tuple(weights)}"]
+    parts += [f"{k}={v!r}" for k, v in sorted(dtw_kwargs.items())]
+    parts += [f"cost={'normalized' if normalized else 'total'}", f"smooth={bool(smooth)}"]
+    return f"{method}({', '.join(parts)})"
+
+
+def _linear_cost(ref: np.ndarray, x: np.ndarray, h: np.ndarray) -> float:
+    return float(((tm.resample(x, h) - ref) ** 2).sum())
+
+
+def align_to_common_time_base(
+    trajectories: xr.Dataset,
+    reference: str | None = None,
+    method: str = "gwddtw",
+    weights="auto",
+    smooth: bool = True,
+    normalized: bool = False,
+    graph: AlignmentGraph | None = None,
+    step_pattern: str = "symmetric1",
+    **dtw_kwargs,
+) -> xr.Dataset:
+    """Put every sequence of a trajectories dataset on the time base of one reference.
+
+    Parameters
+    ----------
+    trajectories : xarray.Dataset
+        A ``trajectories`` dataset (``data_schema/trajectories.toml``). Missing frames inside a
+        sequence are filled by linear interpolation over time before aligning (the number filled
+        is recorded in ``attrs["filled_frames"]``).
+    reference : str, optional
+        Name of the reference sequence. By default the medoid of the alignment graph (for
+        ``"linear"``, which builds no graph: the sequence of median length).
+    method : {"gwddtw", "wddtw", "ddtw", "dtw", "linear"}
+        See the module docstring.
+    weights : "auto" or (w0, w1, w2)
+        For ``"wddtw"`` and ``"gwddtw"``: ``"auto"`` (default) estimates them for every pair
+        (paper eqs. 5-10). The other methods have fixed weights and refuse explicit ones.
+    smooth : bool
+        Monotone-spline time maps (default) or piecewise-linear ones.
+    normalized : bool
+        Graph edges (and reported costs) are length-normalised costs instead of total costs.
+    graph : AlignmentGraph, optional
+        A graph already computed with the same weights and DTW parameters (saves the pairwise
+        alignments; its sequences must be those of ``trajectories``).
+    step_pattern : {"symmetric1", "symmetric2", "symmetricP1"}
+        DTW step pattern. Default ``"symmetric1"``, the paper's eq. 3: on the ground-truth
+        benchmark (``benchmarks/bench_groundtruth.py``) it erred less and froze fewer frames
+        than ``"symmetric2"`` whenever the sequences' amplitudes differed.
+    **dtw_kwargs
+        Passed to :func:`dynmodel.alignment.dtw.dtw` (``metric``, ``window``, ``window_size``,
+        ``weights_method``, ``seed``).
+
+    Returns
+    -------
+    xarray.Dataset
+        Of kind ``aligned``: ``trajectory(sequence, ref_frame, mode)``,
+        ``time_map(sequence, ref_frame)`` (source frame at each reference frame),
+        ``raw_time_map`` (the composed many-to-one correspondences), ``path`` (text),
+        ``cost``, ``frozen_fraction``, ``n_frames``, and ``edge_cost(sequence, peer)`` for the
+        DTW methods (NaN for pairs not aligned); provenance in ``attrs``.
+    """
+    w = _check_method(method, weights)
+    if method != "linear":
+        dtw_kwargs["step_pattern"] = step_pattern
+    seqs, filled = sequences_from_dataset(trajectories)
+    names = list(seqs)
+    if len(names) < 1:
+        raise ValueError("'trajectories' has no sequence.")
+    if reference is not None and str(reference) not in seqs:
+        raise ValueError(f"Invalid value for 'reference': allowed are {names}, got {reference!r}.")
+
+    if method == "linear":
+        if reference is None:
+            order = np.argsort([len(seqs[n]) for n in names], kind="stable")
+            reference = names[int(order[(len(order) - 1) // 2])]
+        reference = str(reference)
+        n_ref = len(seqs[reference])
+        results = {}
+        for name in names:
+            h = tm.linear_time_map(n_ref, len(seqs[name]))
+            path = [reference] if name == reference else [name, reference]
+            results[name] = (path, h, h, _linear_cost(seqs[reference], seqs[name], h))
+        edge_cost = None
+    else:
+        if graph is None:
+            if method == "gwddtw" or reference is None:
+                pairs = None
+            else:
+                pairs = [(name, str(reference)) for name in names if name != reference]
+            graph = (alignment_graph(seqs, weights=w, normalized=normalized, pairs=pairs, **dtw_kwargs)
+                     if len(names) > 1 else None)
+        elif list(graph.names) != names:
+            raise ValueError(f"'graph' has sequences {graph.names}, the dataset has {names}.")
+        if reference is None:
+            reference = medoid(graph) if graph is not None else names[0]
+        reference = str(reference)
+        n_ref = len(seqs[reference])
+        if method == "gwddtw" and graph is not None:
+            tree = {name: p for name, (p, _) in shortest_path_tree(graph, reference).items()}
+        else:
+            tree = {name: ([reference] if name == reference else [name, reference]) for name in names}
+        results = {}
+        for name in names:
+            if name == reference:
+                ident = np.arange(n_ref, dtype=float)
+                results[name] = ([reference], ident, ident, 0.0)
+                continue
+            warp = warp_along_path(graph, tree[name], smooth=smooth)
+            results[name] = (warp.path, warp.time_map, warp.raw_time_map, warp.cost)
+        edge_cost = graph.to_dataarray() if graph is not None else None
+
+    traj = np.stack([tm.resample(seqs[n], results[n][1]) for n in names])
+    maps = np.stack([results[n][1] for n in names])
+    raw = np.stack([results[n][2] for n in names])
+    src = trajectories
+    coords = {
+        D.SEQUENCE: (D.SEQUENCE, names),
+        D.SPEAKER: (D.SEQUENCE, [str(v) for v in src[D.SPEAKER].values]) if D.SPEAKER in src.coords else (D.SEQUENCE, names),
+        D.UTTERANCE: (D.SEQUENCE, [str(v) for v in src[D.UTTERANCE].values]) if D.UTTERANCE in src.coords else (D.SEQUENCE, names),
+        D.SOURCE: (D.SEQUENCE, [str(v) for v in src[D.SOURCE].values]) if D.SOURCE in src.coords else (D.SEQUENCE, [""] * len(names)),
+        D.TIME: (D.REF_FRAME, np.arange(n_ref) / float(src.attrs.get("fps", 25.0))),
+        D.MODE: (D.MODE, src[D.MODE].values if D.MODE in src.coords else np.arange(1, traj.shape[2] + 1)),
+    }
+    data = {
+        "trajectory": ((D.SEQUENCE, D.REF_FRAME, D.MODE), traj),
+        "time_map": ((D.SEQUENCE, D.REF_FRAME), maps),
+        "raw_time_map": ((D.SEQUENCE, D.REF_FRAME), raw),
+        "path": ((D.SEQUENCE,), [path_text(results[n][0]) for n in names]),
+        "cost": ((D.SEQUENCE,), np.array([results[n][3] for n in names], dtype=float)),
+        "frozen_fraction": ((D.SEQUENCE,), np.array([tm.frozen_fraction(results[n][2]) for n in names])),
+        D.N_FRAMES: ((D.SEQUENCE,), np.array([len(seqs[n]) for n in names], dtype=np.int64)),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    if edge_cost is not None:
+        ds["edge_cost"] = edge_cost.assign_coords({PEER: names})
+    ds.attrs = {
+        "fps": float(src.attrs.get("fps", 25.0)),
+        "reference": reference,
+        "method": _method_text(method, w, smooth, normalized, dtw_kwargs),
+        "alignment": method,
+        "smooth": int(bool(smooth)),
+        "normalized_cost": int(bool(normalized)),
+        "filled_frames": int(filled),
+        "space": str(src.attrs.get("space", "")),
+        "trajectories_version": str(src.attrs.get("dynmodel_version", "")),
+        "dynmodel_version": __version__,
+        KIND_ATTR: "aligned",
+    }
+    ds["time_map"].attrs["units"] = "source frames"
+    ds["cost"].attrs["description"] = "sum of the edge costs along the path"
+    return ds
+
+
+def _manipulated(name, source, speaker, utterance, traj, h, fps, modes, text, attrs) -> xr.Dataset:
+    n = len(h)
+    return xr.Dataset(
+        {
+            "trajectory": ((D.SEQUENCE, D.FRAME, D.MODE), traj[None]),
+            "time_map": ((D.SEQUENCE, D.FRAME), h[None]),
+            D.N_FRAMES: ((D.SEQUENCE,), np.array([n], dtype=np.int64)),
+            "manipulation": ((D.SEQUENCE,), [text]),
+        },
+        coords={
+            D.SEQUENCE: (D.SEQUENCE, [name]),
+            D.SPEAKER: (D.SEQUENCE, [speaker]),
+            D.UTTERANCE: (D.SEQUENCE, [utterance]),
+            D.SOURCE: (D.SEQUENCE, [source]),
+            D.TIME: (D.FRAME, np.arange(n) / fps),
+            D.MODE: (D.MODE, modes),
+        },
+        attrs={"fps": fps, "dynmodel_version": __version__, KIND_ATTR: "manipulated", **attrs},
+    )
+
+
+def _label(ds, coord, name):
+    if coord in ds.coords:
+        return str(ds[coord].sel({D.SEQUENCE: name}).values)
+    return name if coord != D.SOURCE else ""
+
+
+def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gwddtw", weights="auto",
+                    smooth: bool = True, graph: AlignmentGraph | None = None, step_pattern: str = "symmetric1",
+                    **dtw_kwargs) -> xr.Dataset:
+    """Sequence ``content``'s movement on sequence ``timing``'s time base.
+
+    The paper's "s7 warped to s2" is ``transfer_timing(ds, content="s7", timing="s2")``: the
+    result has s2's length and, at each of s2's frames, shows s7 at the moment that corresponds.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``trajectories`` dataset (the sequences are aligned here: the warp from ``content`` to
+        ``timing`` follows the shortest graph path between them for ``"gwddtw"``, the direct
+        alignment otherwise) or an ``aligned`` dataset (the warp goes through the common time
+        base: ``h_content ∘ h_timing⁻¹``, and the content is resampled from its trajectory on the
+        common time base, so it is interpolated twice).
+    content, timing : str
+        Sequence names.
+    method, weights, smooth, graph, step_pattern, **dtw_kwargs
+        As for :func:`align_to_common_time_base` (ignored for an aligned dataset).
+
+    Returns
+    -------
+    xarray.Dataset
+        Of kind ``manipulated`` (``data_schema/manipulated.toml``), one sequence named after
+        ``content`` (its speaker and source video), ``n_frames`` = ``timing``'s length:
+        ``time_map(sequence, frame)`` is ``content``'s source frame at each output frame,
+        ``trajectory`` its movement there; ``attrs["path"]`` is the path taken.
+    """
+    names = [str(n) for n in ds[D.SEQUENCE].values]
+    for what, name in (("content", content), ("timing", timing)):
+        if str(name) not in names:
+            raise ValueError(f"Invalid value for '{what}': allowed are {names}, got {name!r}.")
+    content, timing = str(content), str(timing)
+    fps = float(ds.attrs.get("fps", 25.0))
+    modes = ds[D.MODE].values
+    if D.REF_FRAME in ds.dims and content == timing:
+        n = int(ds[D.N_FRAMES].sel({D.SEQUENCE: content}))
+        h = np.arange(n, dtype=float)
+        h_content = np.asarray(ds["time_map"].sel({D.SEQUENCE: content}).values, dtype=float)
+        traj = tm.resample(np.asarray(ds["trajectory"].sel({D.SEQUENCE: content}).values),
+                           tm.invert(h_content, n))
+        path = [content]
+        how = "identity"
+    elif D.REF_FRAME in ds.dims:  # an aligned dataset
+        h_content = np.asarray(ds["time_map"].sel({D.SEQUENCE: content}).values, dtype=float)
+        h_timing = np.asarray(ds["time_map"].sel({D.SEQUENCE: timing}).values, dtype=float)
+        n_timing = int(ds[D.N_FRAMES].sel({D.SEQUENCE: timing}))
+        ref_times = tm.invert(h_timing, n_timing)  # reference frame at each frame of `timing`
+        h = tm.compose(ref_times, h_content)
+        traj = tm.resample(np.asarray(ds["trajectory"].sel({D.SEQUENCE: content}).values), ref_times)
+        p_content = str(ds["path"].sel({D.SEQUENCE: content}).values).split(ARROW)
+        p_timing = str(ds["path"].sel({D.SEQUENCE: timing}).values).split(ARROW)
+        path = p_content + p_timing[::-1][1:]
+        how = f"through the common time base of {ds.attrs.get('reference', '?')} ({ds.attrs.get('method', '?')})"
+    else:
+        w = _check_method(method, weights)
+        if method != "linear":
+            dtw_kwargs["step_pattern"] = step_pattern
+        seqs, _ = sequences_from_dataset(ds)
+        if method == "linear" or content == timing:
+            h = tm.linear_time_map(len(seqs[timing]), len(seqs[content]))
+            path = [content] if content == timing else [content, timing]
+        else:
+            if graph is None:
+                pairs = None if method == "gwddtw" else [(content, timing)]
+                graph = alignment_graph(seqs, weights=w, pairs=pairs, **dtw_kwargs)
+            path = shortest_path(graph, content, timing) if method == "gwddtw" else [content, timing]
+            h = warp_along_path(graph, path, smooth=smooth).time_map
+        traj = tm.resample(seqs[content], h)
+        how = _method_text(method, w, smooth, False, dtw_kwargs)
+    text = f"timing of {timing} transferred onto {content} along {path_text(path)}"
+    return _manipulated(content, _label(ds, D.SOURCE, content), _label(ds, D.SPEAKER, content),
+                        _label(ds, D.UTTERANCE, content), traj, h, fps, modes, text,
+                        {"space": str(ds.attrs.get("space", "")), "content": content, "timing": timing,
+                         "path": path_text(path), "method": how})

@@ -1,0 +1,205 @@
+"""Automatic weights of weighted derivative DTW (the paper's eqs. 5-10).
+
+For a signal ``s`` (frames x dimensions) and its ``q``-th derivative ``s^(q)``,
+
+    w_q = sum_r sum_t (s_r[P(t)] - s_r[t])^2 / sum_r sum_t (s^(q)_r[P(t)] - s^(q)_r[t])^2
+
+with ``P`` a random permutation of the frames (the same for the signal and its derivatives),
+summed over all dimensions ``r`` (eq. 10); ``w0 = 1`` and the weights of the two signals are
+averaged (eqs. 7-9). For a uniformly random permutation the expectation of each sum is
+``2 T var`` (population variance, per dimension), so the closed-form counterpart of the
+estimator (``method="expectation"``) is ``sum_r var(s_r) / sum_r var(s^(q)_r)``: the ratio of the
+expected sums, to which the permutation estimator converges as the signal (or the number of
+permutations) grows.
+
+The weights are ratios of sums of *squared* differences: they put the squared-Euclidean costs of
+the derivatives on the scale of the signal's. They are meant for ``metric="sqeuclidean"``; for
+``metric="euclidean"`` their square roots do the same job, and that is what
+``automatic_weights(..., metric="euclidean")`` (and :func:`dynmodel.alignment.dtw.dtw` with
+``weights="auto"``) returns. Scaling a signal's derivative by ``c`` scales its weight by ``1/c^2``
+(``1/c`` for the Euclidean metric).
+
+Examples
+--------
+>>> import numpy as np
+>>> from dynmodel.alignment.weights import automatic_weights
+>>> t = np.linspace(0, 2 * np.pi, 60)
+>>> w = automatic_weights(np.sin(t), np.sin(1.3 * t), method="expectation")
+>>> w[0], round(w[1], 1), round(w[2], 1)
+(1.0, 70.2, 5332.1)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .derivatives import derivative
+
+__all__ = ["automatic_weights", "signal_weights", "WEIGHT_METHODS"]
+
+WEIGHT_METHODS = ("permutation", "expectation")
+_MAX_REDRAWS = 100
+_NAMES = {1: "first", 2: "second"}
+
+
+def _as_signal(s, name: str) -> np.ndarray:
+    s = np.asarray(s, dtype=np.float64)
+    if s.ndim == 1:
+        s = s[:, None]
+    if s.ndim != 2:
+        raise ValueError(f"sequence {name!r}: expected shape (n_frames,) or (n_frames, n_features), got {s.shape}.")
+    if s.shape[0] == 0 or s.shape[1] == 0:
+        raise ValueError(f"sequence {name!r} is empty (shape {s.shape}).")
+    if not np.isfinite(s).all():
+        bad = int(np.flatnonzero(~np.isfinite(s).all(axis=1))[0])
+        raise ValueError(f"sequence {name!r} has NaN or inf values (first at frame {bad}).")
+    return s
+
+
+def _check_not_constant(s, derivatives, name: str) -> None:
+    scale = float(np.max(np.abs(s)))
+    tol = 1e3 * np.finfo(np.float64).eps * max(scale, np.finfo(np.float64).tiny)
+    if np.sqrt(s.var(axis=0).sum()) <= tol:
+        raise ValueError(
+            f"sequence {name!r} is constant: its automatic weights are undefined (0/0). "
+            "Pass explicit weights, e.g. weights=(1.0, 0.0, 0.0)."
+        )
+    for q, dq in derivatives.items():
+        if np.sqrt(dq.var(axis=0).sum()) <= tol:
+            raise ValueError(
+                f"sequence {name!r} has a constant {_NAMES[q]} derivative (e.g. a straight line "
+                f"for the first): its weight w{q} would be infinite. Pass explicit weights, "
+                "e.g. weights=(1.0, 0.0, 0.0)."
+            )
+
+
+def signal_weights(s, method: str = "permutation", rng=None, n_permutations: int = 1, name: str = "x"):
+    """The weights ``(1.0, w1, w2)`` of one signal (eqs. 5, 6 and 10), before averaging.
+
+    Parameters
+    ----------
+    s : array_like, shape (n_frames,) or (n_frames, n_features)
+        The signal; at least 3 frames, finite.
+    method : {"permutation", "expectation"}
+        The paper's permutation estimator, or its closed-form expectation (see the module).
+    rng : numpy.random.Generator or int or None
+        Random generator (or seed) of the permutations; ignored by ``"expectation"``.
+    n_permutations : int
+        Number of permutations whose numerators and denominators are summed (the paper uses
+        one). A permutation that leaves the signal or a derivative unchanged (possible for very
+        short signals) is redrawn.
+    name : str
+        Name of the signal in error messages.
+
+    Returns
+    -------
+    tuple of float
+        ``(1.0, w1, w2)``.
+
+    Raises
+    ------
+    ValueError
+        If the signal is constant, or its first or second derivative is constant (zero
+        variance up to rounding), which would make a weight 0/0 or infinite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = np.cos(np.linspace(0, 3, 40))
+    >>> signal_weights(s, rng=1) == signal_weights(s, rng=1)
+    True
+    """
+    if method not in WEIGHT_METHODS:
+        raise ValueError(f"Invalid value for 'method': allowed are {list(WEIGHT_METHODS)}, got {method!r}.")
+    if isinstance(n_permutations, bool) or not isinstance(n_permutations, (int, np.integer)) or n_permutations < 1:
+        raise ValueError(f"Invalid value for 'n_permutations': a positive integer is allowed, got {n_permutations!r}.")
+    s = _as_signal(s, name)
+    ders = {q: derivative(s, q, name=name) for q in (1, 2)}
+    _check_not_constant(s, ders, name)
+    if method == "expectation":
+        num = s.var(axis=0).sum()
+        return (1.0,) + tuple(float(num / ders[q].var(axis=0).sum()) for q in (1, 2))
+    rng = np.random.default_rng(rng)
+    sums = np.zeros(3)
+    for _ in range(n_permutations):
+        for _attempt in range(_MAX_REDRAWS):
+            p = rng.permutation(s.shape[0])
+            drawn = np.array([np.sum((a[p] - a) ** 2) for a in (s, ders[1], ders[2])])
+            if np.all(drawn > 0):
+                break
+        else:  # pragma: no cover - only for signals of a handful of frames
+            raise ValueError(
+                f"sequence {name!r}: {_MAX_REDRAWS} random permutations left the signal or a "
+                "derivative unchanged; it is too short for the permutation estimator. "
+                "Use method='expectation' or explicit weights."
+            )
+        sums += drawn
+    return (1.0, float(sums[0] / sums[1]), float(sums[0] / sums[2]))
+
+
+def automatic_weights(
+    x,
+    y=None,
+    method: str = "permutation",
+    seed=0,
+    metric: str = "sqeuclidean",
+    n_permutations: int = 1,
+    names=("x", "y"),
+) -> tuple[float, float, float]:
+    """Weights ``(w0, w1, w2)`` of the signal and its derivatives for weighted derivative DTW.
+
+    ``w0 = 1``; ``w1`` and ``w2`` are the means over the two signals of each signal's ratio of
+    permuted sums of squares (paper eqs. 5-10, see the module docstring).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n_frames,) or (n_frames, n_features)
+        The two signals to be aligned (``y`` optional: then the weights of ``x`` alone).
+    method : {"permutation", "expectation"}
+        ``"permutation"``: the paper's estimator with a random permutation per signal, seeded,
+        reproducible. ``"expectation"``: its closed form, ``sum var(s) / sum var(s^(q))``.
+    seed : int, numpy.random.Generator or None
+        Seed of the permutations (the permutation of ``x`` is drawn first, then that of ``y``).
+    metric : {"sqeuclidean", "euclidean"}
+        The metric the weights are for: the ratios as they are for ``"sqeuclidean"``, their
+        square roots for ``"euclidean"``.
+    n_permutations : int
+        Permutations per signal whose sums are pooled (1 in the paper).
+    names : tuple of str
+        Names of the two signals in error messages.
+
+    Returns
+    -------
+    tuple of float
+        ``(1.0, w1, w2)``.
+
+    Raises
+    ------
+    ValueError
+        If a signal is constant or has a constant derivative (the weight would be 0/0 or
+        infinite: pass explicit weights instead), is shorter than 3 frames, or holds NaN/inf.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> x = np.cumsum(rng.normal(size=(80, 2)), axis=0)
+    >>> y = np.cumsum(rng.normal(size=(60, 2)), axis=0)
+    >>> automatic_weights(x, y, seed=3) == automatic_weights(x, y, seed=3)
+    True
+    >>> w = automatic_weights(x, y, method="expectation")
+    >>> w_e = automatic_weights(x, y, method="expectation", metric="euclidean")
+    >>> bool(np.allclose(np.sqrt(w), w_e))
+    True
+    """
+    if metric not in ("sqeuclidean", "euclidean"):
+        raise ValueError(f"Invalid value for 'metric': allowed are ['sqeuclidean', 'euclidean'], got {metric!r}.")
+    if method not in WEIGHT_METHODS:
+        raise ValueError(f"Invalid value for 'method': allowed are {list(WEIGHT_METHODS)}, got {method!r}.")
+    rng = np.random.default_rng(seed)
+    signals = [(x, names[0])] + ([] if y is None else [(y, names[1])])
+    per_signal = np.array([signal_weights(s, method, rng, n_permutations, name) for s, name in signals])
+    w = per_signal.mean(axis=0)
+    if metric == "euclidean":
+        w = np.sqrt(w)
+    return (1.0, float(w[1]), float(w[2]))

@@ -1,0 +1,151 @@
+"""Retiming real frames: a video shown at fractional source times, by optical-flow interpolation.
+
+When only the timing of a sequence changes, the most realistic stimulus is the speaker's own
+frames shown at new times. A time map asks for source times between frames; the picture at
+``i + a`` (``0 < a < 1``) is made from frames ``i`` and ``i + 1`` and the dense optical flow between
+them in both directions (OpenCV's DIS by default, Farnebäck as an alternative): each neighbour is
+warped part of the way along its flow and the two are blended, ``(1 - a)`` and ``a``. At integer
+times the source frame comes back unchanged. The flow of each source frame pair is computed once
+and cached, so a slow-down that visits a pair many times pays for it once.
+
+Examples
+--------
+>>> import numpy as np
+>>> from dynmodel.rendering.retime import retime_frames
+>>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+>>> frames[:, 10:20] = np.array([0, 120, 240])[:, None, None, None]  # a band brightening
+>>> out = retime_frames(frames, [0.0, 0.5, 1.0, 2.0])
+>>> out.shape, int(out[1, 15, 15, 0]), bool((out[2] == frames[1]).all())
+((4, 32, 32, 3), 60, True)
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+__all__ = ["FrameInterpolator", "retime_frames"]
+
+_METHODS = ("dis", "farneback")
+_DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
+                "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+                "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
+
+
+class FrameInterpolator:
+    """Frames of one video at any fractional time in ``[0, n_frames - 1]``.
+
+    Parameters
+    ----------
+    frames : ndarray, uint8, (frame, height, width, 3)
+        The source frames (RGB).
+    method : {'dis', 'farneback'}
+        Dense optical flow: OpenCV's DIS (Kroeger et al. 2016) or Farnebäck (2003).
+    preset : {'ultrafast', 'fast', 'medium'}
+        DIS quality preset (ignored by Farnebäck). ``'fast'`` is as good as ``'medium'`` on the
+        GRID clips' held-out frames and 3.5 times faster (``benchmarks/bench_render.py``).
+
+    Attributes
+    ----------
+    n_flows_ : int
+        Number of frame pairs whose flow has been computed so far (each once).
+    """
+
+    def __init__(self, frames: np.ndarray, method: str = "dis", preset: str = "fast"):
+        frames = np.asarray(frames)
+        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
+            raise ValueError("Invalid value for 'frames': expected uint8 (frame, height, width, 3), "
+                             f"got {frames.dtype} {frames.shape}.")
+        if len(frames) == 0:
+            raise ValueError("Invalid value for 'frames': no frames.")
+        if method not in _METHODS:
+            raise ValueError(f"Invalid value for 'method': allowed are {list(_METHODS)}, got {method!r}.")
+        if preset not in _DIS_PRESETS:
+            raise ValueError(f"Invalid value for 'preset': allowed are {list(_DIS_PRESETS)}, got {preset!r}.")
+        self.frames = frames
+        self.method = method
+        self.preset = preset
+        self._gray = None
+        self._flows: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._dis = None
+        h, w = frames.shape[1:3]
+        self._grid_x, self._grid_y = np.meshgrid(np.arange(w, dtype=np.float32),
+                                                 np.arange(h, dtype=np.float32))
+        self.n_flows_ = 0
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def _flow(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        if self.method == "dis":
+            if self._dis is None:
+                self._dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[self.preset])
+            return self._dis.calc(a, b, None)
+        return cv2.calcOpticalFlowFarneback(a, b, None, pyr_scale=0.5, levels=3, winsize=15,
+                                            iterations=3, poly_n=5, poly_sigma=1.2, flags=0)
+
+    def flows(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Forward (frame i → i+1) and backward (i+1 → i) flow, ``(height, width, 2)`` float32."""
+        if i not in self._flows:
+            if self._gray is None:
+                self._gray = [None] * len(self.frames)
+            for j in (i, i + 1):
+                if self._gray[j] is None:
+                    self._gray[j] = cv2.cvtColor(self.frames[j], cv2.COLOR_RGB2GRAY)
+            g0, g1 = self._gray[i], self._gray[i + 1]
+            self._flows[i] = (self._flow(g0, g1), self._flow(g1, g0))
+            self.n_flows_ += 1
+        return self._flows[i]
+
+    def _warp(self, img: np.ndarray, flow: np.ndarray, s: float) -> np.ndarray:
+        map_x = self._grid_x - s * flow[..., 0]
+        map_y = self._grid_y - s * flow[..., 1]
+        return cv2.remap(img, map_x, map_y, interpolation=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
+
+    def frame_at(self, t: float) -> np.ndarray:
+        """The picture at source time ``t`` (fractional frames, clipped to the video)."""
+        if not np.isfinite(t):
+            raise ValueError(f"Invalid value for 't': must be finite, got {t!r}.")
+        t = min(max(float(t), 0.0), len(self.frames) - 1.0)
+        i = int(np.floor(t))
+        a = t - i
+        if a < 1e-6 or i == len(self.frames) - 1:
+            return self.frames[i].copy()
+        if a > 1 - 1e-6:
+            return self.frames[i + 1].copy()
+        fwd, bwd = self.flows(i)
+        w0 = self._warp(self.frames[i], fwd, a)
+        w1 = self._warp(self.frames[i + 1], bwd, 1.0 - a)
+        return cv2.addWeighted(w0, 1.0 - a, w1, a, 0.0)
+
+
+def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast",
+                  interpolator: FrameInterpolator | None = None) -> np.ndarray:
+    """Render a video at fractional source times by optical-flow frame interpolation.
+
+    Parameters
+    ----------
+    frames : ndarray, uint8, (frame, height, width, 3)
+        Source frames.
+    source_times : array (frame,)
+        Source time of every output frame, in fractional source frames (a time map row);
+        NaN padding at the end is dropped. Times outside the video are clipped to it.
+    method, preset : str
+        See :class:`FrameInterpolator`.
+    interpolator : FrameInterpolator, optional
+        Reuse one (and its flow cache) across several time maps of the same source.
+
+    Returns
+    -------
+    ndarray, uint8, (frame, height, width, 3)
+    """
+    times = np.asarray(source_times, dtype=float).ravel()
+    finite = np.isfinite(times)
+    n = int(np.flatnonzero(finite)[-1]) + 1 if finite.any() else 0
+    if n == 0:
+        raise ValueError("Invalid value for 'source_times': no finite times.")
+    if not finite[:n].all():
+        raise ValueError("Invalid value for 'source_times': NaN is allowed only as padding at the end.")
+    interp = interpolator if interpolator is not None else FrameInterpolator(frames, method, preset)
+    return np.stack([interp.frame_at(t) for t in times[:n]])

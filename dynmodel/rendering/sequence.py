@@ -1,0 +1,283 @@
+"""Render a sequence of a manipulated dataset: video by retiming or synthesis, speech warped in sync.
+
+A ``manipulated`` dataset (``data_schema/manipulated.toml``) gives, for each sequence, the
+trajectory of every output frame and the time map (source time of every output frame). Two ways
+to turn it into pictures:
+
+- ``"retime"``: the speaker's real frames shown at the mapped source times, interpolated with
+  optical flow (:mod:`dynmodel.rendering.retime`). Photorealistic; right when only the timing
+  changed.
+- ``"synthesis"``: every frame drawn from its parameters by the face model
+  (:mod:`dynmodel.rendering.synthesis`), on the retimed real frame as background. Needed when the
+  amplitude changed.
+
+``mode="auto"`` (the default) follows what was manipulated: the ``amplitude_changed`` variable
+that :mod:`dynmodel.dynamics` writes, or else the ``manipulation`` text (if it names
+``amplitude``, the frames are synthesised; otherwise retimed). The speech is
+always warped by the same time map (:mod:`dynmodel.rendering.audio`), so audio and video stay in
+sync whichever mode draws the frames.
+
+Examples
+--------
+>>> import numpy as np, tempfile, pathlib
+>>> from dynmodel import data
+>>> from dynmodel.io import media
+>>> from dynmodel.rendering import choose_mode, manipulated_dataset, render_sequence
+>>> choose_mode("exaggerate timing alpha=1.5"), choose_mode("reduce amplitude alpha=0.5")
+('retime', 'synthesis')
+>>> tm = np.linspace(0, 10, 16)                       # the first 10 frames, slowed to 16
+>>> ds = manipulated_dataset({"lbbc2a": np.zeros((16, 1))}, {"lbbc2a": tm}, fps=25.0,
+...                          sources={"lbbc2a": str(data.grid_video_path("lbbc2a"))},
+...                          manipulation="slow down timing")
+>>> out = render_sequence(ds, "lbbc2a")
+>>> out.mode, out.frames.shape, round(out.audio.duration, 2)
+('retime', (16, 288, 360, 3), 0.64)
+>>> paths = out.write(pathlib.Path(tempfile.mkdtemp()), "demo")
+>>> media.probe(paths["video"]).n_frames
+16
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from .. import _dims as D
+from ..io import media
+from ..schema import validate
+from .audio import warp_audio
+from .retime import FrameInterpolator
+from .synthesis import POSE_NAMES, aam_synthesiser, synthesise_frames
+
+__all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence",
+           "render_dataset"]
+
+MODES = ("auto", "retime", "synthesis")
+
+
+@dataclass
+class RenderedSequence:
+    """The frames and warped speech of one stimulus, ready to be written."""
+
+    name: str
+    frames: np.ndarray
+    audio: media.Audio | None
+    fps: float
+    mode: str
+    time_map: np.ndarray
+    source: str = ""
+    manipulation: str = ""
+    attrs: dict = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of output frames."""
+        return int(len(self.frames))
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds (``n_frames / fps``)."""
+        return self.n_frames / self.fps
+
+    def write(self, folder, stem: str | None = None, crf: int = 18) -> dict[str, Path | None]:
+        """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
+
+        Returns ``{"video": path, "audio": path or None}`` (no WAV when there is no audio).
+        """
+        folder = Path(folder)
+        stem = stem or self.name
+        video = media.write_video(folder / f"{stem}.mp4", self.frames, self.fps, audio=self.audio,
+                                  crf=crf)
+        wav = media.write_wav(folder / f"{stem}.wav", self.audio) if self.audio is not None else None
+        return {"video": video, "audio": wav}
+
+
+def choose_mode(manipulation: str) -> str:
+    """The rendering mode a manipulation needs: ``"synthesis"`` if it names amplitude, else ``"retime"``."""
+    if not isinstance(manipulation, str):
+        raise TypeError(f"'manipulation' must be a str, got {type(manipulation).__name__}.")
+    return "synthesis" if re.search(r"amplitude|shape|appearance", manipulation, re.I) else "retime"
+
+
+def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mapping[str, np.ndarray],
+                        fps: float, sources: Mapping[str, str], manipulation="",
+                        speakers=None, utterances=None, space: str = "shape",
+                        attrs: dict | None = None) -> xr.Dataset:
+    """Build a valid ``manipulated`` dataset from per-sequence arrays (for tests, scripts, plans).
+
+    Parameters
+    ----------
+    trajectories : mapping name -> array (frame, mode)
+    time_maps : mapping name -> array (frame,)
+        Source time of each output frame; same length as the trajectory.
+    fps : float
+    sources : mapping name -> str
+        The video each sequence is made from.
+    manipulation : str or mapping name -> str
+    speakers, utterances : mapping name -> str, optional
+    space : str
+        The face space of the trajectories.
+
+    Returns
+    -------
+    xarray.Dataset
+        Validated against ``data_schema/manipulated.toml``.
+    """
+    from ..datasets import trajectories_dataset
+
+    names = list(trajectories)
+    if set(names) != set(time_maps):
+        raise ValueError(f"'trajectories' and 'time_maps' must name the same sequences, got "
+                         f"{sorted(names)} and {sorted(time_maps)}.")
+    base = trajectories_dataset(trajectories, fps, space=space, speakers=speakers,
+                                utterances=utterances, sources=sources, attrs=attrs)
+    tm = np.full((len(names), base.sizes[D.FRAME]), np.nan)
+    for k, name in enumerate(names):
+        row = np.asarray(time_maps[name], dtype=float)
+        if row.shape != (int(base[D.N_FRAMES][k]),):
+            raise ValueError(f"time map of {name!r} has shape {row.shape}, but its trajectory has "
+                             f"{int(base[D.N_FRAMES][k])} frames.")
+        tm[k, : row.size] = row
+    text = [manipulation.get(n, "") if isinstance(manipulation, Mapping) else str(manipulation)
+            for n in names]
+    ds = base.drop_vars(D.VALID).assign(
+        time_map=((D.SEQUENCE, D.FRAME), tm),
+        manipulation=((D.SEQUENCE,), np.array(text, dtype=str)),
+    )
+    ds.attrs["dynmodel_version"] = __version__
+    validate(ds, "manipulated")
+    return ds
+
+
+def _row(ds: xr.Dataset, sequence: str, var: str) -> np.ndarray:
+    n = int(ds[D.N_FRAMES].sel({D.SEQUENCE: sequence}))
+    return np.asarray(ds[var].sel({D.SEQUENCE: sequence}).values)[:n]
+
+
+def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
+                    source_frames: np.ndarray | None = None, source_audio: media.Audio | None = None,
+                    interpolator: FrameInterpolator | None = None, flow: str = "dis",
+                    flow_preset: str = "fast", audio: bool = True,
+                    source_poses: np.ndarray | None = None) -> RenderedSequence:
+    """Render one sequence of a manipulated dataset: frames and the speech warped in sync.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``manipulated`` dataset.
+    sequence : str
+        Which sequence.
+    mode : {'auto', 'retime', 'synthesis'}
+        How the frames are drawn (see the module docstring); ``'auto'`` follows the
+        ``manipulation`` text.
+    synthesiser : callable, AppearanceModel, or mapping speaker -> either, optional
+        Needed for ``'synthesis'``; see :func:`dynmodel.rendering.synthesis.as_synthesiser`. A
+        :class:`dynmodel.face.AppearanceModel` is used through
+        :func:`~dynmodel.rendering.synthesis.aam_synthesiser` with the dataset's ``space``; head
+        poses are taken from the dataset's ``scale``, ``rotation``, ``translation_x`` and
+        ``translation_y`` variables when it has them, else the model's typical pose.
+    source_frames, source_audio : optional
+        The source video's frames and audio if already decoded (default: read from the
+        sequence's ``source``).
+    interpolator : FrameInterpolator, optional
+        Reuse a flow cache across several renderings of the same source.
+    flow, flow_preset : str
+        Optical flow method and DIS preset (see :class:`~dynmodel.rendering.retime.FrameInterpolator`).
+    audio : bool
+        Warp and keep the audio (when the source has any).
+    source_poses : ndarray (source frame, 4), optional
+        Head pose (scale, rotation, translation x, y) of every source frame (e.g. from the
+        trajectories the face models projected); for synthesis without pose variables in ``ds``,
+        the pose of output frame ``k`` is interpolated at ``time_map[k]``.
+
+    Returns
+    -------
+    RenderedSequence
+    """
+    if not isinstance(ds, xr.Dataset):
+        raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
+    validate(ds, "manipulated")
+    names = [str(n) for n in ds[D.SEQUENCE].values]
+    if sequence not in names:
+        raise ValueError(f"Invalid value for 'sequence': allowed are {names}, got {sequence!r}.")
+    if mode not in MODES:
+        raise ValueError(f"Invalid value for 'mode': allowed are {list(MODES)}, got {mode!r}.")
+    one = ds.sel({D.SEQUENCE: sequence})
+    manipulation = str(one["manipulation"].values)
+    source = str(one[D.SOURCE].values)
+    speaker = str(one[D.SPEAKER].values)
+    fps = float(ds.attrs["fps"])
+    tm = _row(ds, sequence, "time_map")
+    if mode == "auto":
+        if "amplitude_changed" in ds:  # said by dynmodel.dynamics
+            mode = "synthesis" if bool(one["amplitude_changed"].values) else "retime"
+        else:
+            mode = choose_mode(manipulation)
+    if mode == "synthesis" and synthesiser is None:
+        raise ValueError(f"sequence {sequence!r} needs mode 'synthesis' ({manipulation!r} changes "
+                         "amplitude) but no 'synthesiser' was given; pass a face model, or "
+                         "mode='retime' to show only the timing change.")
+    if interpolator is None:
+        if source_frames is None:
+            source_frames = media.read_video(source).frames
+        interpolator = FrameInterpolator(source_frames, method=flow, preset=flow_preset)
+    if tm[-1] > len(interpolator) - 1 + 1e-6:
+        raise ValueError(f"time map of {sequence!r} reaches source frame {tm[-1]:.2f}, but "
+                         f"{source!r} has {len(interpolator)} frames.")
+    if mode == "retime":
+        frames = np.stack([interpolator.frame_at(t) for t in tm])
+    else:
+        synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
+        if type(synth).__name__ == "AppearanceModel":
+            synth = aam_synthesiser(synth, space=str(ds.attrs.get("space", "appearance")))
+        poses = None
+        if all(name in ds for name in POSE_NAMES):
+            poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
+        elif source_poses is not None:
+            src = np.asarray(source_poses, dtype=float)
+            if src.ndim != 2 or src.shape[1] != 4:
+                raise ValueError(f"Invalid value for 'source_poses': expected (source frame, 4), got {src.shape}.")
+            grid = np.arange(len(src))
+            ok = np.isfinite(src).all(axis=1)
+            poses = np.stack([np.interp(tm, grid[ok], src[ok, j]) for j in range(4)], axis=1)
+        frames = synthesise_frames(_row(ds, sequence, "trajectory"), synth,
+                                   backgrounds=lambda k: interpolator.frame_at(tm[k]), poses=poses)
+    warped = None
+    if audio:
+        if source_audio is None and source and media.probe(source).has_audio:
+            source_audio = media.read_audio(source)
+        if source_audio is not None:
+            warped = warp_audio(source_audio, tm, fps)
+    return RenderedSequence(name=sequence, frames=frames, audio=warped, fps=fps, mode=mode,
+                            time_map=tm, source=source, manipulation=manipulation,
+                            attrs={"speaker": speaker, "dynmodel_version": __version__})
+
+
+def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
+                   flow: str = "dis") -> dict[str, dict[str, Path | None]]:
+    """Render and write every sequence of a manipulated dataset as ``<sequence>.mp4`` and ``.wav``.
+
+    Frames of a source used by several sequences are decoded, and their flows computed, once.
+
+    Returns
+    -------
+    dict
+        ``{sequence: {"video": path, "audio": path or None}}``.
+    """
+    validate(ds, "manipulated")
+    cache: dict[str, FrameInterpolator] = {}
+    written = {}
+    for name in [str(n) for n in ds[D.SEQUENCE].values]:
+        source = str(ds[D.SOURCE].sel({D.SEQUENCE: name}).values)
+        if source not in cache:
+            cache[source] = FrameInterpolator(media.read_video(source).frames, method=flow)
+        out = render_sequence(ds, name, mode=mode, synthesiser=synthesiser,
+                              interpolator=cache[source])
+        written[name] = out.write(folder, name)
+    return written
