@@ -153,6 +153,35 @@ def _source_trajectory(trajectories, aligned, sequence):
     return x
 
 
+def _with_source_frames(out, trajectories, aligned):
+    """Add the source's own parameters and head pose at every output frame's source time.
+
+    The renderer's real-frame path (``dynmodel.rendering``) warps each real frame from these
+    (its tracked shape, placed by its pose) to the manipulated trajectory. Without
+    ``trajectories`` (or without poses in them) the dataset is returned as it is.
+    """
+    pose_names = ("scale", "rotation", "translation_x", "translation_y")
+    if trajectories is None or not all(name in trajectories for name in pose_names):
+        return out
+    st = np.full(out["trajectory"].shape, np.nan)
+    poses = np.full((*out["time_map"].shape, 4), np.nan)
+    for i, name in enumerate(out["source_sequence"].values):
+        n = int(out[D.N_FRAMES].values[i])
+        tau = out["time_map"].values[i, :n]
+        st[i, :n] = resample(_source_trajectory(trajectories, aligned, str(name)), tau)
+        m = int(trajectories[D.N_FRAMES].sel({D.SEQUENCE: str(name)}))
+        p = np.stack([trajectories[v].sel({D.SEQUENCE: str(name)}).values[:m] for v in pose_names], 1).astype(float)
+        ok = np.isfinite(p).all(1)
+        if ok.any():
+            f = np.arange(m, dtype=float)
+            poses[i, :n] = np.stack([np.interp(tau, f[ok], p[ok, j]) for j in range(4)], 1)
+    out = out.assign(source_trajectory=((D.SEQUENCE, D.FRAME, D.MODE), st),
+                     **{v: ((D.SEQUENCE, D.FRAME), poses[..., j]) for j, v in enumerate(pose_names)})
+    out["source_trajectory"].attrs["description"] = "the source's own parameters at time_map (the real frame's)"
+    out["scale"].attrs["description"] = "head pose of the source frame at time_map (image = scale R(rotation) x + translation)"
+    return out
+
+
 def _leads(h, n):
     return float(h[0]), float(n - 1 - h[-1])
 
@@ -269,7 +298,8 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
         desc.append(f"exaggerate {'timing+amplitude' if part == 'both' else part} alpha={alpha:g} ({on})"
                     + (", duration kept" if keep_duration and t_changed else ""))
         amp.append(a_changed)
-    return _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
+    out = _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
+    return validate(_with_source_frames(out, trajectories, aligned), "manipulated")
 
 
 def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None, keep_duration=False):
@@ -335,4 +365,4 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     out["amplitude_changed"].attrs["description"] = "True: render by synthesis from the trajectory; False: retime the real frames at time_map"
     out = out.assign_coords({D.SEQUENCE: [f"{content}_timing_of_{timing}"]})
     out.attrs["reference"] = str(aligned.attrs.get("reference", ""))
-    return validate(out, "manipulated")
+    return validate(_with_source_frames(out, trajectories, aligned), "manipulated")

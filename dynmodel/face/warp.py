@@ -50,9 +50,61 @@ __all__ = [
     "warp_to_shape",
     "piecewise_affine_warp",
     "frame_from_points",
+    "remap",
 ]
 
 _EPS = 1e-9
+#: OpenCV's ``remap`` asserts that maps have fewer than SHRT_MAX (32767) columns and rows; maps are cut
+#: into tiles of at most this many pixels per side, so that no face or texture size is too large.
+REMAP_TILE = 16384
+
+
+def remap(image: np.ndarray, map_x: np.ndarray, map_y: np.ndarray, interpolation: int = cv2.INTER_LINEAR,
+          tile: int = REMAP_TILE) -> np.ndarray:
+    """``cv2.remap`` (border: replicate) for maps of any size, applied in tiles of at most ``tile`` pixels a side.
+
+    Parameters
+    ----------
+    image : ndarray (height, width[, channel]) uint8 or float32
+    map_x, map_y : ndarray float32, one shape
+        Where each output pixel comes from in ``image`` (x = column, y = row).
+    interpolation : int
+        An OpenCV interpolation flag (``cv2.INTER_LINEAR``, ``cv2.INTER_CUBIC``, ...).
+    tile : int
+        Largest tile side (below OpenCV's 32767 limit).
+
+    Returns
+    -------
+    ndarray
+        Of the maps' shape (plus the image's channels), the image's dtype.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> img = np.arange(12, dtype=np.float32).reshape(3, 4)
+    >>> xs = np.tile(np.float32([3, 2, 1, 0]), (1, 10))          # a 1 x 40 map, mirrored columns
+    >>> out = remap(img, xs, np.zeros_like(xs), tile=16)          # three tiles
+    >>> out.shape, out[0, :4].tolist()
+    ((1, 40), [3.0, 2.0, 1.0, 0.0])
+    """
+    map_x = np.asarray(map_x, dtype=np.float32)
+    map_y = np.asarray(map_y, dtype=np.float32)
+    if map_x.shape != map_y.shape or map_x.ndim != 2:
+        raise ValueError(f"Invalid value for 'map_x', 'map_y': two 2-D maps of one shape, got {map_x.shape} and "
+                         f"{map_y.shape}.")
+    if not 0 < int(tile) < 32767:
+        raise ValueError(f"Invalid value for 'tile': between 1 and 32766, got {tile!r}.")
+    h, w = map_x.shape
+    if h <= tile and w <= tile:
+        return cv2.remap(image, map_x, map_y, interpolation, borderMode=cv2.BORDER_REPLICATE)
+    out = np.empty((h, w, *image.shape[2:]), dtype=image.dtype)
+    for y in range(0, h, tile):
+        for x in range(0, w, tile):
+            part = cv2.remap(image, np.ascontiguousarray(map_x[y:y + tile, x:x + tile]),
+                             np.ascontiguousarray(map_y[y:y + tile, x:x + tile]), interpolation,
+                             borderMode=cv2.BORDER_REPLICATE)
+            out[y:y + tile, x:x + tile] = part.reshape(out[y:y + tile, x:x + tile].shape)
+    return out[..., 0] if out.ndim == 3 and out.shape[2] == 1 else out
 
 
 def delaunay_triangles(shape: np.ndarray) -> np.ndarray:
@@ -242,8 +294,7 @@ def sample_texture(image: np.ndarray, shape: np.ndarray, frame: ReferenceFrame) 
     shape = _check_shape(shape, frame, "a frame with no face has no texture")
     pos = (frame.sampler @ shape).astype(np.float32)
     src = image if image.dtype in (np.uint8, np.float32) else image.astype(np.float32)
-    out = cv2.remap(src, pos[None, :, 0].copy(), pos[None, :, 1].copy(), cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_REPLICATE)
+    out = remap(src, pos[None, :, 0], pos[None, :, 1], cv2.INTER_LINEAR)
     return out.reshape(frame.n_pixels, image.shape[2]).astype(np.float32, copy=False)
 
 
@@ -294,7 +345,7 @@ def warp_to_shape(ref_image: np.ndarray, shape: np.ndarray, frame: ReferenceFram
     coverage = mapx >= 0
     if not coverage.size:
         return np.zeros((*coverage.shape, ref_image.shape[2]), ref_image.dtype), coverage, (y0, x0)
-    patch = cv2.remap(ref_image, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    patch = remap(ref_image, mapx, mapy, cv2.INTER_LINEAR)
     return patch.reshape(*coverage.shape, ref_image.shape[2]), coverage, (y0, x0)
 
 
@@ -336,7 +387,7 @@ def piecewise_affine_warp(image: np.ndarray, src_shape: np.ndarray, dst_shape: n
     full_y[y0:y0 + mapy.shape[0], x0:x0 + mapy.shape[1]] = mapy
     coverage = full_x >= 0
     src = image if image.dtype in (np.uint8, np.float32) else image.astype(np.float32)
-    warped = cv2.remap(src, full_x, full_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    warped = remap(src, full_x, full_y, cv2.INTER_LINEAR)
     warped = warped.reshape(height, width, *image.shape[2:])
     warped[~coverage] = fill
     return warped.astype(image.dtype, copy=False), coverage

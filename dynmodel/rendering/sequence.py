@@ -1,21 +1,28 @@
 """Render a sequence of a manipulated dataset: video by retiming or synthesis, speech warped in sync.
 
 A ``manipulated`` dataset (``data_schema/manipulated.toml``) gives, for each sequence, the
-trajectory of every output frame and the time map (source time of every output frame). Two ways
-to turn it into pictures:
+trajectory of every output frame and the time map (source time of every output frame); datasets
+made by :mod:`dynmodel.dynamics` from the projected trajectories also carry the source's own
+parameters (``source_trajectory``) and head pose (``scale``, ``rotation``, ``translation_x``,
+``translation_y``) at each output frame's source time. Three ways to turn it into pictures:
 
-- ``"retime"``: the speaker's real frames shown at the mapped source times, interpolated with
-  optical flow (:mod:`dynmodel.rendering.retime`). Photorealistic; right when only the timing
-  changed.
+- ``"warp"`` (the default whenever face models are given): the speaker's real frames at the mapped
+  source times (optical-flow retiming, :mod:`dynmodel.rendering.retime`), each warped from its
+  tracked shape to the manipulated shape with the appearance model's texture *change* added
+  (:mod:`dynmodel.rendering.realframe`). Every condition — reduced, exaggerated, timing
+  transfers and the α = 1 "processed original" control — goes through this one path, so the
+  conditions differ only in their dynamics.
+- ``"retime"``: the real frames at the mapped source times, nothing else (what ``"warp"`` gives
+  when the shape does not change; the path when no face models are given).
 - ``"synthesis"``: every frame drawn from its parameters by the face model
-  (:mod:`dynmodel.rendering.synthesis`), on the retimed real frame as background. Needed when the
-  amplitude changed.
+  (:mod:`dynmodel.rendering.synthesis`), on the retimed real frame as background, at each
+  frame's own head pose. Kept for comparison; the face is the model's, not the speaker's.
 
-``mode="auto"`` (the default) follows what was manipulated: the ``amplitude_changed`` variable
-that :mod:`dynmodel.dynamics` writes, or else the ``manipulation`` text (if it names
-``amplitude``, the frames are synthesised; otherwise retimed). The speech is
-always warped by the same time map (:mod:`dynmodel.rendering.audio`), so audio and video stay in
-sync whichever mode draws the frames.
+``mode="auto"`` (the default) takes ``"warp"`` when a face model is given and the dataset carries
+the source parameters and poses; ``"retime"`` when no face model is given and the amplitude is
+unchanged (``amplitude_changed``, else the ``manipulation`` text). The speech is always warped by
+the same time map (:mod:`dynmodel.rendering.audio`), so audio and video stay in sync whichever
+mode draws the frames.
 
 Examples
 --------
@@ -56,9 +63,10 @@ from .retime import FrameInterpolator
 from .synthesis import POSE_NAMES, aam_synthesiser, synthesise_frames
 
 __all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence",
-           "render_dataset"]
+           "render_dataset", "mouth_opening"]
 
-MODES = ("auto", "retime", "synthesis")
+MODES = ("auto", "warp", "retime", "synthesis")
+SOURCE_VARIABLES = ("source_trajectory", *POSE_NAMES)  #: what the warp path reads from the dataset
 
 
 @dataclass
@@ -108,7 +116,8 @@ def choose_mode(manipulation: str) -> str:
 def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mapping[str, np.ndarray],
                         fps: float, sources: Mapping[str, str], manipulation="",
                         speakers=None, utterances=None, space: str = "shape",
-                        attrs: dict | None = None) -> xr.Dataset:
+                        attrs: dict | None = None, source_trajectories: Mapping[str, np.ndarray] | None = None,
+                        poses: Mapping[str, np.ndarray] | None = None) -> xr.Dataset:
     """Build a valid ``manipulated`` dataset from per-sequence arrays (for tests, scripts, plans).
 
     Parameters
@@ -123,6 +132,14 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
     speakers, utterances : mapping name -> str, optional
     space : str
         The face space of the trajectories.
+    attrs : dict, optional
+        More attributes of the dataset.
+    source_trajectories : mapping name -> array (frame, mode), optional
+        The source's own (tracked) parameters at each output frame's source time, for the warp
+        path (:mod:`dynmodel.rendering.realframe`); give them with ``poses``.
+    poses : mapping name -> array (frame, 4), optional
+        Head pose (scale, rotation, translation x, y) of the source frame at each output frame's
+        source time.
 
     Returns
     -------
@@ -150,6 +167,23 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
         time_map=((D.SEQUENCE, D.FRAME), tm),
         manipulation=((D.SEQUENCE,), np.array(text, dtype=str)),
     )
+    if (source_trajectories is None) != (poses is None):
+        raise ValueError("give 'source_trajectories' and 'poses' together (the warp path needs both).")
+    if source_trajectories is not None:
+        st = np.full(ds["trajectory"].shape, np.nan)
+        ps = np.full((len(names), base.sizes[D.FRAME], 4), np.nan)
+        for k, name in enumerate(names):
+            n = int(base[D.N_FRAMES][k])
+            for what, given, out, width in (("source_trajectories", source_trajectories, st, st.shape[2]),
+                                            ("poses", poses, ps, 4)):
+                row = np.asarray(given[name], dtype=float) if name in given else None
+                if row is None or row.shape != (n, width):
+                    raise ValueError(f"Invalid value for {what!r}: {name!r} needs shape {(n, width)}, got "
+                                     f"{None if row is None else row.shape}.")
+                out[k, :n] = row
+        ds["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), st)
+        for j, name in enumerate(POSE_NAMES):
+            ds[name] = ((D.SEQUENCE, D.FRAME), ps[..., j])
     ds.attrs["dynmodel_version"] = __version__
     validate(ds, "manipulated")
     return ds
@@ -158,6 +192,40 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
 def _row(ds: xr.Dataset, sequence: str, var: str) -> np.ndarray:
     n = int(ds[D.N_FRAMES].sel({D.SEQUENCE: sequence}))
     return np.asarray(ds[var].sel({D.SEQUENCE: sequence}).values)[:n]
+
+
+def _face_warp(synth):
+    """The :class:`~dynmodel.rendering.realframe.FaceWarp` a synthesiser carries (None if it has none)."""
+    return getattr(synth, "face_warp", None)
+
+
+def _pick_synthesiser(synthesiser, speaker: str, space: str):
+    if isinstance(synthesiser, Mapping) and speaker not in synthesiser:
+        raise ValueError(f"no face model for speaker {speaker!r}; the synthesisers given are for {sorted(synthesiser)}.")
+    synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
+    if type(synth).__name__ == "AppearanceModel":
+        synth = aam_synthesiser(synth, space=space)
+    return synth
+
+
+def mouth_opening(shapes: np.ndarray, mouth: np.ndarray | None = None) -> np.ndarray:
+    """Mouth opening in pixels of shapes ``(..., landmark, 2)``: the vertical extent of the mouth points.
+
+    ``mouth`` selects the mouth landmarks (default: the inner lips 60-67 of dlib's 68-point scheme
+    when there are 68 points, else every point).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = np.zeros((68, 2)); s[60:68, 1] = [0, -1, -2, -1, 0, 3, 4, 3]
+    >>> float(mouth_opening(s))
+    6.0
+    """
+    shapes = np.asarray(shapes, dtype=float)
+    if mouth is None:
+        mouth = np.arange(60, 68) if shapes.shape[-2] == 68 else np.arange(shapes.shape[-2])
+    y = shapes[..., mouth, 1]
+    return y.max(axis=-1) - y.min(axis=-1)
 
 
 def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
@@ -173,15 +241,15 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         A ``manipulated`` dataset.
     sequence : str
         Which sequence.
-    mode : {'auto', 'retime', 'synthesis'}
-        How the frames are drawn (see the module docstring); ``'auto'`` follows the
-        ``manipulation`` text.
+    mode : {'auto', 'warp', 'retime', 'synthesis'}
+        How the frames are drawn (see the module docstring); ``'auto'`` takes ``'warp'`` when a
+        face model is given and the dataset has the source parameters and poses.
     synthesiser : callable, AppearanceModel, or mapping speaker -> either, optional
-        Needed for ``'synthesis'``; see :func:`dynmodel.rendering.synthesis.as_synthesiser`. A
+        The face model(s): :func:`dynmodel.synthesiser` (``dm.synthesiser(models)``) gives, per
+        speaker, a synthesiser that also carries the speaker's
+        :class:`~dynmodel.rendering.realframe.FaceWarp` (needed for ``'warp'``). A
         :class:`dynmodel.face.AppearanceModel` is used through
-        :func:`~dynmodel.rendering.synthesis.aam_synthesiser` with the dataset's ``space``; head
-        poses are taken from the dataset's ``scale``, ``rotation``, ``translation_x`` and
-        ``translation_y`` variables when it has them, else the model's typical pose.
+        :func:`~dynmodel.rendering.synthesis.aam_synthesiser` with the dataset's ``space``.
     source_frames, source_audio : optional
         The source video's frames and audio if already decoded (default: read from the
         sequence's ``source``).
@@ -192,13 +260,16 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     audio : bool
         Warp and keep the audio (when the source has any).
     source_poses : ndarray (source frame, 4), optional
-        Head pose (scale, rotation, translation x, y) of every source frame (e.g. from the
-        trajectories the face models projected); for synthesis without pose variables in ``ds``,
-        the pose of output frame ``k`` is interpolated at ``time_map[k]``.
+        Head pose (scale, rotation, translation x, y) of every source frame, for datasets without
+        pose variables; the pose of output frame ``k`` is interpolated at ``time_map[k]``.
 
     Returns
     -------
     RenderedSequence
+        ``attrs`` hold ``largest_mouth_change_px`` (largest change of the mouth opening from the
+        source frame's, warp mode) and ``largest_timing_change_ms`` (largest shift of an output
+        frame from its source time), and ``control`` (``"processed original"`` when the frames went
+        through the warp path with no shape change).
     """
     if not isinstance(ds, xr.Dataset):
         raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
@@ -212,17 +283,34 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     manipulation = str(one["manipulation"].values)
     source = str(one[D.SOURCE].values)
     speaker = str(one[D.SPEAKER].values)
+    space = str(ds.attrs.get("space", "appearance"))
     fps = float(ds.attrs["fps"])
     tm = _row(ds, sequence, "time_map")
+    if "amplitude_changed" in ds:  # said by dynmodel.dynamics
+        amplitude_changed = bool(one["amplitude_changed"].values)
+    else:
+        amplitude_changed = choose_mode(manipulation) == "synthesis"
+    synth = _pick_synthesiser(synthesiser, speaker, space) if synthesiser is not None else None
+    has_source = all(name in ds for name in SOURCE_VARIABLES)
     if mode == "auto":
-        if "amplitude_changed" in ds:  # said by dynmodel.dynamics
-            mode = "synthesis" if bool(one["amplitude_changed"].values) else "retime"
+        if synth is not None and _face_warp(synth) is not None and has_source:
+            mode = "warp"
+        elif amplitude_changed:
+            mode = "synthesis"
         else:
-            mode = choose_mode(manipulation)
-    if mode == "synthesis" and synthesiser is None:
+            mode = "retime"
+    if mode == "synthesis" and synth is None:
         raise ValueError(f"sequence {sequence!r} needs mode 'synthesis' ({manipulation!r} changes "
-                         "amplitude) but no 'synthesiser' was given; pass a face model, or "
-                         "mode='retime' to show only the timing change.")
+                         "amplitude) but no 'synthesiser' was given; pass the face models "
+                         "(dm.render(..., models=models)), or mode='retime' to show only the timing change.")
+    if mode == "warp":
+        if synth is None or _face_warp(synth) is None:
+            raise ValueError(f"mode 'warp' of sequence {sequence!r} needs the face models: pass "
+                             "synthesiser=dm.synthesiser(models) (or models= to dm.render).")
+        if not has_source:
+            raise ValueError(f"mode 'warp' of sequence {sequence!r} needs the source parameters and head poses "
+                             f"in the dataset ({', '.join(SOURCE_VARIABLES)}); make it with the projected "
+                             "trajectories (dm.exaggerate(..., trajectories=trajectories)).")
     if interpolator is None:
         if source_frames is None:
             source_frames = media.read_video(source).frames
@@ -230,12 +318,29 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     if tm[-1] > len(interpolator) - 1 + 1e-6:
         raise ValueError(f"time map of {sequence!r} reaches source frame {tm[-1]:.2f}, but "
                          f"{source!r} has {len(interpolator)} frames.")
+    attrs = {"speaker": speaker, "dynmodel_version": __version__,
+             "largest_timing_change_ms": float(np.max(np.abs(tm - np.arange(len(tm))))) * 1000.0 / fps}
+    trajectory = _row(ds, sequence, "trajectory")
     if mode == "retime":
         frames = np.stack([interpolator.frame_at(t) for t in tm])
+    elif mode == "warp":
+        face = _face_warp(synth)
+        source_params = _row(ds, sequence, "source_trajectory")
+        poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
+        bad = ~(np.isfinite(trajectory).all(1) & np.isfinite(source_params).all(1) & np.isfinite(poses).all(1))
+        if bad.any():
+            raise ValueError(f"sequence {sequence!r}: output frames {np.flatnonzero(bad).tolist()[:10]} have NaN "
+                             "parameters or pose; fill the tracking gaps first (dm.interpolate_gaps).")
+        frames = np.stack([face.warp(interpolator.frame_at(t), source_params[k], trajectory[k], poses[k])
+                           for k, t in enumerate(tm)])
+        opening = [mouth_opening(np.stack([face.image_shape(p[k], poses[k]) for k in range(len(tm))]))
+                   for p in (source_params, trajectory)]
+        attrs["largest_mouth_change_px"] = float(np.max(np.abs(opening[1] - opening[0])))
+        attrs["mouth_opening_px"] = opening[1]
+        attrs["source_mouth_opening_px"] = opening[0]
+        if np.allclose(trajectory, source_params, rtol=0, atol=1e-9):
+            attrs["control"] = "processed original"
     else:
-        synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
-        if type(synth).__name__ == "AppearanceModel":
-            synth = aam_synthesiser(synth, space=str(ds.attrs.get("space", "appearance")))
         poses = None
         if all(name in ds for name in POSE_NAMES):
             poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
@@ -246,7 +351,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
             grid = np.arange(len(src))
             ok = np.isfinite(src).all(axis=1)
             poses = np.stack([np.interp(tm, grid[ok], src[ok, j]) for j in range(4)], axis=1)
-        frames = synthesise_frames(_row(ds, sequence, "trajectory"), synth,
+        frames = synthesise_frames(trajectory, synth,
                                    backgrounds=lambda k: interpolator.frame_at(tm[k]), poses=poses)
     warped = None
     if audio:
@@ -255,8 +360,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         if source_audio is not None:
             warped = warp_audio(source_audio, tm, fps)
     return RenderedSequence(name=sequence, frames=frames, audio=warped, fps=fps, mode=mode,
-                            time_map=tm, source=source, manipulation=manipulation,
-                            attrs={"speaker": speaker, "dynmodel_version": __version__})
+                            time_map=tm, source=source, manipulation=manipulation, attrs=attrs)
 
 
 def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,

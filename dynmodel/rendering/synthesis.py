@@ -28,6 +28,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .realframe import FaceWarp
+
 __all__ = ["as_synthesiser", "aam_synthesiser", "motion_synthesiser", "synthesise_frames"]
 
 POSE_NAMES = ("scale", "rotation", "translation_x", "translation_y")  #: as in dynmodel.face
@@ -50,7 +52,8 @@ def aam_synthesiser(model, space: str = "appearance"):
     -------
     callable
         ``f(params, background=None, pose=None) -> uint8 (height, width, 3)``; without a pose the
-        model's typical pose, without a background the model's.
+        model's typical pose, without a background the model's. Its ``face_warp`` attribute is
+        the model's :class:`~dynmodel.rendering.realframe.FaceWarp` (the real-frame path).
     """
     from ..face import AppearanceModel
     from ..face import synthesis as face_synthesis
@@ -67,6 +70,7 @@ def aam_synthesiser(model, space: str = "appearance"):
         return face_synthesis.render(model, c, pose=pose, background=background)
 
     synthesise.takes_pose = True
+    synthesise.face_warp = FaceWarp(model, space=space)
     return synthesise
 
 
@@ -103,6 +107,7 @@ def motion_synthesiser(space, model, speaker: str):
                                                   pose=pose, background=background)
 
     synthesise.takes_pose = True
+    synthesise.face_warp = FaceWarp(model, space="motion", motion=space, speaker=speaker)
     return synthesise
 
 

@@ -136,8 +136,9 @@ def test_amplitude_exaggeration_by_aam_synthesis_opens_the_mouth_wider(grid_sour
 
 
 def test_dynamics_model_exaggeration_renders_by_the_mode_it_needs(tmp_path, grid_source):
-    """dynmodel.dynamics.exaggerate on the GRID clips: timing only -> retimed real frames;
-    timing + amplitude -> motion-space synthesis on the speaker's AAM; both decode in sync."""
+    """dynmodel.dynamics.exaggerate on the GRID clips: every level renders through the real-frame
+    warp path; timing only gives exactly the retimed real frames (no shape change); timing +
+    amplitude warps them; full synthesis stays available; all decode in sync."""
     from dynmodel.alignment.common import align_to_common_time_base
     from dynmodel.dynamics import DynamicsModel
     from dynmodel.dynamics.manipulate import exaggerate
@@ -156,12 +157,18 @@ def test_dynamics_model_exaggeration_renders_by_the_mode_it_needs(tmp_path, grid
     synth = motion_synthesiser(space, aam, CLIP)
     poses = np.stack([traj[v].sel(sequence=CLIP).values for v in
                       ("scale", "rotation", "translation_x", "translation_y")], 1)
-    for part, want in (("timing", "retime"), ("both", "synthesis")):
+    for part, mode in (("timing", "auto"), ("both", "auto"), ("both", "synthesis")):
         ds = exaggerate(model, aligned, CLIP, 1.5, part=part, trajectories=traj)
         name = str(ds.sequence.values[0])
-        out = render_sequence(ds, name, synthesiser=synth, source_frames=frames, source_audio=audio,
+        out = render_sequence(ds, name, mode=mode, synthesiser=synth, source_frames=frames, source_audio=audio,
                               source_poses=poses)
-        assert out.mode == want
+        assert out.mode == ("warp" if mode == "auto" else mode)
+        retimed = render_sequence(ds, name, mode="retime", source_frames=frames, audio=False).frames
+        diff = np.abs(out.frames.astype(int) - retimed)
+        if part == "timing":  # the shape does not change: the warp path gives the retimed frames back
+            assert diff.max() <= 1 and out.attrs["largest_mouth_change_px"] < 1e-9
+        else:  # the face moved, everything far from it is the retimed real frame
+            assert diff.max() > 20 and diff[:, :30].max() <= 1
         files = out.write(tmp_path, name)
         info = media.probe(files["video"])
         assert info.n_frames == out.n_frames == int(ds.n_frames[0]) and info.fps == FPS

@@ -1,0 +1,252 @@
+"""Amplitude changes drawn on the speaker's own frames: warp the real frame, add the texture *change*.
+
+A stimulus of a perceptual study must differ from its controls only in the dynamics, so every
+condition is rendered by one path, from the real frames:
+
+1. the real frame at the output frame's source time (``time_map``, retimed with optical flow,
+   :mod:`dynmodel.rendering.retime`);
+2. its tracked shape (the source parameters at that time, placed by that frame's head pose) and
+   the manipulated shape (the manipulated parameters, placed by the same pose);
+3. a piecewise-affine warp of the real frame from the tracked to the manipulated shape, over the
+   Delaunay triangles of the shape plus a ring of fixed anchor points around the face, so that the
+   warp fades to nothing at the ring (no seam at the jaw line, nothing outside the ring moves);
+4. the appearance model's texture *change* (model texture at the manipulated parameters minus at
+   the source's), warped to the manipulated shape and added to the real texture with the model's
+   soft face edge — the mouth interior darkens as it opens wider, while identity, gaze, blinks,
+   teeth and skin detail stay the speaker's own.
+
+The warp is computed in image pixels. The pose-normalised frame and the image differ by one
+similarity transform per frame, and a similarity composed with a triangle's affine map is again
+that triangle's affine map, so warping in the pose-normalised frame and mapping back gives the
+same pixels as this single remap — with one resampling instead of three (less blur).
+
+At ``α = 1`` the manipulated and tracked shapes coincide and the texture change is zero: the
+frame goes through the same warp with a zero displacement (the "processed original" control).
+
+Examples
+--------
+>>> import numpy as np
+>>> from dynmodel.rendering.realframe import warp_frame
+>>> frame = np.zeros((60, 60, 3), np.uint8); frame[20:40, 20:40] = 200
+>>> shape = np.array([[20.0, 20], [40, 20], [40, 40], [20, 40], [30, 30]])
+>>> same = warp_frame(frame, shape, shape)                  # no displacement: the frame itself
+>>> int(np.abs(same.astype(int) - frame).max())
+0
+>>> wider = shape.copy(); wider[4] = [30, 34]               # the centre point moves 4 px down
+>>> moved = warp_frame(frame, shape, wider)
+>>> bool((moved[:10] == frame[:10]).all())                 # far from the face, nothing changes
+True
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..face.warp import _warp_maps, delaunay_triangles, remap, texture_image, warp_to_shape
+
+__all__ = ["FaceWarp", "warp_frame", "anchor_ring", "INTERPOLATIONS"]
+
+#: remap interpolation of the warp. Measured on GRID frames warped to 0.5x and 1.5x mouth movement
+#: (variance of the Laplacian inside the face, warped / source, mean over frames): Lanczos 0.98 and
+#: 1.05, bicubic 0.93 and 1.00, bilinear 0.69 and 0.76 (a half-pixel bilinear shift is a low-pass filter).
+INTERPOLATIONS = {"linear": cv2.INTER_LINEAR, "cubic": cv2.INTER_CUBIC, "lanczos": cv2.INTER_LANCZOS4}
+
+
+def anchor_ring(shape: np.ndarray, expand: float = 1.6, n_points: int = 16) -> np.ndarray:
+    """Fixed points on an ellipse around a face shape: where the warp fades to zero.
+
+    Parameters
+    ----------
+    shape : ndarray (landmark, 2)
+        The face's landmarks in image pixels.
+    expand : float
+        The ellipse's half-axes as a multiple of the shape's half-extent (> 1: outside the face).
+    n_points : int
+        Points on the ellipse.
+
+    Returns
+    -------
+    ndarray (n_points, 2)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ring = anchor_ring(np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 20.0], [0.0, 20.0]]), expand=2.0, n_points=4)
+    >>> ring.round(6).tolist()
+    [[15.0, 10.0], [5.0, 30.0], [-5.0, 10.0], [5.0, -10.0]]
+    """
+    shape = np.asarray(shape, dtype=np.float64)
+    centre = (shape.min(axis=0) + shape.max(axis=0)) / 2.0
+    half = np.maximum((shape.max(axis=0) - shape.min(axis=0)) / 2.0, 1.0) * float(expand)
+    angle = np.linspace(0.0, 2.0 * np.pi, int(n_points), endpoint=False)
+    return centre + half * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+
+
+def warp_frame(frame: np.ndarray, source_shape: np.ndarray, target_shape: np.ndarray,
+               texture_change: np.ndarray | None = None, interpolation: str = "lanczos",
+               expand: float = 1.6) -> np.ndarray:
+    """Move a real frame's face from its tracked shape to a target shape, adding a texture change.
+
+    Parameters
+    ----------
+    frame : ndarray uint8 (height, width, 3)
+        The real (retimed) frame.
+    source_shape, target_shape : ndarray (landmark, 2)
+        The frame's tracked landmarks and where they should be, in image pixels.
+    texture_change : ndarray float32 (height, width, 3), optional
+        Added to the warped frame (already in the target shape's image position, weighted by the
+        face's soft edge); see :meth:`FaceWarp.texture_change`.
+    interpolation : {'lanczos', 'cubic', 'linear'}
+        Remap interpolation.
+    expand : float
+        Size of the ring of fixed anchor points around the face (see :func:`anchor_ring`).
+
+    Returns
+    -------
+    ndarray uint8 (height, width, 3)
+    """
+    from .._validation import check_option
+
+    check_option("interpolation", interpolation, tuple(INTERPOLATIONS))
+    frame = np.asarray(frame)
+    if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+        raise ValueError(f"Invalid value for 'frame': a (height, width, 3) uint8 image, got {frame.dtype} {frame.shape}.")
+    src = np.asarray(source_shape, dtype=np.float64)
+    dst = np.asarray(target_shape, dtype=np.float64)
+    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 2:
+        raise ValueError(f"landmark sets of different sizes: 'source_shape' {src.shape}, 'target_shape' {dst.shape}.")
+    if not (np.isfinite(src).all() and np.isfinite(dst).all()):
+        raise ValueError("Invalid value for 'source_shape'/'target_shape': NaN coordinates (a frame with no face).")
+    height, width = frame.shape[:2]
+    ring = anchor_ring(src, expand)
+    ext_src, ext_dst = np.vstack([src, ring]), np.vstack([dst, ring])
+    triangles = delaunay_triangles(ext_src)
+    mapx, mapy, y0, x0 = _warp_maps(ext_src, ext_dst, triangles, height, width)
+    out = frame.copy()
+    h, w = mapx.shape
+    if h and w:
+        covered = mapx >= 0
+        patch = remap(frame, mapx, mapy, INTERPOLATIONS[interpolation]).reshape(h, w, 3)
+        box = out[y0:y0 + h, x0:x0 + w]
+        box[covered] = patch[covered]
+    if texture_change is not None:
+        change = np.asarray(texture_change, dtype=np.float32)
+        if change.shape != frame.shape:
+            raise ValueError(f"Invalid value for 'texture_change': shape {frame.shape} expected, got {change.shape}.")
+        out = np.clip(out.astype(np.float32) + change + 0.5, 0, 255).astype(np.uint8)
+    return out
+
+
+class FaceWarp:
+    """One speaker's face geometry and texture from parameters: what :func:`warp_frame` needs.
+
+    Parameters
+    ----------
+    model : dynmodel.face.AppearanceModel
+        The speaker's appearance model (texture changes and, for ``space='appearance'``, shapes).
+    space : {'motion', 'appearance', 'shape'}
+        What the parameters are: shared motion-space parameters (with ``motion`` and ``speaker``),
+        the speaker's appearance parameters, or the speaker's own shape-model parameters.
+    motion : dynmodel.face.motion.MotionSpace, optional
+        Needed for ``space='motion'``.
+    speaker : str, optional
+        Whose face in the motion space.
+    interpolation : str
+        See :func:`warp_frame`.
+    texture : bool
+        Add the appearance model's texture change (False: geometry only).
+
+    Examples
+    --------
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.rendering.realframe import FaceWarp
+    >>> ds = load_grid_landmarks(["lbbc2a"])
+    >>> aam = AppearanceModel().fit(ds)
+    >>> fw = FaceWarp(aam, space="shape")
+    >>> b = np.zeros(aam.n_shape_modes_)
+    >>> fw.image_shape(b, aam.background_pose_).shape
+    (68, 2)
+    >>> out = fw.warp(aam.background_, b, b, aam.background_pose_)   # no change: the frame back
+    >>> bool(np.abs(out.astype(int) - aam.background_).max() <= 1)
+    True
+    """
+
+    def __init__(self, model, space: str = "motion", motion=None, speaker: str | None = None,
+                 interpolation: str = "lanczos", texture: bool = True):
+        from .._validation import check_option
+        from ..face import AppearanceModel
+        from ..face.motion import MotionSpace
+
+        check_option("space", space, ("motion", "appearance", "shape"))
+        check_option("interpolation", interpolation, tuple(INTERPOLATIONS))
+        if not isinstance(model, AppearanceModel):
+            raise TypeError(f"'model' must be a fitted dynmodel.face.AppearanceModel, got {type(model).__name__}.")
+        if space == "motion":
+            if not isinstance(motion, MotionSpace):
+                raise TypeError("'motion' must be the fitted dynmodel.face.motion.MotionSpace of the trajectories "
+                                f"for space='motion', got {type(motion).__name__}.")
+            if speaker not in motion.speakers_:
+                raise ValueError(f"Invalid value for 'speaker': allowed are {motion.speakers_}, got {speaker!r}.")
+        self.model, self.space, self.motion, self.speaker = model, space, motion, speaker
+        self.interpolation, self.texture = interpolation, bool(texture)
+
+    def image_shape(self, params: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """Landmarks ``(landmark, 2)`` in image pixels of parameters placed by a head pose."""
+        from ..face.procrustes import apply_pose
+
+        params = np.asarray(params, dtype=np.float64)
+        pose = np.asarray(pose, dtype=np.float64)
+        if self.space == "motion":
+            return apply_pose(self.motion.shapes_for(params, self.speaker)[0], pose)
+        sm = self.model.shape_model_
+        b_s = self.model._split(params)[0] if self.space == "appearance" else params
+        return apply_pose(sm._shapes(b_s)[0], pose)
+
+    def _texture(self, params: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        m = self.model
+        if self.space == "appearance":
+            _, b_g = m._split(params)
+        else:
+            b_s, _ = m.shape_model_._project(shape[None])
+            _, b_g = m._split(m.appearance_from_shape(b_s))
+        return m.texture_model_._textures(b_g)[0]
+
+    def texture_change(self, source_params, params, source_shape, target_shape, height: int,
+                       width: int) -> np.ndarray:
+        """Model texture at ``params`` minus at ``source_params``, drawn at ``target_shape``: (height, width, 3) float32."""
+        m = self.model
+        frame = m.texture_model_.frame_
+        delta = self._texture(params, target_shape) - self._texture(source_params, source_shape)
+        rgba = np.empty((frame.n_pixels, 4), dtype=np.float32)
+        rgba[:, :3] = delta * m._alpha_pixels[:, None]
+        rgba[:, 3] = 0.0
+        patch, covered, (y0, x0) = warp_to_shape(texture_image(rgba, frame), target_shape, frame, height, width)
+        out = np.zeros((height, width, 3), np.float32)
+        h, w = covered.shape
+        if h and w:
+            out[y0:y0 + h, x0:x0 + w] = patch[..., :3] * covered[..., None]
+        return out
+
+    def warp(self, frame: np.ndarray, source_params, params, pose) -> np.ndarray:
+        """The real ``frame`` (tracked at ``source_params``) moved to ``params``, same ``pose``.
+
+        Parameters
+        ----------
+        frame : ndarray uint8 (height, width, 3)
+        source_params, params : ndarray (mode,)
+            The frame's own (tracked) parameters and the manipulated ones.
+        pose : ndarray (4,)
+            The frame's head pose (scale, rotation, translation x, y).
+
+        Returns
+        -------
+        ndarray uint8 (height, width, 3)
+        """
+        src = self.image_shape(source_params, pose)
+        dst = self.image_shape(params, pose)
+        change = None
+        if self.texture:
+            change = self.texture_change(source_params, params, src, dst, *np.asarray(frame).shape[:2])
+        return warp_frame(frame, src, dst, change, interpolation=self.interpolation)
