@@ -134,7 +134,8 @@ def cmd_models(args) -> None:
 
     landmarks = api.load(args.landmarks, kind="landmarks")
     models = api.fit_face_models(landmarks, shape_variance=args.shape_variance,
-                                 texture_variance=args.texture_variance, motion_variance=args.motion_variance)
+                                 texture_variance=args.texture_variance, motion_variance=args.motion_variance,
+                                 texture_scale=args.texture_scale)
     folder = models.save(args.output)
     _say(f"face models: {folder}")
     _say(models.summary().to_string(index=False))
@@ -284,6 +285,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shape-variance", type=float, default=0.95)
     p.add_argument("--texture-variance", type=float, default=0.99)
     p.add_argument("--motion-variance", type=float, default=0.95)
+    p.add_argument("--texture-scale", type=float, metavar="S",
+                   help="texture resolution relative to the video's faces (default 1; e.g. 0.5 for HD video: "
+                        "a quarter of the texture pixels, faster; recorded in the models)")
     p.set_defaults(func=cmd_models)
 
     p = sub.add_parser("project", help="every frame into face space: the trajectories dataset")
@@ -337,9 +341,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("render", help="render manipulated sequences as MP4 (H.264 + AAC) and WAV, speech in sync")
     p.add_argument("manipulated", help="manipulated dataset, from 'dynmodel manipulate'")
     p.add_argument("-o", "--output", required=True, help="folder for the videos")
-    p.add_argument("--models", help="face models folder (needed when amplitude changed)")
-    p.add_argument("--mode", choices=["auto", "retime", "synthesis"], default="auto",
-                   help="retime real frames (timing only), synthesise (amplitude), or auto (default)")
+    p.add_argument("--models", help="face models folder (needed when amplitude changed; with it every sequence "
+                                    "renders from the real frames, warped to the manipulated shape)")
+    p.add_argument("--mode", choices=["auto", "warp", "retime", "synthesis"], default="auto",
+                   help="warp the real frames (the default with --models), retime them only, or full AAM "
+                        "synthesis; auto (default) picks warp with models, retime without")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("stimuli", help="a stimulus set from a plan: videos, manifest, counterbalanced orders")

@@ -53,7 +53,11 @@ class AppearanceModel(BaseEstimator):
     shape_variance, texture_variance : float
         Variance fractions of the shape and texture models.
     texture_scale : float, optional
-        Reference-frame size (see :class:`TextureModel`).
+        Resolution of the texture relative to the faces in the video: texture pixels per image
+        pixel of the mean face (default 1, the video's own resolution). Below 1 for speed and
+        memory on large faces (0.5: a quarter of the pixels); the warp path of
+        :mod:`dynmodel.rendering` keeps the real frame's resolution whatever this is, only the
+        texture *change* it adds is at this resolution. Kept with the model's parameters.
     feather : float
         Width in reference-frame pixels of the soft edge of the face when it is composited.
 
@@ -89,7 +93,13 @@ class AppearanceModel(BaseEstimator):
         """Fit shape, texture and combined models on every valid frame (videos as in :class:`TextureModel`)."""
         C.check_landmarks_ds(landmarks)
         shape_model = ShapeModel(variance=self.shape_variance).fit(landmarks)
-        texture_model = TextureModel(variance=self.texture_variance, scale=self.texture_scale)
+        texture_scale = None
+        if self.texture_scale is not None:
+            from .._validation import check_range
+
+            texture_scale = check_range("texture_scale", self.texture_scale, 0.0, 4.0, low_inclusive=False)
+            texture_scale *= shape_model.mean_scale_
+        texture_model = TextureModel(variance=self.texture_variance, scale=texture_scale)
         texture_model._setup_frame(landmarks, shape_model.mean_.values, shape_model.mean_scale_)
         coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
         b_s, pose = shape_model._project(coords[ok])

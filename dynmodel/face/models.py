@@ -132,7 +132,7 @@ def hold_out(landmarks: xr.Dataset, every: int = 5, offset: int = 0) -> tuple[xr
 def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_variance: float = 0.95,
                     texture_variance: float = 0.99, appearance_variance: float = 0.98,
                     motion_variance: float = 0.95, hold_out_every: int | None = None,
-                    progress: bool = True) -> FaceModels:
+                    progress: bool = True, texture_scale: float | None = None) -> FaceModels:
     """Fit the joint shape model, the shared motion space and one appearance model per speaker.
 
     Parameters
@@ -147,6 +147,24 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
         Leave every n-th frame out of every fit (to measure reconstruction on unseen frames).
     progress : bool
         Show a progress bar over the speakers' appearance models.
+    texture_scale : float, optional
+        Texture resolution relative to the faces in the video (default 1: the video's own). An HD
+        face has hundreds of thousands of texture pixels; 0.25-0.5 fits much faster and changes
+        only the resolution of the texture change the real-frame renderer adds. Recorded in each
+        appearance model's parameters (``texture_scale``).
+
+    Returns
+    -------
+    FaceModels
+
+    Examples
+    --------
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> ds = load_grid_landmarks(["lbbc2a"])
+    >>> full = fit_face_models(ds, progress=False).appearance["lbbc2a"]
+    >>> half = fit_face_models(ds, progress=False, texture_scale=0.5).appearance["lbbc2a"]
+    >>> half.texture_scale, round(half.texture_model_.frame_.n_pixels / full.texture_model_.frame_.n_pixels, 1)
+    (0.5, 0.3)
     """
     C.check_landmarks_ds(landmarks)
     held = ""
@@ -163,7 +181,8 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
                     leave=False):
         sel = landmarks.isel({D.SEQUENCE: [k for k, s in enumerate(speakers) if s == spk]})
         appearance[spk] = AppearanceModel(variance=appearance_variance, shape_variance=shape_variance,
-                                          texture_variance=texture_variance).fit(sel, videos)
+                                          texture_variance=texture_variance,
+                                          texture_scale=texture_scale).fit(sel, videos)
     return FaceModels(shape=shape, motion=motion, appearance=appearance, held_out=held)
 
 

@@ -156,6 +156,16 @@ class FaceWarp:
         See :func:`warp_frame`.
     texture : bool
         Add the appearance model's texture change (False: geometry only).
+    texture_region : {'mouth', 'face'}
+        Where the texture change is added: around the mouth (default; the convex hull of the
+        ``region == "mouth"`` landmarks grown by a third, fading out over ``texture_feather``
+        reference-frame pixels) or over the whole face. The model predicts texture from shape,
+        so it also carries whatever went with the shape in the training frames (a fade-in, a
+        lighting change); what opening and closing the mouth really changes — the teeth, the
+        dark of the mouth — is at the mouth. In both cases the change's mean colour over the face
+        is removed (a change of shape does not change the lighting).
+    texture_feather : float
+        Width of the fade of the mouth region, in reference-frame pixels.
 
     Examples
     --------
@@ -174,13 +184,15 @@ class FaceWarp:
     """
 
     def __init__(self, model, space: str = "motion", motion=None, speaker: str | None = None,
-                 interpolation: str = "lanczos", texture: bool = True):
+                 interpolation: str = "lanczos", texture: bool = True, texture_region: str = "mouth",
+                 texture_feather: float = 6.0):
         from .._validation import check_option
         from ..face import AppearanceModel
         from ..face.motion import MotionSpace
 
         check_option("space", space, ("motion", "appearance", "shape"))
         check_option("interpolation", interpolation, tuple(INTERPOLATIONS))
+        check_option("texture_region", texture_region, ("mouth", "face"))
         if not isinstance(model, AppearanceModel):
             raise TypeError(f"'model' must be a fitted dynmodel.face.AppearanceModel, got {type(model).__name__}.")
         if space == "motion":
@@ -191,6 +203,20 @@ class FaceWarp:
                 raise ValueError(f"Invalid value for 'speaker': allowed are {motion.speakers_}, got {speaker!r}.")
         self.model, self.space, self.motion, self.speaker = model, space, motion, speaker
         self.interpolation, self.texture = interpolation, bool(texture)
+        self.texture_region = texture_region
+        self._weight = model._alpha_pixels
+        regions = np.asarray(getattr(model.shape_model_, "regions_", []))
+        if texture_region == "mouth" and (regions == "mouth").sum() >= 3:
+            frame = model.texture_model_.frame_
+            pts = frame.shape[regions == "mouth"]
+            centre = pts.mean(axis=0)
+            hull = cv2.convexHull(np.round(centre + (pts - centre) * 1.33).astype(np.int32))
+            inside = np.zeros((frame.height, frame.width), np.uint8)
+            cv2.fillConvexPoly(inside, hull, 1)
+            dist = cv2.distanceTransform((1 - inside).astype(np.uint8), cv2.DIST_L2, 5)
+            fade = np.clip(1.0 - dist / max(float(texture_feather), 1e-6), 0.0, 1.0)
+            fade = fade * fade * (3 - 2 * fade)
+            self._weight = (self._weight * fade[frame.pixel_rows, frame.pixel_cols]).astype(np.float32)
 
     def image_shape(self, params: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Landmarks ``(landmark, 2)`` in image pixels of parameters placed by a head pose."""
@@ -214,13 +240,27 @@ class FaceWarp:
         return m.texture_model_._textures(b_g)[0]
 
     def texture_change(self, source_params, params, source_shape, target_shape, height: int,
-                       width: int) -> np.ndarray:
-        """Model texture at ``params`` minus at ``source_params``, drawn at ``target_shape``: (height, width, 3) float32."""
+                       width: int, real_frame: np.ndarray | None = None) -> np.ndarray:
+        """Model texture at ``params`` minus at ``source_params``, drawn at ``target_shape``: (height, width, 3) float32.
+
+        With ``real_frame`` (the frame being warped) the change is scaled, per colour channel, by
+        the real face's mean brightness over the model's at ``source_params`` (a change learnt
+        on brightly lit frames is made proportionally smaller on a dim one).
+        """
+        from ..face.warp import sample_texture
+
         m = self.model
         frame = m.texture_model_.frame_
-        delta = self._texture(params, target_shape) - self._texture(source_params, source_shape)
+        before = self._texture(source_params, source_shape)
+        delta = self._texture(params, target_shape) - before
+        delta -= np.average(delta, axis=0, weights=m._alpha_pixels)  # no overall lighting change
+        if real_frame is not None:
+            real = sample_texture(real_frame, source_shape, frame)
+            gain = np.average(real, axis=0, weights=m._alpha_pixels) / np.maximum(
+                np.average(before, axis=0, weights=m._alpha_pixels), 1.0)
+            delta *= np.clip(gain, 0.0, 1.5)
         rgba = np.empty((frame.n_pixels, 4), dtype=np.float32)
-        rgba[:, :3] = delta * m._alpha_pixels[:, None]
+        rgba[:, :3] = delta * self._weight[:, None]
         rgba[:, 3] = 0.0
         patch, covered, (y0, x0) = warp_to_shape(texture_image(rgba, frame), target_shape, frame, height, width)
         out = np.zeros((height, width, 3), np.float32)
@@ -248,5 +288,6 @@ class FaceWarp:
         dst = self.image_shape(params, pose)
         change = None
         if self.texture:
-            change = self.texture_change(source_params, params, src, dst, *np.asarray(frame).shape[:2])
+            change = self.texture_change(source_params, params, src, dst, *np.asarray(frame).shape[:2],
+                                         real_frame=frame)
         return warp_frame(frame, src, dst, change, interpolation=self.interpolation)

@@ -100,7 +100,7 @@ class FrameInterpolator:
     def _warp(self, img: np.ndarray, flow: np.ndarray, s: float) -> np.ndarray:
         map_x = self._grid_x - s * flow[..., 0]
         map_y = self._grid_y - s * flow[..., 1]
-        return cv2.remap(img, map_x, map_y, interpolation=cv2.INTER_LINEAR,
+        return cv2.remap(img, map_x, map_y, interpolation=cv2.INTER_LANCZOS4,
                          borderMode=cv2.BORDER_REPLICATE)
 
     def frame_at(self, t: float) -> np.ndarray:

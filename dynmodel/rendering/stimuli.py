@@ -371,6 +371,10 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
                 "parameters": json.dumps(spec.parameters, sort_keys=True),
                 "manipulation_detail": out.manipulation,
                 "render_mode": out.mode,
+                "control": out.attrs.get("control", ""),
+                "largest_mouth_change_px": round(out.attrs["largest_mouth_change_px"], 3)
+                if "largest_mouth_change_px" in out.attrs else "",
+                "largest_timing_change_ms": round(out.attrs["largest_timing_change_ms"], 3),
                 "n_frames": out.n_frames,
                 "fps": out.fps,
                 "duration_s": round(out.duration, 6),
