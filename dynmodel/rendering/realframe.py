@@ -218,6 +218,14 @@ class FaceWarp:
             fade = fade * fade * (3 - 2 * fade)
             self._weight = (self._weight * fade[frame.pixel_rows, frame.pixel_cols]).astype(np.float32)
 
+    def parameter_sd(self) -> np.ndarray:
+        """Standard deviation of each parameter over the training frames ``(mode,)`` (their mean is 0)."""
+        if self.space == "motion":
+            return np.sqrt(np.asarray(self.motion.explained_variance_.values, dtype=float))
+        if self.space == "appearance":
+            return np.sqrt(np.asarray(self.model.explained_variance_.values, dtype=float))
+        return np.sqrt(np.asarray(self.model.shape_model_.explained_variance_.values, dtype=float))
+
     def image_shape(self, params: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Landmarks ``(landmark, 2)`` in image pixels of parameters placed by a head pose."""
         from ..face.procrustes import apply_pose

@@ -228,11 +228,46 @@ def mouth_opening(shapes: np.ndarray, mouth: np.ndarray | None = None) -> np.nda
     return y.max(axis=-1) - y.min(axis=-1)
 
 
+def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs):
+    """Warn (and with ``clamp`` clip) where the trajectory is more than ``max_sd`` SD from the model's mean."""
+    import warnings
+
+    from .._validation import check_range
+    from ..exceptions import ExtrapolationWarning
+
+    max_sd = check_range("max_sd", max_sd, 0.0, None, low_inclusive=False)
+    if face is None:
+        return trajectory
+    sd = face.parameter_sd()
+    m = min(len(sd), trajectory.shape[1])
+    z = np.abs(trajectory[:, :m]) / np.maximum(sd[:m], 1e-12)
+    worst = float(np.nanmax(z)) if z.size else 0.0
+    if worst <= max_sd:
+        return trajectory
+    frames = int((z > max_sd).any(axis=1).sum())
+    if clamp:
+        trajectory = trajectory.copy()
+        limit = max_sd * sd[:m]
+        trajectory[:, :m] = np.clip(trajectory[:, :m], -limit, limit)
+        text = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean "
+                f"(beyond max_sd={max_sd:g}); clamped to ±{max_sd:g} SD per parameter.")
+    else:
+        text = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean "
+                f"(beyond max_sd={max_sd:g}): the model has seen no such face and draws an extrapolation; "
+                "use a smaller level, or clamp=True to clip the parameters to ±max_sd SD.")
+    warnings.warn(ExtrapolationWarning(text), stacklevel=3)
+    attrs["dynmodel_warnings"] = (attrs.get("dynmodel_warnings", "") + "\n" if attrs.get("dynmodel_warnings")
+                                  else "") + f"ExtrapolationWarning: {text}"
+    attrs["largest_sd_from_mean"] = worst
+    return trajectory
+
+
 def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
                     source_frames: np.ndarray | None = None, source_audio: media.Audio | None = None,
                     interpolator: FrameInterpolator | None = None, flow: str = "dis",
                     flow_preset: str = "fast", audio: bool = True,
-                    source_poses: np.ndarray | None = None) -> RenderedSequence:
+                    source_poses: np.ndarray | None = None, max_sd: float = 4.0,
+                    clamp: bool = False) -> RenderedSequence:
     """Render one sequence of a manipulated dataset: frames and the speech warped in sync.
 
     Parameters
@@ -262,6 +297,15 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     source_poses : ndarray (source frame, 4), optional
         Head pose (scale, rotation, translation x, y) of every source frame, for datasets without
         pose variables; the pose of output frame ``k`` is interpolated at ``time_map[k]``.
+    max_sd : float
+        How far the manipulated trajectory may go from the face model's mean, in standard
+        deviations of each parameter over the model's training frames (a training set's frames
+        lie within about ±3 SD). A frame beyond it raises an
+        :class:`~dynmodel.exceptions.ExtrapolationWarning` (the face model has seen no such face;
+        e.g. ``α = 10`` reaches ~27 SD), recorded in ``attrs["dynmodel_warnings"]``.
+    clamp : bool
+        Clip every parameter to ``±max_sd`` SD before drawing (and say so in the warning) instead
+        of drawing the extrapolated face.
 
     Returns
     -------
@@ -321,6 +365,8 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     attrs = {"speaker": speaker, "dynmodel_version": __version__,
              "largest_timing_change_ms": float(np.max(np.abs(tm - np.arange(len(tm))))) * 1000.0 / fps}
     trajectory = _row(ds, sequence, "trajectory")
+    if mode in ("warp", "synthesis"):
+        trajectory = _check_extrapolation(trajectory, _face_warp(synth), max_sd, clamp, sequence, attrs)
     if mode == "retime":
         frames = np.stack([interpolator.frame_at(t) for t in tm])
     elif mode == "warp":
@@ -364,10 +410,21 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
 
 
 def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
-                   flow: str = "dis") -> dict[str, dict[str, Path | None]]:
+                   flow: str = "dis", max_sd: float = 4.0, clamp: bool = False) -> dict[str, dict[str, Path | None]]:
     """Render and write every sequence of a manipulated dataset as ``<sequence>.mp4`` and ``.wav``.
 
     Frames of a source used by several sequences are decoded, and their flows computed, once.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``manipulated`` dataset.
+    folder : path-like
+        Where the files are written.
+    mode, synthesiser, max_sd, clamp
+        As for :func:`render_sequence`.
+    flow : str
+        Optical flow method of the retiming.
 
     Returns
     -------
@@ -382,6 +439,6 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
         if source not in cache:
             cache[source] = FrameInterpolator(media.read_video(source).frames, method=flow)
         out = render_sequence(ds, name, mode=mode, synthesiser=synthesiser,
-                              interpolator=cache[source])
+                              interpolator=cache[source], max_sd=max_sd, clamp=clamp)
         written[name] = out.write(folder, name)
     return written

@@ -168,3 +168,26 @@ def test_render_warp_needs_source_parameters(grid_models):
     with pytest.raises(ValueError, match="together"):
         manipulated_dataset({name: np.zeros((3, 2))}, {name: np.arange(3.0)}, fps=25.0, sources={name: ""},
                             source_trajectories={name: np.zeros((3, 2))})
+
+
+def test_levels_the_model_has_not_seen_warn_and_can_be_clamped(grid_models):
+    """α = 10 on the amplitude: an ExtrapolationWarning saying how far (SD), recorded; clamp=True clips."""
+    from dynmodel.exceptions import ExtrapolationWarning
+
+    models, traj = grid_models
+    name = "lbbc2a"
+    source = str(traj.source.sel(sequence=name).values)
+    frames = media.read_video(source).frames[:30]
+    ten = _conditions(traj, name, 25.0, source)["1.0"].isel(frame=slice(0, 30))
+    ten["n_frames"][:] = 30
+    x = ten["source_trajectory"].values
+    ten["trajectory"].values[:] = x.mean(axis=1, keepdims=True) + 10 * (x - x.mean(axis=1, keepdims=True))
+    synth = dm.synthesiser(models)
+    with pytest.warns(ExtrapolationWarning, match="SD from the face model's mean"):
+        wild = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False)
+    assert wild.attrs["largest_sd_from_mean"] > 4 and "ExtrapolationWarning" in wild.attrs["dynmodel_warnings"]
+    with pytest.warns(ExtrapolationWarning, match="clamped"):
+        tame = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp=True)
+    assert tame.attrs["largest_mouth_change_px"] < wild.attrs["largest_mouth_change_px"]
+    with pytest.raises(ValueError, match="'max_sd'"):
+        render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, max_sd=-1)
