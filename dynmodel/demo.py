@@ -9,9 +9,12 @@ ship with the package. The demo
 3. puts all eleven sequences on one time base with graph-based weighted derivative DTW and
    automatic weights,
 4. fits the statistical model of dynamics and judges every speaker's typicality,
-5. makes a small stimulus set — speakers with reduced (0.5), original (1.0) and exaggerated (1.5)
-   dynamics, and one speaker with another's timing — with the speech warped in sync, a manifest
-   and counterbalanced PsychoPy conditions files,
+5. makes a small stimulus set — the most and the least typical speakers with reduced (0.5),
+   original (1.0, the "processed original" control) and exaggerated (1.5) dynamics, and one
+   speaker with another's timing, every one rendered from the speaker's real frames (retimed, then
+   warped to the manipulated shape) — with the speech warped in sync, a manifest (with the
+   largest change in mouth opening and in timing of each stimulus) and counterbalanced PsychoPy
+   conditions files,
 6. measures the audio-video sync of every stimulus, and
 7. writes one self-contained HTML report of it all.
 
@@ -46,8 +49,18 @@ class _Steps:
 
 
 def _choose_render_speakers(typicality: pd.DataFrame, n: int) -> list[str]:
-    """The ``n`` most typical sequences (a stimulus set starts from typical speakers)."""
-    return typicality.sort_values("typicality p-value", ascending=False).index.astype(str).tolist()[:n]
+    """The most and the least typical sequences (then the next most, next least, ... up to ``n``).
+
+    Exaggerating a typical speaker changes little (their dynamics are near the mean, and
+    ``mean + α·(x − mean)`` scales the difference); the least typical shows what the method does.
+    """
+    order = typicality.sort_values("typicality p-value", ascending=False).index.astype(str).tolist()
+    picked = []
+    while order and len(picked) < n:
+        picked.append(order.pop(0))
+        if order and len(picked) < n:
+            picked.append(order.pop())
+    return picked
 
 
 def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: bool = True) -> Path:
@@ -109,20 +122,26 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
         "name": "demo stimuli", "participants": 6, "seed": 1, "design": "balanced_latin",
         "stimulus": [
             {"sequences": speakers, "manipulation": "exaggerate", "levels": [0.5, 1.0, 1.5], "part": "both"},
-            {"sequences": speakers[:1], "manipulation": "transfer", "timing_from": others[0]},
+            # the least typical speaker's timing on the most typical's face: a large timing change
+            {"sequences": speakers[:1], "manipulation": "transfer",
+             "timing_from": speakers[-1] if len(speakers) > 1 else others[0]},
         ],
     }
     manipulator = api.stimulus_manipulator(aligned, model=dynamics.model, trajectories=trajectories)
     stimulus_set = api.make_stimuli(plan, manipulator, out / "stimuli", models=models, progress=progress)
     manifest = stimulus_set.manifest
     shown = manifest[["stimulus_id", "speaker", "manipulation", "level", "manipulation_detail",
-                      "render_mode", "n_frames", "duration_s", "video_file"]].rename(columns={
+                      "render_mode", "control", "largest_mouth_change_px", "largest_timing_change_ms",
+                      "n_frames", "duration_s", "video_file"]].rename(columns={
         "stimulus_id": "stimulus", "manipulation_detail": "what was done", "render_mode": "frames drawn by",
+        "largest_mouth_change_px": "largest change in mouth opening (px)",
+        "largest_timing_change_ms": "largest shift in time (ms)",
         "n_frames": "frames", "duration_s": "seconds", "video_file": "video (in stimuli/)"})
     record.table("Stimuli", shown, "The stimulus set (stimuli/manifest.csv has checksums of every file; "
                  "stimuli/conditions/ has one PsychoPy conditions file per participant, in counterbalanced "
                  "order).", name="manifest")
     sections.record_stimuli(record, out, manifest, landmarks)
+    sections.record_mouth_opening(record, out, manifest, models)
 
     step("measure audio-video sync of every stimulus (mouth opening vs speech envelope)")
     sync_table = sections.record_sync(record, out, manifest, landmarks)

@@ -118,6 +118,45 @@ def record_stimuli(record, out, manifest, landmarks) -> None:
     record.videos("Stimuli", entries)
 
 
+def record_mouth_opening(record, out, manifest, models) -> None:
+    """One figure per source sequence: its mouth opening over time against each stimulus's.
+
+    The opening (inner-lip height, pixels) is measured on the shapes each frame was drawn at:
+    the source's tracked shape (its parameters at the frame's source time, placed by that frame's
+    head pose) and the manipulated shape, so the figure shows exactly the change the renderer made.
+    """
+    from . import api
+    from .io.store import open_dataset
+    from .rendering.sequence import mouth_opening
+    from .report.figures.mouth import mouth_opening_figure
+
+    synth = api.synthesiser(models)
+    poses = ("scale", "rotation", "translation_x", "translation_y")
+    for sequence, part in manifest.groupby("source_sequence", sort=False):
+        curves = {}
+        for _, row in part.iterrows():
+            ds = open_dataset(out / "stimuli" / row["dataset_file"], kind="manipulated")
+            face = getattr(synth.get(str(row["speaker"])), "face_warp", None)
+            if face is None or not all(v in ds for v in ("source_trajectory", *poses)):
+                continue
+            n = int(ds["n_frames"].values[0])
+            pose = np.stack([ds[v].values[0, :n] for v in poses], 1)
+            fps = float(ds.attrs["fps"])
+            open_of = lambda var: mouth_opening(np.stack([face.image_shape(p, q) for p, q in
+                                                          zip(ds[var].values[0, :n], pose)]))
+            if "source" not in curves and str(row["level"]) in ("1", "1.0"):
+                curves["source"] = (ds["time_map"].values[0, :n] / fps, open_of("source_trajectory"))
+            label = (f"{row['manipulation']} {row['level']}".strip() + f" (largest change "
+                     f"{row['largest_mouth_change_px']} px, {row['largest_timing_change_ms']:.0f} ms)")
+            curves[label] = (np.arange(n) / fps, open_of("trajectory"))
+        if curves:
+            record.figure("Stimuli", mouth_opening_figure(curves, title=f"{sequence}: mouth opening"),
+                          f"Mouth opening of {sequence} (inner lips, pixels) over time: the source (black) and "
+                          "each stimulus, measured on the shape each frame was drawn at. The legend gives the "
+                          "largest change of the opening from the source frame shown, and the largest shift "
+                          "in time of any frame (also in manifest.csv).", name=f"mouth_{sequence}")
+
+
 def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
     """Lag between mouth opening and speech envelope before and after each manipulation.
 

@@ -228,8 +228,9 @@ def mouth_opening(shapes: np.ndarray, mouth: np.ndarray | None = None) -> np.nda
     return y.max(axis=-1) - y.min(axis=-1)
 
 
-def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs):
-    """Warn (and with ``clamp`` clip) where the trajectory is more than ``max_sd`` SD from the model's mean."""
+def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, source=None):
+    """Warn (and with ``clamp`` clip) where the trajectory goes further from the model's mean than
+    ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
     import warnings
 
     from .._validation import check_range
@@ -240,25 +241,29 @@ def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs):
         return trajectory
     sd = face.parameter_sd()
     m = min(len(sd), trajectory.shape[1])
-    z = np.abs(trajectory[:, :m]) / np.maximum(sd[:m], 1e-12)
+    sd = np.maximum(sd[:m], 1e-12)
+    limit = np.full(m, max_sd)
+    if source is not None:  # the source's own frames were in the training set: never beyond the range
+        limit = np.maximum(limit, np.nanmax(np.abs(source[:, :m]) / sd, axis=0))
+    z = np.abs(trajectory[:, :m]) / sd
+    beyond = z > limit
     worst = float(np.nanmax(z)) if z.size else 0.0
-    if worst <= max_sd:
+    attrs["largest_sd_from_mean"] = worst
+    if not beyond.any():
         return trajectory
-    frames = int((z > max_sd).any(axis=1).sum())
+    frames = int(beyond.any(axis=1).sum())
+    what = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean, beyond "
+            f"max_sd={max_sd:g} SD and beyond every frame of the source")
     if clamp:
         trajectory = trajectory.copy()
-        limit = max_sd * sd[:m]
-        trajectory[:, :m] = np.clip(trajectory[:, :m], -limit, limit)
-        text = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean "
-                f"(beyond max_sd={max_sd:g}); clamped to ±{max_sd:g} SD per parameter.")
+        trajectory[:, :m] = np.clip(trajectory[:, :m], -limit * sd, limit * sd)
+        text = f"{what}; clamped there (per parameter)."
     else:
-        text = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean "
-                f"(beyond max_sd={max_sd:g}): the model has seen no such face and draws an extrapolation; "
-                "use a smaller level, or clamp=True to clip the parameters to ±max_sd SD.")
+        text = (f"{what}: the face model has seen no such face and draws an extrapolation; use a smaller "
+                "level, or clamp=True to clip the parameters there.")
     warnings.warn(ExtrapolationWarning(text), stacklevel=3)
     attrs["dynmodel_warnings"] = (attrs.get("dynmodel_warnings", "") + "\n" if attrs.get("dynmodel_warnings")
                                   else "") + f"ExtrapolationWarning: {text}"
-    attrs["largest_sd_from_mean"] = worst
     return trajectory
 
 
@@ -299,13 +304,14 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         pose variables; the pose of output frame ``k`` is interpolated at ``time_map[k]``.
     max_sd : float
         How far the manipulated trajectory may go from the face model's mean, in standard
-        deviations of each parameter over the model's training frames (a training set's frames
-        lie within about ±3 SD). A frame beyond it raises an
-        :class:`~dynmodel.exceptions.ExtrapolationWarning` (the face model has seen no such face;
-        e.g. ``α = 10`` reaches ~27 SD), recorded in ``attrs["dynmodel_warnings"]``.
+        deviations of each parameter over the model's training frames, where the source's own
+        frames do not go further (they were in the training set, so α = 1 never warns). A
+        frame beyond it raises an :class:`~dynmodel.exceptions.ExtrapolationWarning` (the face
+        model has seen no such face; e.g. ``α = 10`` reaches ~27 SD), recorded in
+        ``attrs["dynmodel_warnings"]``.
     clamp : bool
-        Clip every parameter to ``±max_sd`` SD before drawing (and say so in the warning) instead
-        of drawing the extrapolated face.
+        Clip every parameter at that limit (``max_sd`` SD, or the source's own extreme if further)
+        before drawing, and say so in the warning, instead of drawing the extrapolated face.
 
     Returns
     -------
@@ -366,7 +372,8 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
              "largest_timing_change_ms": float(np.max(np.abs(tm - np.arange(len(tm))))) * 1000.0 / fps}
     trajectory = _row(ds, sequence, "trajectory")
     if mode in ("warp", "synthesis"):
-        trajectory = _check_extrapolation(trajectory, _face_warp(synth), max_sd, clamp, sequence, attrs)
+        own = _row(ds, sequence, "source_trajectory") if "source_trajectory" in ds else None
+        trajectory = _check_extrapolation(trajectory, _face_warp(synth), max_sd, clamp, sequence, attrs, own)
     if mode == "retime":
         frames = np.stack([interpolator.frame_at(t) for t in tm])
     elif mode == "warp":

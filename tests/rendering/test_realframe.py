@@ -183,11 +183,17 @@ def test_levels_the_model_has_not_seen_warn_and_can_be_clamped(grid_models):
     x = ten["source_trajectory"].values
     ten["trajectory"].values[:] = x.mean(axis=1, keepdims=True) + 10 * (x - x.mean(axis=1, keepdims=True))
     synth = dm.synthesiser(models)
-    with pytest.warns(ExtrapolationWarning, match="SD from the face model's mean"):
+    with pytest.warns(ExtrapolationWarning, match="beyond every frame of the source"):
         wild = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False)
     assert wild.attrs["largest_sd_from_mean"] > 4 and "ExtrapolationWarning" in wild.attrs["dynmodel_warnings"]
     with pytest.warns(ExtrapolationWarning, match="clamped"):
         tame = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp=True)
     assert tame.attrs["largest_mouth_change_px"] < wild.attrs["largest_mouth_change_px"]
+    import warnings
+
+    with warnings.catch_warnings():  # the source's own frames never count as unseen (α = 1)
+        warnings.simplefilter("error", ExtrapolationWarning)
+        render_sequence(ten.assign(trajectory=ten["source_trajectory"]), name, synthesiser=synth,
+                        source_frames=frames, audio=False, max_sd=0.5)
     with pytest.raises(ValueError, match="'max_sd'"):
         render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, max_sd=-1)
