@@ -19,6 +19,13 @@ Synthesis renders all 75 frames of the clip from its appearance parameters with 
 background, through :func:`dynmodel.rendering.render_sequence`; and, for the overhead of the
 sequence renderer, the same frames by calling :func:`dynmodel.face.synthesis.render` directly.
 
+Real-frame warp path (the default renderer of every condition, :mod:`dynmodel.rendering.realframe`):
+the clip and the 1080p ``tests/data/obama2s.mp4`` (frames 23-59, after its cross-fade; face models
+at ``texture_scale=0.5``) rendered at amplitude 0.5 / 1.0 / 1.5 and 1.5 slowed 1.3x, each through
+``render_sequence`` in modes warp, retime and synthesis interleaved with equal repeats: output frames
+per second, and the mean (min) ratio of the variance of the Laplacian inside the face to the source
+frame's. ``--sheets DIR`` also writes contact sheets (source vs each condition, cropped to the face).
+
 Audio: WSOLA (:func:`dynmodel.rendering.warp_audio`) on the clip's 44.1 kHz and 16 kHz speech with
 the same time map, as a real-time factor (seconds of output per second of compute), beside
 ``scipy.signal.resample`` to the same length (changes the pitch; a lower bound of any method).
@@ -74,7 +81,12 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--clip", default="lbbc2a")
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--sheets", help="folder for contact sheets of the warp path (PNG)")
+    parser.add_argument("--only-warp", action="store_true", help="only the real-frame warp section")
     args = parser.parse_args()
+    bench_warp(args)
+    if args.only_warp:
+        return
     path = data.grid_video_path(args.clip)
     frames = media.read_video(path).frames
     tm = slow_middle(len(frames))
@@ -131,8 +143,8 @@ def main():
     for v in ("scale", "rotation", "translation_x", "translation_y"):
         ds[v] = (("sequence", "frame"), app[v].values)
     interp = FrameInterpolator(frames)
-    seconds, _ = best_time(lambda: render_sequence(ds, args.clip, synthesiser=aam, interpolator=interp,
-                                                   audio=False), args.repeat)
+    seconds, _ = best_time(lambda: render_sequence(ds, args.clip, mode="synthesis", synthesiser=aam,
+                                                   interpolator=interp, audio=False), args.repeat)
     pose = np.stack([app[v].values[0] for v in ("scale", "rotation", "translation_x", "translation_y")], 1)
     direct, _ = best_time(lambda: [face_synthesis.render(aam, c[k], pose=pose[k], background=frames[k])
                                    for k in range(75)], args.repeat)
@@ -165,6 +177,106 @@ def main():
     folder = Path(tempfile.mkdtemp())
     s_e, _ = best_time(lambda: out.write(folder, "bench"), args.repeat)
     print(f"\n# Writing MP4 (H.264 crf 18 + AAC) and WAV: {n_out / s_e:.1f} frames/s")
+
+
+POSES = ("scale", "rotation", "translation_x", "translation_y")
+
+
+def _conditions(traj, name, fps, source, first=0):
+    """Amplitude 0.5 / 1.0 / 1.5 about the sequence's mean, and 1.5 slowed 1.3x (as tests/rendering/test_realframe.py)."""
+    from dynmodel.alignment.timemap import resample
+
+    n = int(traj.n_frames.sel(sequence=name))
+    x = traj.trajectory.sel(sequence=name).values[:n]
+    pose = np.stack([traj[v].sel(sequence=name).values[:n] for v in POSES], 1)
+    ok = np.isfinite(x).all(1)
+    f = np.arange(n)
+    x = np.stack([np.interp(f, f[ok], x[ok, m]) for m in range(x.shape[1])], 1)
+    pose = np.stack([np.interp(f, f[ok], pose[ok, j]) for j in range(4)], 1)
+    first, last = max(first, f[ok][0]), f[ok][-1]
+    span = np.arange(first, last + 1, dtype=float)
+    mean = x[first:].mean(axis=0)
+    out = {}
+    for label, alpha, tm in (("0.5", 0.5, span), ("1.0", 1.0, span), ("1.5", 1.5, span),
+                             ("1.5 slowed", 1.5, np.linspace(first, last, int(1.3 * len(span))))):
+        src = resample(x, tm)
+        p = np.stack([np.interp(tm, f, pose[:, j]) for j in range(4)], 1)
+        out[label] = manipulated_dataset({name: mean + alpha * (src - mean)}, {name: tm}, fps=fps,
+                                         sources={name: source}, space="motion", manipulation=f"amplitude {label}",
+                                         speakers={name: str(traj.speaker.sel(sequence=name).values)},
+                                         source_trajectories={name: src}, poses={name: p})
+    return out
+
+
+def bench_warp(args):
+    import dynmodel as dm
+    from dynmodel.landmarks.formats import load_grid_landmarks
+    from dynmodel.rendering.quality import face_mask, sharpness
+
+    hd = data_path = None
+    from pathlib import Path
+
+    data_path = Path(__file__).parents[1] / "tests" / "data"
+    cases = []
+    lm = dm.interpolate_gaps(load_grid_landmarks([args.clip, "bbaf2n" if args.clip != "bbaf2n" else "lbbc2a"]), max_gap=2)
+    models = dm.fit_face_models(lm, progress=False)
+    traj = dm.project(models, lm, space="motion")
+    src = str(traj.source.sel(sequence=args.clip).values)
+    cases.append((f"GRID {args.clip}", models, traj, args.clip, media.read_video(src).frames,
+                  _conditions(traj, args.clip, float(lm.attrs["fps"]), src)))
+    hd = data_path / "obama2s.mp4"
+    if hd.exists():
+        lm = dm.read_landmarks(data_path / "obama2s_dlib68_ours.npy", fps=media.probe(hd).fps, speakers=["obama"],
+                               sources=[str(hd)])
+        lm["landmarks"][:, :23] = np.nan  # frames 0-22: a cross-fade from the previous shot
+        lm["valid"][:, :23] = False
+        models = dm.fit_face_models(lm, progress=False, texture_scale=0.5)
+        traj = dm.project(models, lm, space="motion")
+        name = str(traj.sequence.values[0])
+        cases.append(("1080p obama2s", models, traj, name, media.read_video(hd).frames,
+                      _conditions(traj, name, float(lm.attrs["fps"]), str(hd), first=23)))
+    print(f"# Real-frame warp path vs retime and synthesis (render_sequence, interleaved); best of {args.repeat}")
+    print(f"{'clip':16s} {'condition':11s} {'mode':10s} {'frames/s':>9s} {'ratio to warp':>13s} "
+          f"{'sharpness/source mean (min)':>28s}")
+    for label, models, traj, name, frames, conditions in cases:
+        synth = dm.synthesiser(models)
+        face = synth[str(traj.speaker.sel(sequence=name).values)].face_warp
+        sheet = {"source": frames}
+        for cond, ds in conditions.items():
+            times = {m: np.inf for m in ("warp", "retime", "synthesis")}
+            outs = {}
+            for _ in range(args.repeat):
+                for mode in times:  # interleaved, a fresh flow cache each time
+                    interp = FrameInterpolator(frames)
+                    t = time.perf_counter()
+                    outs[mode] = render_sequence(ds, name, mode=mode, synthesiser=synth, interpolator=interp,
+                                                 audio=False)
+                    times[mode] = min(times[mode], time.perf_counter() - t)
+            n = int(ds.n_frames[0])
+            tm = ds.time_map.values[0, :n]
+            sp = ds.source_trajectory.values[0, :n]
+            pose = np.stack([ds[v].values[0, :n] for v in POSES], 1)
+            for mode, out in outs.items():
+                r = []
+                for k in range(0, n, 3):
+                    mask = face_mask(face.image_shape(sp[k], pose[k]), frames.shape[1:3])
+                    r.append(sharpness(out.frames[k], mask) / sharpness(frames[int(round(tm[k]))], mask))
+                print(f"{label:16s} {cond:11s} {mode:10s} {n / times[mode]:9.1f} {times['warp'] / times[mode]:13.2f} "
+                      f"{np.mean(r):20.3f} ({np.min(r):.3f})")
+            sheet[cond] = outs["warp"].frames
+        if args.sheets:
+            from dynmodel.report.figures.stimuli import contact_sheet
+
+            xy = face.image_shape(sp[0], pose[0])
+            (x0, y0), (x1, y1) = xy.min(0), xy.max(0)
+            dx, dy = 0.25 * (x1 - x0), 0.25 * (y1 - y0)
+            crop = (slice(max(int(y0 - dy), 0), int(y1 + dy)), slice(max(int(x0 - dx), 0), int(x1 + dx)))
+            first = int(conditions["1.0"].time_map.values[0, 0])
+            sheet["source"] = frames[first:]
+            folder = Path(args.sheets)
+            folder.mkdir(parents=True, exist_ok=True)
+            fig = contact_sheet(sheet, n_columns=6, crop=crop, title=f"{label}: source vs amplitude 0.5 / 1.0 / 1.5 / 1.5 slowed")
+            fig.savefig(folder / f"contact_{label.split()[-1]}.png", dpi=80)
 
 
 def _render_all(interp, times):

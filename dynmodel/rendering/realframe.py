@@ -248,12 +248,13 @@ class FaceWarp:
         return m.texture_model_._textures(b_g)[0]
 
     def texture_change(self, source_params, params, source_shape, target_shape, height: int,
-                       width: int, real_frame: np.ndarray | None = None) -> np.ndarray:
+                       width: int, real_frame: np.ndarray | None = None, boxed: bool = False):
         """Model texture at ``params`` minus at ``source_params``, drawn at ``target_shape``: (height, width, 3) float32.
 
         With ``real_frame`` (the frame being warped) the change is scaled, per colour channel, by
         the real face's mean brightness over the model's at ``source_params`` (a change learnt
-        on brightly lit frames is made proportionally smaller on a dim one).
+        on brightly lit frames is made proportionally smaller on a dim one). With ``boxed`` only
+        the box of the target shape comes back, as ``(patch (h, w, 3), (row, column) of its corner)``.
         """
         from ..face.warp import sample_texture
 
@@ -270,11 +271,14 @@ class FaceWarp:
         rgba = np.empty((frame.n_pixels, 4), dtype=np.float32)
         rgba[:, :3] = delta * self._weight[:, None]
         rgba[:, 3] = 0.0
-        patch, covered, (y0, x0) = warp_to_shape(texture_image(rgba, frame), target_shape, frame, height, width)
+        patch, covered, origin = warp_to_shape(texture_image(rgba, frame), target_shape, frame, height, width)
+        patch = patch[..., :3] * covered[..., None]
+        if boxed:
+            return patch, origin
         out = np.zeros((height, width, 3), np.float32)
         h, w = covered.shape
         if h and w:
-            out[y0:y0 + h, x0:x0 + w] = patch[..., :3] * covered[..., None]
+            out[origin[0]:origin[0] + h, origin[1]:origin[1] + w] = patch
         return out
 
     def warp(self, frame: np.ndarray, source_params, params, pose) -> np.ndarray:
@@ -294,8 +298,12 @@ class FaceWarp:
         """
         src = self.image_shape(source_params, pose)
         dst = self.image_shape(params, pose)
-        change = None
+        out = warp_frame(frame, src, dst, interpolation=self.interpolation)
         if self.texture:
-            change = self.texture_change(source_params, params, src, dst, *np.asarray(frame).shape[:2],
-                                         real_frame=frame)
-        return warp_frame(frame, src, dst, change, interpolation=self.interpolation)
+            patch, (y0, x0) = self.texture_change(source_params, params, src, dst, *np.asarray(frame).shape[:2],
+                                                  real_frame=frame, boxed=True)
+            h, w = patch.shape[:2]
+            if h and w:
+                box = out[y0:y0 + h, x0:x0 + w]
+                box[:] = np.clip(box.astype(np.float32) + patch + 0.5, 0, 255).astype(np.uint8)
+        return out

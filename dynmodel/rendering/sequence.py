@@ -319,7 +319,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         ``attrs`` hold ``largest_mouth_change_px`` (largest change of the mouth opening from the
         source frame's, warp mode) and ``largest_timing_change_ms`` (largest shift of an output
         frame from its source time), and ``control`` (``"processed original"`` when the frames went
-        through the warp path with no shape change).
+        through the warp path with no change of shape or timing).
     """
     if not isinstance(ds, xr.Dataset):
         raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
@@ -391,8 +391,8 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         attrs["largest_mouth_change_px"] = float(np.max(np.abs(opening[1] - opening[0])))
         attrs["mouth_opening_px"] = opening[1]
         attrs["source_mouth_opening_px"] = opening[0]
-        if np.allclose(trajectory, source_params, rtol=0, atol=1e-9):
-            attrs["control"] = "processed original"
+        if np.allclose(trajectory, source_params, rtol=0, atol=1e-9) and attrs["largest_timing_change_ms"] < 1e-6:
+            attrs["control"] = "processed original"  # same frames, same times, through the same warp
     else:
         poses = None
         if all(name in ds for name in POSE_NAMES):
