@@ -65,6 +65,10 @@ numpydoc_xref_param_type = False
 numpydoc_validation_checks = {"GL08", "PR01", "RT01", "SS01", "EX01"}
 numpydoc_validation_exclude = {
     r"\.__init__$", r"\.__call__$", r"\.__repr__$", r"\.__html__$", r"\._repr_html_$",
+    # the warning classes take one message, as every Python warning; the base class and
+    # dynmodel.exceptions' module docstring show how they are raised and filtered
+    r"^dynmodel\.exceptions\.(?!DynmodelWarning$)\w+Warning$",
+    r"^dynmodel\.exceptions\.NotFittedError$",  # scikit-learn's own class, re-exported
 }
 # properties and attributes have no Parameters/Returns; numpydoc skips them for PR01/RT01 itself
 

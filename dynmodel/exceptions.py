@@ -50,7 +50,19 @@ ATTR = "dynmodel_warnings"
 
 
 class DynmodelWarning(UserWarning):
-    """Base class of every warning dynmodel raises: a fallback was taken; the result says so."""
+    """Base class of every warning dynmodel raises: a fallback was taken; the result says so.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("error", DynmodelWarning)
+    ...     try:
+    ...         warn(FrameRateWarning("no timestamps in the file; 25 fps from its video"))
+    ...     except DynmodelWarning as err:
+    ...         print(type(err).__name__, "-", err)
+    FrameRateWarning - no timestamps in the file; 25 fps from its video
+    """
 
 
 class FilledFramesWarning(DynmodelWarning):
@@ -98,6 +110,15 @@ def warn(warning: DynmodelWarning, ds=None, stacklevel: int = 2):
     -------
     xarray.Dataset or None
         ``ds`` with the warning recorded (a shallow copy), or None when ``ds`` is None.
+
+    Examples
+    --------
+    >>> import warnings, xarray as xr
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")
+    ...     ds = warn(IgnoredOptionWarning("'window_size' has no effect without 'window'"), xr.Dataset())
+    >>> recorded_warnings(ds)
+    ["IgnoredOptionWarning: 'window_size' has no effect without 'window'"]
     """
     if not isinstance(warning, DynmodelWarning):
         raise TypeError(f"'warning' must be a DynmodelWarning instance, got {type(warning).__name__}.")
@@ -116,6 +137,16 @@ def warn(warning: DynmodelWarning, ds=None, stacklevel: int = 2):
 
 def recorded_warnings(ds) -> list[str]:
     """The warnings recorded in a dataset's attrs, one string each (empty list when none).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Any dataset dynmodel made.
+
+    Returns
+    -------
+    list of str
+        ``"WarningClass: message"`` for every warning raised while it was made.
 
     Examples
     --------
