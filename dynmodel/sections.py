@@ -121,13 +121,13 @@ def record_stimuli(record, out, manifest, landmarks) -> None:
 def record_mouth_opening(record, out, manifest, models) -> None:
     """One figure per source sequence: its mouth opening over time against each stimulus's.
 
-    The opening (inner-lip height, pixels) is measured on the shapes each frame was drawn at:
+    The opening (inner lips 62-66 of dlib's 68 points, pixels) is measured on the shapes each frame was drawn at:
     the source's tracked shape (its parameters at the frame's source time, placed by that frame's
     head pose) and the manipulated shape, so the figure shows exactly the change the renderer made.
     """
     from . import api
     from .io.store import open_dataset
-    from .rendering.sequence import mouth_opening
+    from .rendering.sync import mouth_opening
     from .report.figures.mouth import mouth_opening_figure
 
     synth = api.synthesiser(models)
@@ -137,7 +137,8 @@ def record_mouth_opening(record, out, manifest, models) -> None:
         for _, row in part.iterrows():
             ds = open_dataset(out / "stimuli" / row["dataset_file"], kind="manipulated")
             face = getattr(synth.get(str(row["speaker"])), "face_warp", None)
-            if face is None or not all(v in ds for v in ("source_trajectory", *poses)):
+            if face is None or not all(v in ds for v in ("source_trajectory", *poses)) or \
+                    face.model.shape_model_.mean_.shape[0] != 68:
                 continue
             n = int(ds["n_frames"].values[0])
             pose = np.stack([ds[v].values[0, :n] for v in poses], 1)

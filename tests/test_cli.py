@@ -96,7 +96,8 @@ def test_render(pipeline):
 def test_stimuli(pipeline):
     manifest = pd.read_csv(pipeline / "set" / "manifest.csv")
     assert manifest["stimulus_id"].tolist() == ["pwij3p_exaggerate_0p5", "pwij3p_exaggerate_1p5"]
-    assert set(manifest["render_mode"]) == {"synthesis"}  # amplitude changed
+    assert set(manifest["render_mode"]) == {"warp"}  # real frames warped to the manipulated shape
+    assert (manifest["largest_mouth_change_px"] > 0).all() and manifest["control"].isna().all()
     for _, row in manifest.iterrows():
         assert media.probe(pipeline / "set" / row["video_file"]).n_frames == row["n_frames"]
         schema.validate(store.open_dataset(pipeline / "set" / row["dataset_file"]), "manipulated")

@@ -1,7 +1,10 @@
 """Stimuli: manipulated sequences rendered as video with the speech warped in sync.
 
 - :mod:`~dynmodel.rendering.retime`: the real frames at fractional source times (optical flow).
+- :mod:`~dynmodel.rendering.realframe`: amplitude changes on the real frames (warp from the
+  tracked to the manipulated shape, plus the appearance model's texture change): the default path.
 - :mod:`~dynmodel.rendering.synthesis`: every frame from its model parameters (face models).
+- :mod:`~dynmodel.rendering.quality`: sharpness, PSNR and second-face checks against the source.
 - :mod:`~dynmodel.rendering.audio`: the speech time-scaled by the same time map, pitch kept (WSOLA).
 - :mod:`~dynmodel.rendering.sequence`: one sequence of a ``manipulated`` dataset to MP4 + WAV.
 - :mod:`~dynmodel.rendering.stimuli`: a plan to a folder of stimuli, a manifest and
@@ -22,10 +25,12 @@ from .stimuli import (
     presentation_orders,
     read_plan,
 )
+from .realframe import FaceWarp, warp_frame
 from .synthesis import aam_synthesiser, as_synthesiser, motion_synthesiser, synthesise_frames
 from .sync import detect_clicks, envelope_lag, mouth_opening, speech_envelope
 
 __all__ = [
+    "FaceWarp",
     "FrameInterpolator",
     "RenderedSequence",
     "StimulusPlan",
@@ -51,4 +56,5 @@ __all__ = [
     "speech_envelope",
     "synthesise_frames",
     "warp_audio",
+    "warp_frame",
 ]

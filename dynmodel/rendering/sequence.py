@@ -61,9 +61,10 @@ from ..schema import validate
 from .audio import warp_audio
 from .retime import FrameInterpolator
 from .synthesis import POSE_NAMES, aam_synthesiser, synthesise_frames
+from .sync import mouth_opening
 
 __all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence",
-           "render_dataset", "mouth_opening"]
+           "render_dataset"]
 
 MODES = ("auto", "warp", "retime", "synthesis")
 SOURCE_VARIABLES = ("source_trajectory", *POSE_NAMES)  #: what the warp path reads from the dataset
@@ -208,26 +209,6 @@ def _pick_synthesiser(synthesiser, speaker: str, space: str):
     return synth
 
 
-def mouth_opening(shapes: np.ndarray, mouth: np.ndarray | None = None) -> np.ndarray:
-    """Mouth opening in pixels of shapes ``(..., landmark, 2)``: the vertical extent of the mouth points.
-
-    ``mouth`` selects the mouth landmarks (default: the inner lips 60-67 of dlib's 68-point scheme
-    when there are 68 points, else every point).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> s = np.zeros((68, 2)); s[60:68, 1] = [0, -1, -2, -1, 0, 3, 4, 3]
-    >>> float(mouth_opening(s))
-    6.0
-    """
-    shapes = np.asarray(shapes, dtype=float)
-    if mouth is None:
-        mouth = np.arange(60, 68) if shapes.shape[-2] == 68 else np.arange(shapes.shape[-2])
-    y = shapes[..., mouth, 1]
-    return y.max(axis=-1) - y.min(axis=-1)
-
-
 def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, source=None):
     """Warn (and with ``clamp`` clip) where the trajectory goes further from the model's mean than
     ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
@@ -316,8 +297,8 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     Returns
     -------
     RenderedSequence
-        ``attrs`` hold ``largest_mouth_change_px`` (largest change of the mouth opening from the
-        source frame's, warp mode) and ``largest_timing_change_ms`` (largest shift of an output
+        ``attrs`` hold ``largest_mouth_change_px`` (largest change of the inner-lip opening from
+        the source frame's, warp mode, 68-point landmarks) and ``largest_timing_change_ms`` (largest shift of an output
         frame from its source time), and ``control`` (``"processed original"`` when the frames went
         through the warp path with no change of shape or timing).
     """
@@ -386,11 +367,11 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
                              "parameters or pose; fill the tracking gaps first (dm.interpolate_gaps).")
         frames = np.stack([face.warp(interpolator.frame_at(t), source_params[k], trajectory[k], poses[k])
                            for k, t in enumerate(tm)])
-        opening = [mouth_opening(np.stack([face.image_shape(p[k], poses[k]) for k in range(len(tm))]))
-                   for p in (source_params, trajectory)]
-        attrs["largest_mouth_change_px"] = float(np.max(np.abs(opening[1] - opening[0])))
-        attrs["mouth_opening_px"] = opening[1]
-        attrs["source_mouth_opening_px"] = opening[0]
+        shapes = [np.stack([face.image_shape(p[k], poses[k]) for k in range(len(tm))])
+                  for p in (source_params, trajectory)]
+        if shapes[0].shape[1] == 68:  # inner lips 62-66 of dlib's 68 points (dynmodel.rendering.sync)
+            opening = [mouth_opening(s) for s in shapes]
+            attrs["largest_mouth_change_px"] = float(np.max(np.abs(opening[1] - opening[0])))
         if np.allclose(trajectory, source_params, rtol=0, atol=1e-9) and attrs["largest_timing_change_ms"] < 1e-6:
             attrs["control"] = "processed original"  # same frames, same times, through the same warp
     else:
