@@ -53,6 +53,12 @@ def _choose_render_speakers(typicality: pd.DataFrame, n: int) -> list[str]:
 
     Exaggerating a typical speaker changes little (their dynamics are near the mean, and
     ``mean + α·(x − mean)`` scales the difference); the least typical shows what the method does.
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"typicality p-value": [0.5, 0.01, 0.9, 0.2]}, index=["a", "b", "c", "d"])
+    >>> _choose_render_speakers(t, 2), _choose_render_speakers(t, 3)
+    (['c', 'b'], ['c', 'b', 'a'])
     """
     order = typicality.sort_values("typicality p-value", ascending=False).index.astype(str).tolist()
     picked = []
