@@ -50,3 +50,38 @@ def test_demo_report_opens_in_a_browser_with_every_image(demo):
     assert len(hrefs) == 7
     assert all((Path(report).parent / h).exists() for h in hrefs)
     assert (out / "report.png").stat().st_size > 100_000
+
+
+@pytest.mark.slow
+def test_demo_every_condition_is_as_sharp_as_its_source(demo):
+    """Every stimulus of the demo's set (decoded from its MP4) against the source frame each of its
+    frames shows: sharpness (variance of the Laplacian in the face) within 10 %, no second face;
+    the α = 1 control is marked a processed original, the changes are in the manifest."""
+    import numpy as np
+
+    from dynmodel.rendering.quality import excess_edges, face_mask, sharpness
+
+    out, _ = demo
+    manifest = pd.read_csv(out / "stimuli" / "manifest.csv")
+    landmarks = store.open_dataset(out / "landmarks.nc", kind="landmarks")
+    assert set(manifest["render_mode"]) == {"warp"}
+    ones = manifest[manifest["level"] == 1.0]
+    assert (ones["control"] == "processed original").all() and (ones["largest_mouth_change_px"] == 0).all()
+    changed = manifest[manifest["level"].isin([0.5, 1.5])]
+    assert (changed["largest_mouth_change_px"] > 0.5).all() and (changed["largest_timing_change_ms"] > 0).all()
+    for _, row in manifest.iterrows():
+        seq = row["source_sequence"]
+        source = media.read_video(str(landmarks["source"].sel(sequence=seq).values)).frames
+        frames = media.read_video(out / "stimuli" / row["video_file"]).frames
+        tm = store.open_dataset(out / "stimuli" / row["dataset_file"], kind="manipulated")["time_map"].values[0]
+        lm = landmarks["landmarks"].sel(sequence=seq).values
+        ratios, edges = [], []
+        for k in range(0, len(frames), 4):
+            j = int(round(tm[k]))
+            if not np.isfinite(lm[j]).all():
+                continue
+            mask = face_mask(lm[j], source.shape[1:3])
+            ratios.append(sharpness(frames[k], mask) / sharpness(source[j], mask))
+            edges.append(excess_edges(frames[k], source[j], mask))
+        assert 0.9 <= np.mean(ratios) <= 1.1, (row["stimulus_id"], np.round(ratios, 3))
+        assert max(edges) < 0.1, (row["stimulus_id"], max(edges))

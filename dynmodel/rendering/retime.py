@@ -4,7 +4,10 @@ When only the timing of a sequence changes, the most realistic stimulus is the s
 frames shown at new times. A time map asks for source times between frames; the picture at
 ``i + a`` (``0 < a < 1``) is made from frames ``i`` and ``i + 1`` and the dense optical flow between
 them in both directions (OpenCV's DIS by default, Farnebäck as an alternative): each neighbour is
-warped part of the way along its flow and the two are blended, ``(1 - a)`` and ``a``. At integer
+warped part of the way along its flow (Lanczos resampling) and the two are blended with weights
+``1 - w`` and ``w``, ``w = clip(2a - 0.5, 0, 1)``: within a quarter frame of a neighbour only that
+neighbour is shown (a blend of two slightly misregistered frames is blurred; this keeps the
+variance of the Laplacian within a few per cent of the source's). At integer
 times the source frame comes back unchanged. The flow of each source frame pair is computed once
 and cached, so a slow-down that visits a pair many times pays for it once.
 
@@ -115,9 +118,17 @@ class FrameInterpolator:
         if a > 1 - 1e-6:
             return self.frames[i + 1].copy()
         fwd, bwd = self.flows(i)
+        # each neighbour warped along its flow is sharp; blending two slightly misregistered
+        # pictures is not. Within a quarter frame of a neighbour only that neighbour is shown,
+        # between them the weight goes linearly from one to the other (continuous, no jump).
+        w = min(max(2.0 * a - 0.5, 0.0), 1.0)
+        if w == 0.0:
+            return self._warp(self.frames[i], fwd, a)
+        if w == 1.0:
+            return self._warp(self.frames[i + 1], bwd, 1.0 - a)
         w0 = self._warp(self.frames[i], fwd, a)
         w1 = self._warp(self.frames[i + 1], bwd, 1.0 - a)
-        return cv2.addWeighted(w0, 1.0 - a, w1, a, 0.0)
+        return cv2.addWeighted(w0, 1.0 - w, w1, w, 0.0)
 
 
 def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast",
