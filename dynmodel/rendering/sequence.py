@@ -94,8 +94,11 @@ class RenderedSequence:
         """Length in seconds (``n_frames / fps``)."""
         return self.n_frames / self.fps
 
-    def write(self, folder, stem: str | None = None, crf: int = 18) -> dict[str, Path | None]:
+    def write(self, folder, stem: str | None = None, crf: int = 14) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
+
+        ``crf`` is H.264's quality (lower: better, larger). 14 keeps a GRID face's sharpness
+        (variance of the Laplacian) at 0.98 of the decoded source's (18: 0.93, files half the size).
 
         Returns ``{"video": path, "audio": path or None}`` (no WAV when there is no audio).
         """
