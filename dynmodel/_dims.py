@@ -26,5 +26,6 @@ REGION = "region"
 # common variables
 N_FRAMES = "n_frames"  #: (sequence,) number of real (unpadded) frames
 VALID = "valid"  #: (sequence, frame) False where a detection is missing or the frame is padding
+FRAME_RATE = "frame_rate"  #: (sequence,) frames per second, only where sequences differ (else attrs["fps"])
 
 REGIONS = ("jaw", "brows", "nose", "eyes", "mouth")

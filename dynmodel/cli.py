@@ -70,14 +70,15 @@ def cmd_landmarks(args) -> None:
 
     if args.method == "import":
         if len(args.inputs) != 1:
-            raise SystemExit("dynmodel landmarks --method import: give one tracker-output file.")
+            raise ValueError("--method import reads one tracker-output file; give one (or import each "
+                             "separately).")
         ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme)
         if args.videos:
             names = [str(n) for n in ds["sequence"].values]
             ds = ds.assign_coords(source=("sequence", [find_videos(args.videos, names)[n] for n in names]))
     elif args.method == "tracker":
         if not args.model:
-            raise SystemExit("dynmodel landmarks --method tracker needs --model PATH (MediaPipe's "
+            raise ValueError("--method tracker needs --model PATH (MediaPipe's "
                              "face_landmarker.task; dynmodel never downloads it).")
         import xarray as xr
 
@@ -85,7 +86,7 @@ def cmd_landmarks(args) -> None:
         ds = xr.concat(parts, dim="sequence") if len(parts) > 1 else parts[0]
     else:  # groupwise
         if len(args.inputs) != 1:
-            raise SystemExit("dynmodel landmarks --method groupwise: give one video.")
+            raise ValueError("--method groupwise landmarks one video; give one.")
         if not args.mean_landmarks and not args.model:
             _register_only(args)
             return
@@ -258,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"dynmodel {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the full traceback of an error (for reporting bugs)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("landmarks", help="landmarks for every frame: import tracker output, run a tracker, or groupwise propagation")
@@ -364,18 +367,107 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _what_to_do(err: BaseException) -> str:
+    """The hint added to an error message when the error itself does not say what to do."""
+    import zipfile
+
+    if isinstance(err, PermissionError):
+        return "check that you may read the input and write in the output's folder, or choose another path"
+    if isinstance(err, IsADirectoryError):
+        return "give a file name, not an existing folder"
+    if isinstance(err, NotADirectoryError):
+        return "a part of the path is a file where a folder is expected: choose another path"
+    if isinstance(err, FileNotFoundError):
+        return "check the path"
+    if isinstance(err, zipfile.BadZipFile):
+        return "the file is corrupt or not an .npz archive: export the tracker output again"
+    if isinstance(err, KeyError):
+        return "check the names given against the ones in the input"
+    if isinstance(err, MemoryError):
+        return "the data do not fit in memory: process fewer sequences at a time, or use a .zarr store"
+    if isinstance(err, OSError):
+        return "check the path, the disk space and the file's integrity"
+    return ""
+
+
+def _error_line(command: str, err: BaseException) -> str:
+    """``dynmodel X: error: ...`` for a user error, saying what to do."""
+    text = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)
+    if isinstance(err, KeyError):
+        text = f"no entry {text!r}"
+    if isinstance(err, OSError) and err.filename is not None and str(err.filename) not in text:
+        text = f"{text} ({str(err.filename)!r})"
+    text = text.strip() or type(err).__name__
+    hint = _what_to_do(err)
+    if hint:
+        text = f"{text.rstrip('.')}; {hint}."
+    return f"dynmodel {command}: error: {text}"
+
+
+def _user_errors() -> tuple:
+    """Exception types that mean bad input or environment (shown as one line, no traceback)."""
+    import zipfile
+
+    types = [ValueError, TypeError, KeyError, OSError, zipfile.BadZipFile, MemoryError]
+    try:
+        import cv2
+
+        types.append(cv2.error)
+    except ImportError:  # pragma: no cover - OpenCV is a dependency
+        pass
+    return tuple(types)
+
+
+def _show_warning(command: str):
+    """A ``warnings.showwarning`` that prints each warning as one line on stderr."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        print(f"dynmodel {command}: warning: {category.__name__}: {text}", file=sys.stderr, flush=True)
+
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``dynmodel`` command; return its exit status (0 done, 2 an error, 1 interrupted).
+
+    A user error (bad input, missing or corrupt file, unwritable output) is one line
+    ``dynmodel COMMAND: error: ...`` on stderr saying what to do, never a traceback;
+    ``--debug`` shows the traceback. Every dynmodel warning is one line on stderr.
+
+    Examples
+    --------
+    >>> main(["align", "no_such_file.nc", "-o", "out.nc"])
+    2
+    """
+    import warnings
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv  # accepted before or after the subcommand
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args([a for a in argv if a != "--debug"])
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    try:
-        args.func(args)
-    except (ValueError, TypeError, FileNotFoundError, KeyError) as err:
-        # the library's errors already say what was wrong and what is allowed
-        print(f"dynmodel {args.command}: error: {err}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        if not debug:
+            warnings.showwarning = _show_warning(args.command)
+        try:
+            args.func(args)
+        except KeyboardInterrupt:
+            print(f"dynmodel {args.command}: interrupted; no output was left half-written.", file=sys.stderr)
+            return 1
+        except _user_errors() as err:
+            if debug:
+                raise
+            print(_error_line(args.command, err), file=sys.stderr)
+            return 2
+        except Exception as err:  # a bug: still one line, with how to report it
+            if debug:
+                raise
+            print(f"dynmodel {args.command}: internal error: {type(err).__name__}: {err}; re-run with "
+                  f"--debug for the traceback and report it at dynmodel's issue tracker.", file=sys.stderr)
+            return 3
     return 0
 
 

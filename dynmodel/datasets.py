@@ -26,7 +26,157 @@ import xarray as xr
 from . import __version__
 from . import _dims as D
 
-__all__ = ["landmarks_dataset", "trajectories_dataset", "iter_sequences", "sequence_array"]
+__all__ = ["landmarks_dataset", "trajectories_dataset", "iter_sequences", "sequence_array",
+           "frame_rate", "frame_rates", "resample_to_rate"]
+
+
+def _rates(fps, names: list[str]) -> tuple[float | None, np.ndarray | None]:
+    """``(fps, None)`` when every sequence has the same rate, else ``(None, per-sequence rates)``."""
+    from ._validation import check_range
+
+    if isinstance(fps, Mapping):
+        missing = [n for n in names if n not in fps]
+        if missing:
+            raise ValueError(f"Invalid value for 'fps': no frame rate for sequence(s) {missing}; give one per "
+                             "sequence or a single number.")
+        rates = [fps[n] for n in names]
+    elif np.ndim(fps) == 0:
+        rates = [fps] * len(names)
+    else:
+        rates = list(fps)
+        if len(rates) != len(names):
+            raise ValueError(f"Invalid value for 'fps': {len(rates)} rates for {len(names)} sequences; give one "
+                             "per sequence or a single number.")
+    rates = np.array([check_range(f"fps of sequence {n!r}", float(r) if isinstance(r, np.floating | np.integer)
+                                  else r, low=0, low_inclusive=False) for n, r in zip(names, rates)])
+    if np.allclose(rates, rates[0], rtol=1e-9, atol=0):
+        return float(rates[0]), None
+    return None, rates
+
+
+def _set_rates(ds: xr.Dataset, fps: float | None, rates: np.ndarray | None) -> xr.Dataset:
+    if fps is not None:
+        ds.attrs["fps"] = fps
+        ds.coords[D.TIME] = (D.FRAME, np.arange(ds.sizes[D.FRAME]) / fps)
+    else:
+        ds[D.FRAME_RATE] = ((D.SEQUENCE,), rates)
+        ds[D.FRAME_RATE].attrs["units"] = "frames per second"
+        ds.attrs.pop("fps", None)
+    return ds
+
+
+def frame_rates(ds: xr.Dataset) -> dict:
+    """The frame rate of every sequence of ``ds``: ``{name: fps}``.
+
+    From the ``frame_rate`` variable where sequences differ, else from ``attrs["fps"]``.
+
+    Examples
+    --------
+    >>> ds = trajectories_dataset({"a": np.zeros((4, 2)), "b": np.zeros((5, 2))}, fps={"a": 25, "b": 29.97})
+    >>> frame_rates(ds)
+    {'a': 25.0, 'b': 29.97}
+    """
+    names = [str(n) for n in ds[D.SEQUENCE].values]
+    if D.FRAME_RATE in ds:
+        return {n: float(r) for n, r in zip(names, np.asarray(ds[D.FRAME_RATE].values))}
+    if "fps" not in ds.attrs:
+        raise ValueError("the dataset records no frame rate (neither attrs['fps'] nor a 'frame_rate' "
+                         "variable); build it with dynmodel's readers, or set ds.attrs['fps'].")
+    return {n: float(ds.attrs["fps"]) for n in names}
+
+
+def frame_rate(ds: xr.Dataset) -> float:
+    """The one frame rate of every sequence of ``ds``, or an error saying how to get one.
+
+    Examples
+    --------
+    >>> frame_rate(trajectories_dataset({"a": np.zeros((4, 2))}, fps=29.97))
+    29.97
+    """
+    rates = frame_rates(ds)
+    values = sorted(set(rates.values()))
+    if len(values) > 1:
+        shown = ", ".join(f"{n}: {r:g}" for n, r in list(rates.items())[:8])
+        raise ValueError(f"the sequences have different frame rates ({shown}); resample them to one rate "
+                         f"first with dynmodel.datasets.resample_to_rate(ds, fps={max(values):g}).")
+    return values[0]
+
+
+def resample_to_rate(ds: xr.Dataset, fps: float | None = None) -> xr.Dataset:
+    """Resample every sequence to one frame rate by linear interpolation in time (warned, recorded).
+
+    Every float variable over ``(sequence, frame, ...)`` is interpolated from its frame times
+    ``k / rate`` onto ``j / fps``; a new frame next to a missing one is missing. Sequences already
+    at ``fps`` are unchanged. A :class:`~dynmodel.exceptions.ResamplingWarning` says which
+    sequences were resampled, also in ``attrs["dynmodel_warnings"]`` and ``attrs["resampling"]``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A landmarks or trajectories dataset.
+    fps : float, optional
+        The target rate; by default the highest rate among the sequences.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset at one rate (``attrs["fps"]``, no ``frame_rate`` variable).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> ds = trajectories_dataset({"a": np.arange(26.0)[:, None], "b": np.arange(31.0)[:, None]},
+    ...                           fps={"a": 25, "b": 30})
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")
+    ...     one = resample_to_rate(ds)
+    >>> one.attrs["fps"], one["n_frames"].values.tolist(), float(one["trajectory"][0, 30, 0])
+    (30.0, [31, 31], 25.0)
+    """
+    from ._validation import check_range
+    from .exceptions import ResamplingWarning, warn
+
+    rates = frame_rates(ds)
+    target = max(rates.values()) if fps is None else check_range("fps", fps, low=0, low_inclusive=False)
+    n_old = np.asarray(ds[D.N_FRAMES].values)
+    changed = [n for n, r in rates.items() if abs(r - target) > 1e-9 * target]
+    if not changed:
+        out = ds.drop_vars(D.FRAME_RATE, errors="ignore")
+        return _set_rates(out, target, None)
+    n_new = np.array([int(np.floor((k - 1) * target / r + 1e-9)) + 1 for k, r in zip(n_old, rates.values())])
+    size = int(n_new.max())
+    names = list(rates)
+    out = xr.Dataset(coords={k: v for k, v in ds.coords.items() if D.FRAME not in v.dims}, attrs=dict(ds.attrs))
+    for var, da in ds.data_vars.items():
+        if var == D.FRAME_RATE:
+            continue
+        if D.FRAME not in da.dims:
+            out[var] = da
+            continue
+        if da.dims[:2] != (D.SEQUENCE, D.FRAME) or da.dtype.kind not in "fcb":
+            raise ValueError(f"resample_to_rate: variable {var!r} has dims {da.dims}; only (sequence, frame, ...) "
+                             "variables can be resampled.")
+        if var == D.VALID:
+            continue
+        old = np.asarray(da.values, dtype=float)
+        new = np.full((old.shape[0], size, *old.shape[2:]), np.nan)
+        for s, name in enumerate(names):
+            t_old = np.arange(n_old[s]) / rates[name]
+            t_new = np.arange(n_new[s]) / target
+            flat = old[s, : n_old[s]].reshape(n_old[s], -1)
+            new[s, : n_new[s]] = np.stack([np.interp(t_new, t_old, col) for col in flat.T], axis=-1).reshape(
+                n_new[s], *old.shape[2:])
+        out[var] = (da.dims, new.astype(bool) if da.dtype.kind == "b" else new, da.attrs)
+    main = next(v for v in ("landmarks", "trajectory") if v in out)
+    other = tuple(range(2, out[main].ndim))
+    valid = np.isfinite(out[main].values).all(axis=other) if other else np.isfinite(out[main].values)
+    out[D.VALID] = ((D.SEQUENCE, D.FRAME), valid & (np.arange(size)[None, :] < n_new[:, None]))
+    out[D.N_FRAMES] = ((D.SEQUENCE,), n_new)
+    out = _set_rates(out, target, None)
+    shown = ", ".join(f"{n} ({rates[n]:g} fps)" for n in changed)
+    out.attrs["resampling"] = f"linear interpolation in time to {target:g} fps: {shown}"
+    return warn(ResamplingWarning(f"sequences of different frame rates resampled to {target:g} fps by linear "
+                                  f"interpolation: {shown}; pass fps= to choose the rate"), out)
 
 
 def _pad_stack(arrays: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -98,8 +248,9 @@ def landmarks_dataset(
     ----------
     sequences : mapping of str to ndarray (frame, landmark, axis)
         Pixel positions; NaN where a detection is missing.
-    fps : float
-        Frames per second (the same for every sequence).
+    fps : float, or mapping / sequence of float
+        Frames per second: one number, or one per sequence (where they differ the dataset holds
+        a ``frame_rate`` variable instead of ``attrs["fps"]``).
     scheme : str
         Landmark scheme (``"dlib68"``, ``"paper49"``, ``"mediapipe478"`` or any name when
         ``landmark_names`` and ``regions`` are given).
@@ -123,9 +274,9 @@ def landmarks_dataset(
     data, n = _pad_stack(arrays)
     valid = np.isfinite(data).all(axis=(2, 3))
     coords = _sequence_coords(list(sequences), speakers, utterances, sources)
+    fps, rates = _rates(fps, [str(n) for n in sequences])
     coords.update(
         {
-            D.TIME: (D.FRAME, np.arange(data.shape[1]) / float(fps)),
             D.LANDMARK_NAME: (D.LANDMARK, list(landmark_names)),
             D.REGION: (D.LANDMARK, list(regions)),
             D.AXIS: (D.AXIS, ["x", "y", "z"][:n_axes]),
@@ -138,10 +289,10 @@ def landmarks_dataset(
             D.N_FRAMES: ((D.SEQUENCE,), n),
         },
         coords=coords,
-        attrs={"fps": float(fps), "scheme": scheme, "dynmodel_version": __version__, **(attrs or {})},
+        attrs={"scheme": scheme, "dynmodel_version": __version__, **(attrs or {})},
     )
     ds["landmarks"].attrs["units"] = "pixels"
-    return ds
+    return _set_rates(ds, fps, rates)
 
 
 def trajectories_dataset(
@@ -153,22 +304,26 @@ def trajectories_dataset(
     sources=None,
     attrs: dict | None = None,
 ) -> xr.Dataset:
-    """Build a ``trajectories`` dataset from one ``(frame, mode)`` array per sequence."""
+    """Build a ``trajectories`` dataset from one ``(frame, mode)`` array per sequence.
+
+    ``fps`` is one number or one per sequence, as for :func:`landmarks_dataset`.
+    """
     arrays = _check_sequences(sequences, 2, "(frame, mode)")
     data, n = _pad_stack(arrays)
     valid = np.isfinite(data).all(axis=2)
     coords = _sequence_coords(list(sequences), speakers, utterances, sources)
-    coords[D.TIME] = (D.FRAME, np.arange(data.shape[1]) / float(fps))
+    fps, rates = _rates(fps, [str(k) for k in sequences])
     coords[D.MODE] = (D.MODE, np.arange(1, data.shape[2] + 1))
-    return xr.Dataset(
+    ds = xr.Dataset(
         {
             "trajectory": ((D.SEQUENCE, D.FRAME, D.MODE), data),
             D.VALID: ((D.SEQUENCE, D.FRAME), valid),
             D.N_FRAMES: ((D.SEQUENCE,), n),
         },
         coords=coords,
-        attrs={"fps": float(fps), "space": space, "dynmodel_version": __version__, **(attrs or {})},
+        attrs={"space": space, "dynmodel_version": __version__, **(attrs or {})},
     )
+    return _set_rates(ds, fps, rates)
 
 
 def sequence_array(ds: xr.Dataset, name: str, var: str) -> np.ndarray:

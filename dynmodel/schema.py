@@ -9,8 +9,8 @@ Examples
 >>> from dynmodel import schema
 >>> ds = xr.Dataset({"trajectory": (("sequence", "frame", "mode"), np.zeros((1, 3, 2)))})
 >>> problems = schema.check(ds, "trajectories")
->>> len(problems), problems[-1]
-(11, "missing attribute 'dynmodel_version'")
+>>> len(problems), problems[0]
+(10, "missing coordinate 'sequence' (dims ('sequence',))")
 """
 
 from __future__ import annotations
@@ -141,7 +141,23 @@ def _check_increasing_time_map(ds: xr.Dataset) -> list[str]:
     return out
 
 
+def _check_one_frame_rate(ds: xr.Dataset) -> list[str]:
+    has_attr, has_var = "fps" in ds.attrs, D.FRAME_RATE in ds
+    if has_attr and has_var:
+        return ["both attribute 'fps' and variable 'frame_rate' are present: keep one (the variable only "
+                "where sequences differ in rate)"]
+    if not has_attr and not has_var:
+        return ["missing attribute 'fps' (one rate for every sequence) or variable 'frame_rate' (one per "
+                "sequence, where they differ)"]
+    if has_var and not (np.asarray(ds[D.FRAME_RATE].values) > 0).all():
+        return ["variable 'frame_rate' must be positive"]
+    if not has_var and D.TIME not in ds.coords:
+        return ["missing coordinate 'time' (dims ('frame',)), needed when the sequences share one rate"]
+    return []
+
+
 _CHECKS = {
+    "one_frame_rate": _check_one_frame_rate,
     "n_frames_fit": _check_n_frames_fit,
     "valid_matches_finite": _check_valid_matches_finite,
     "increasing_time_map": _check_increasing_time_map,
@@ -180,11 +196,17 @@ def check(ds: xr.Dataset, kind: str) -> list[str]:
             except (TypeError, ValueError):
                 problems.append(f"attribute '{name}' should be a number, got {value!r}")
                 continue
-            if "min" in item and not number > item["min"]:
+            if not np.isfinite(number):
+                problems.append(f"attribute '{name}' must be a finite number, got {value!r}")
+            elif "min" in item and not number > item["min"]:
                 problems.append(f"attribute '{name}' must be above {item['min']}, got {value!r}")
+    checks = spec.get("checks", [])
+    if "one_frame_rate" in checks:  # reported with the others: it stands for a missing attribute
+        problems += _CHECKS["one_frame_rate"](ds)
     if not problems:
-        for name in spec.get("checks", []):
-            problems += _CHECKS[name](ds)
+        for name in checks:
+            if name != "one_frame_rate":
+                problems += _CHECKS[name](ds)
     return problems
 
 

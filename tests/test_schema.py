@@ -14,7 +14,7 @@ def test_every_violation_is_reported_at_once(grid_landmarks):
     ds["n_frames"] = ds["n_frames"].astype(float)
     problems = schema.check(ds, "landmarks")
     assert "missing variable 'valid' (dims ('sequence', 'frame'))" in problems
-    assert "missing attribute 'fps'" in problems
+    assert any(p.startswith("missing attribute 'fps'") for p in problems)
     assert "missing attribute 'scheme'" in problems
     assert any("'n_frames' has dtype float64, expected int" in p for p in problems)
     with pytest.raises(schema.SchemaError) as err:

@@ -43,6 +43,8 @@ __all__ = [
     "write_video",
     "write_wav",
     "MediaError",
+    "is_variable_rate",
+    "constant_rate_indices",
 ]
 
 
@@ -63,6 +65,9 @@ class MediaInfo:
     has_audio: bool
     audio_rate: int | None
     audio_channels: int | None
+    frame_rate: Fraction | None = None
+    frame_times: np.ndarray | None = None
+    variable_frame_rate: bool = False
 
 
 @dataclass
@@ -72,6 +77,7 @@ class Video:
     frames: np.ndarray
     times: np.ndarray
     fps: float
+    notes: tuple = ()
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -100,18 +106,79 @@ def _open(path: str | os.PathLike) -> av.container.InputContainer:
         raise MediaError(f"{str(path)!r} is not a readable video or audio file: {err}") from err
 
 
+#: a frame step further than this fraction of the nominal step from it makes a variable frame rate
+VFR_TOLERANCE = 0.25
+
+
+def _frame_times(container, stream) -> np.ndarray:
+    """Presentation times (s) of every video frame, from the packets' timestamps (no decoding)."""
+    pts = [p.pts for p in container.demux(stream) if p.pts is not None and p.size]
+    if not pts or stream.time_base is None:
+        return np.zeros(0)
+    t = np.sort(np.asarray(pts, dtype=float)) * float(stream.time_base)
+    return t - t[0]
+
+
+def is_variable_rate(times: np.ndarray, fps: float, tolerance: float = VFR_TOLERANCE) -> bool:
+    """True when some step between frame times differs from ``1 / fps`` by more than ``tolerance`` of it.
+
+    Examples
+    --------
+    >>> is_variable_rate(np.arange(10) / 25, 25.0)
+    False
+    >>> is_variable_rate(np.array([0, 0.04, 0.08, 0.2, 0.24]), 25.0)
+    True
+    """
+    if len(times) < 3 or not fps > 0:
+        return False
+    return bool((np.abs(np.diff(times) * fps - 1.0) > tolerance).any())
+
+
 def probe(path: str | os.PathLike) -> MediaInfo:
-    """Describe a media file without decoding it (frame count is decoded if not in the header)."""
+    """Describe a media file without decoding it (frame count is decoded if not in the header).
+
+    The frame rate is the stream's own rational rate (``frame_rate``, e.g. 30000/1001; ``fps``
+    is the same as a float); ``frame_times`` are the frames' presentation times from the packet
+    timestamps, and ``variable_frame_rate`` says whether they are unevenly spaced (a step more
+    than a quarter frame from the nominal one).
+
+    Parameters
+    ----------
+    path : path-like
+        A video file.
+
+    Returns
+    -------
+    MediaInfo
+
+    Examples
+    --------
+    >>> from dynmodel import data
+    >>> info = probe(data.grid_video_path("lbbc2a"))
+    >>> info.frame_rate, info.variable_frame_rate, len(info.frame_times)
+    (Fraction(25, 1), False, 75)
+    """
     with _open(path) as container:
         if not container.streams.video:
-            raise MediaError(f"{str(path)!r} has no video stream.")
+            raise MediaError(f"{str(path)!r} has no video stream; give the video the landmarks were tracked on.")
         v = container.streams.video[0]
-        fps = float(v.average_rate or v.guessed_rate or 0)
-        n = v.frames
+        rate = v.average_rate or v.guessed_rate or v.base_rate
+        if not rate or not float(rate) > 0:
+            raise MediaError(f"{str(path)!r} records no frame rate; re-encode it at a constant rate "
+                             "(e.g. ffmpeg -i IN -r 25 OUT.mp4) or give 'fps'.")
+        frame_rate = Fraction(rate.numerator, rate.denominator)
+        fps = float(frame_rate)
+        try:
+            times = _frame_times(container, v)
+        except av.error.FFmpegError as err:
+            raise MediaError(f"{str(path)!r} is corrupt (reading its packets failed: {err}); "
+                             "re-encode or re-download it.") from err
+        n = v.frames or len(times)
         if not n:
+            container.seek(0)
             n = sum(1 for _ in container.decode(video=0))
         a = container.streams.audio[0] if container.streams.audio else None
-        duration = n / fps if fps else float(container.duration or 0) / av.time_base
+        duration = n / fps
         return MediaInfo(
             path=Path(path),
             fps=fps,
@@ -122,7 +189,28 @@ def probe(path: str | os.PathLike) -> MediaInfo:
             has_audio=a is not None,
             audio_rate=a.rate if a is not None else None,
             audio_channels=a.codec_context.channels if a is not None else None,
+            frame_rate=frame_rate,
+            frame_times=times,
+            variable_frame_rate=is_variable_rate(times, fps),
         )
+
+
+def constant_rate_indices(times: np.ndarray, fps: float) -> np.ndarray:
+    """For a constant-rate grid ``k / fps`` over ``times``' span, the index of the nearest frame.
+
+    This is how dynmodel resamples a variable-frame-rate video (and its landmarks, with the same
+    indices) to a constant rate.
+
+    Examples
+    --------
+    >>> constant_rate_indices(np.array([0, 0.04, 0.12, 0.16]), 25.0).tolist()
+    [0, 1, 1, 2, 3]
+    """
+    times = np.asarray(times, dtype=float)
+    grid = np.arange(int(np.floor(times[-1] * fps + 0.5)) + 1) / fps
+    right = np.clip(np.searchsorted(times, grid), 1, len(times) - 1)
+    left = right - 1
+    return np.where(grid - times[left] <= times[right] - grid, left, right)
 
 
 def iter_frames(path: str | os.PathLike, gray: bool = False):
@@ -146,8 +234,37 @@ def iter_frames(path: str | os.PathLike, gray: bool = False):
             raise MediaError(f"{str(path)!r}: decoding failed after frame {index}: {err}") from err
 
 
-def read_video(path: str | os.PathLike, gray: bool = False, max_frames: int | None = None) -> Video:
-    """Decode every frame of a video (or the first ``max_frames``)."""
+def read_video(path: str | os.PathLike, gray: bool = False, max_frames: int | None = None,
+               variable_rate: str = "refuse") -> Video:
+    """Decode every frame of a video (or the first ``max_frames``).
+
+    Parameters
+    ----------
+    path : path-like
+        The video.
+    gray : bool
+        Decode to grey levels instead of RGB.
+    max_frames : int, optional
+        Only the first frames.
+    variable_rate : {"refuse", "resample"}
+        What to do with a variable-frame-rate video: refuse it (a :class:`MediaError` saying how
+        to re-encode it), or resample it to its nominal constant rate by taking the frame nearest
+        to each ``k / fps`` (a :class:`~dynmodel.exceptions.ResamplingWarning`, noted in
+        ``Video.notes``).
+
+    Returns
+    -------
+    Video
+
+    Examples
+    --------
+    >>> from dynmodel import data
+    >>> read_video(data.grid_video_path("lbbc2a"), max_frames=3).times.tolist()
+    [0.0, 0.04, 0.08]
+    """
+    from .._validation import check_option
+
+    check_option("variable_rate", variable_rate, ("refuse", "resample"))
     frames, times = [], []
     for t, img in iter_frames(path, gray=gray):
         frames.append(img)
@@ -158,7 +275,24 @@ def read_video(path: str | os.PathLike, gray: bool = False, max_frames: int | No
         raise MediaError(f"{str(path)!r} has no decodable video frames.")
     info_fps = probe(path).fps
     times = np.asarray(times, dtype=float)
-    return Video(frames=np.stack(frames), times=times - times[0], fps=info_fps)
+    times = times - times[0]
+    notes = ()
+    if is_variable_rate(times, info_fps):
+        steps = np.diff(times) * 1000
+        what = (f"{str(path)!r} has a variable frame rate (frame steps from {steps.min():.1f} to "
+                f"{steps.max():.1f} ms at a nominal {info_fps:g} fps)")
+        if variable_rate == "refuse":
+            raise MediaError(f"{what}; re-encode it at a constant rate (ffmpeg -i IN -fps_mode cfr "
+                             f"-r {info_fps:g} OUT.mp4) or pass variable_rate='resample'.")
+        from ..exceptions import ResamplingWarning, warn
+
+        index = constant_rate_indices(times, info_fps)
+        note = f"{what}: resampled to {info_fps:g} fps by taking the nearest frame ({len(index)} frames)"
+        warn(ResamplingWarning(note))
+        frames = [frames[i] for i in index]
+        times = np.arange(len(index)) / info_fps
+        notes = (note,)
+    return Video(frames=np.stack(frames), times=times, fps=info_fps, notes=notes)
 
 
 def read_audio(path: str | os.PathLike, rate: int | None = None, mono: bool = True) -> Audio:
