@@ -4,7 +4,7 @@ An analysis reads top to bottom like an R script::
 
     import dynmodel as dm
 
-    landmarks = dm.read_landmarks("tracker_output.npz", fps=25)      # or dm.track_landmarks(video, model=...)
+    landmarks = dm.read_landmarks("tracker_output.npz", sources=videos)  # rate from the videos
     models = dm.fit_face_models(landmarks)                           # shape, motion space, per-speaker AAMs
     trajectories = dm.project(models, landmarks, space="motion")
     aligned = dm.align(trajectories, method="gwddtw", weights="auto")
@@ -56,9 +56,40 @@ def load(path: str | os.PathLike, kind: str | None = None, lazy: bool | None = N
 
 # -- 1. landmarks --------------------------------------------------------------------------------
 
-def read_landmarks(path: str | os.PathLike, fps: float = 25.0, scheme: str | None = None,
-                   speakers=None, sources=None) -> xr.Dataset:
-    """Read tracker output: ``.npz``/``.npy`` arrays, an OpenFace 2.x CSV, or a saved dataset."""
+def read_landmarks(path: str | os.PathLike, fps: float | None = None, scheme: str | None = None,
+                   speakers=None, sources=None, variable_rate: str = "refuse") -> xr.Dataset:
+    """Read tracker output: ``.npz``/``.npy`` arrays, an OpenFace 2.x CSV, or a saved dataset.
+
+    The frame rate comes from the source: each sequence's video (``sources``) or the CSV's
+    timestamps; ``fps`` is needed only when neither gives it, and a given ``fps`` that
+    disagrees with them is an error naming both.
+
+    Parameters
+    ----------
+    path : path-like
+        The tracker output (or a dynmodel ``.nc``/``.zarr`` landmarks dataset).
+    fps : float or mapping, optional
+        Frames per second, when the source does not say.
+    scheme : str, optional
+        Landmark scheme (default from the number of points).
+    speakers, sources : mapping or sequence, optional
+        Per-sequence speakers and videos (the videos give the rate, length and size checked).
+    variable_rate : {"refuse", "resample"}
+        What to do with a variable frame rate.
+
+    Returns
+    -------
+    xarray.Dataset
+        A landmarks dataset.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel import data
+    >>> ds = dm.read_landmarks(data.grid_landmarks_path(), fps=25)
+    >>> ds.attrs["fps"], ds.sizes["sequence"]
+    (25.0, 11)
+    """
     from .landmarks import formats
 
     path = Path(path)
@@ -66,11 +97,18 @@ def read_landmarks(path: str | os.PathLike, fps: float = 25.0, scheme: str | Non
         return load(path, kind="landmarks")
     if path.suffix.lower() == ".csv":
         if speakers is not None and not isinstance(speakers, str):
-            raise TypeError("an OpenFace CSV holds one sequence: give 'speakers' as one name.")
+            raise TypeError("an OpenFace CSV holds one speaker: give 'speakers' as one name.")
+        if sources is not None and not isinstance(sources, str | os.PathLike):
+            sources = list(sources)
+            if len(sources) != 1:
+                raise ValueError(f"Invalid value for 'sources': {str(path)!r} is read as one sequence; give one video.")
+            sources = sources[0]
         return formats.read_openface_csv(path, fps=fps, speaker=speakers,
-                                         source=None if sources is None else str(sources))
+                                         source=None if sources is None else str(sources),
+                                         variable_rate=variable_rate)
     if path.suffix.lower() in (".npz", ".npy"):
-        return formats.read_landmark_arrays(path, fps=fps, scheme=scheme, speakers=speakers, sources=sources)
+        return formats.read_landmark_arrays(path, fps=fps, scheme=scheme, speakers=speakers, sources=sources,
+                                            variable_rate=variable_rate)
     raise ValueError(
         f"Invalid value for 'path': landmark files are .npz/.npy arrays, OpenFace .csv or dynmodel "
         f".nc/.zarr datasets, got {str(path)!r}."

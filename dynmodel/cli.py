@@ -72,10 +72,15 @@ def cmd_landmarks(args) -> None:
         if len(args.inputs) != 1:
             raise ValueError("--method import reads one tracker-output file; give one (or import each "
                              "separately).")
-        ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme)
-        if args.videos:
-            names = [str(n) for n in ds["sequence"].values]
-            ds = ds.assign_coords(source=("sequence", [find_videos(args.videos, names)[n] for n in names]))
+        from .landmarks.formats import sequence_names
+
+        sources = None
+        if args.videos:  # the videos give each sequence's frame rate, length and size
+            names = sequence_names(args.inputs[0])
+            found = find_videos(args.videos, names)
+            sources = [found[n] for n in names]
+        ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme, sources=sources,
+                                variable_rate=args.variable_rate)
     elif args.method == "tracker":
         if not args.model:
             raise ValueError("--method tracker needs --model PATH (MediaPipe's "
@@ -268,7 +273,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="landmarks dataset to write (.nc)")
     p.add_argument("--method", choices=["import", "tracker", "groupwise"], default="import",
                    help="import tracker output (default), run MediaPipe on videos, or the paper's groupwise propagation")
-    p.add_argument("--fps", type=float, default=25.0, help="frame rate of the tracked videos (import only; default 25)")
+    p.add_argument("--fps", type=float, help="frame rate of the tracked videos (import only), when neither --videos "
+                   "nor the file's timestamps give it; an --fps that disagrees with them is an error")
+    p.add_argument("--variable-rate", choices=["refuse", "resample"], default="refuse",
+                   help="a variable-frame-rate video: refuse it (default) or resample it to its nominal rate (warned)")
     p.add_argument("--scheme", help="landmark scheme (default: from the number of points)")
     p.add_argument("--model", help="MediaPipe face_landmarker.task file (--method tracker)")
     p.add_argument("--mean-landmarks", help="landmarks of the mean image (.pts/.csv; --method groupwise)")

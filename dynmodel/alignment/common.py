@@ -44,6 +44,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from ..datasets import frame_rate
 from ..io.store import KIND_ATTR
 from . import timemap as tm
 from .graph import (ARROW, PEER, AlignmentGraph, alignment_graph, medoid, path_text,
@@ -200,7 +201,7 @@ def align_to_common_time_base(
         D.SPEAKER: (D.SEQUENCE, [str(v) for v in src[D.SPEAKER].values]) if D.SPEAKER in src.coords else (D.SEQUENCE, names),
         D.UTTERANCE: (D.SEQUENCE, [str(v) for v in src[D.UTTERANCE].values]) if D.UTTERANCE in src.coords else (D.SEQUENCE, names),
         D.SOURCE: (D.SEQUENCE, [str(v) for v in src[D.SOURCE].values]) if D.SOURCE in src.coords else (D.SEQUENCE, [""] * len(names)),
-        D.TIME: (D.REF_FRAME, np.arange(n_ref) / float(src.attrs.get("fps", 25.0))),
+        D.TIME: (D.REF_FRAME, np.arange(n_ref) / frame_rate(src)),
         D.MODE: (D.MODE, src[D.MODE].values if D.MODE in src.coords else np.arange(1, traj.shape[2] + 1)),
     }
     data = {
@@ -216,7 +217,7 @@ def align_to_common_time_base(
     if edge_cost is not None:
         ds["edge_cost"] = edge_cost.assign_coords({PEER: names})
     ds.attrs = {
-        "fps": float(src.attrs.get("fps", 25.0)),
+        "fps": frame_rate(src),
         "reference": reference,
         "method": _method_text(method, w, smooth, normalized, dtw_kwargs),
         "alignment": method,
@@ -294,7 +295,7 @@ def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gw
         if str(name) not in names:
             raise ValueError(f"Invalid value for '{what}': allowed are {names}, got {name!r}.")
     content, timing = str(content), str(timing)
-    fps = float(ds.attrs.get("fps", 25.0))
+    fps = frame_rate(ds)
     modes = ds[D.MODE].values
     if D.REF_FRAME in ds.dims and content == timing:
         n = int(ds[D.N_FRAMES].sel({D.SEQUENCE: content}))

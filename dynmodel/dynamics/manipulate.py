@@ -41,6 +41,7 @@ import xarray as xr
 from .. import __version__
 from .. import _dims as D
 from ..alignment.timemap import resample
+from ..datasets import frame_rate
 from ..schema import validate
 from .model import PARTS, DynamicsModel, _check_part, _log_rate
 
@@ -191,7 +192,7 @@ def _assemble(aligned, rows, names, sources, descriptions, amplitude_changed, sp
     for i, (t, x) in enumerate(rows):
         tm[i, : len(t)], tr[i, : len(t)] = t, x
     idx = [_check_sequence(aligned, s) for s in sources]
-    fps = float(aligned.attrs.get("fps", 25.0))
+    fps = frame_rate(aligned)
     ds = xr.Dataset(
         {
             "trajectory": ((D.SEQUENCE, D.FRAME, D.MODE), tr),

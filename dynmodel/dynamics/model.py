@@ -54,6 +54,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from ..datasets import frame_rate
 from ..schema import validate
 
 __all__ = ["DynamicsModel", "NotFittedError", "PARTS"]
@@ -300,7 +301,7 @@ class DynamicsModel:
                                            coords={k: v for k, v in coords.items() if k != D.MODE})
         h_mean = self._mean_start + np.concatenate([[0.0], np.cumsum(np.exp(self._mean_log_rate))])
         self.mean_time_map_ = self.mean_log_rate_.copy(data=h_mean)
-        self.fps_ = float(aligned.attrs.get("fps", 25.0))
+        self.fps_ = frame_rate(aligned)
         self.reference_ = str(aligned.attrs.get("reference", ""))
         self.sequences_ = [str(s) for s in aligned[D.SEQUENCE].values]
         return self

@@ -8,7 +8,7 @@ from sklearn.exceptions import NotFittedError
 
 from .. import __version__
 from .. import _dims as D
-from ..datasets import landmarks_dataset, trajectories_dataset
+from ..datasets import frame_rates, landmarks_dataset, trajectories_dataset
 from .procrustes import POSE_NAMES
 
 __all__ = ["NotFittedError"]
@@ -78,7 +78,7 @@ def to_trajectories(ds: xr.Dataset, params: np.ndarray, ok: np.ndarray, space: s
     names = [str(s) for s in ds[D.SEQUENCE].values]
     seqs = {name: params[k, : n[k]] for k, name in enumerate(names)}
     labels = sequence_labels(ds)
-    out = trajectories_dataset(seqs, fps=float(ds.attrs.get("fps", 25.0)), space=space,
+    out = trajectories_dataset(seqs, fps=frame_rates(ds), space=space,
                                speakers=labels[D.SPEAKER], utterances=labels[D.UTTERANCE],
                                sources=labels[D.SOURCE], attrs=attrs)
     if pose is not None:
@@ -113,7 +113,7 @@ def to_landmarks(traj: xr.Dataset, shapes: np.ndarray, ok: np.ndarray, names, re
     n = np.asarray(traj[D.N_FRAMES].values)
     seqs = {str(s): shapes[k, : n[k]] for k, s in enumerate(traj[D.SEQUENCE].values)}
     labels = sequence_labels(traj)
-    return landmarks_dataset(seqs, fps=float(traj.attrs.get("fps", 25.0)), scheme=scheme,
+    return landmarks_dataset(seqs, fps=frame_rates(traj), scheme=scheme,
                              landmark_names=list(names), regions=list(regions),
                              speakers=labels[D.SPEAKER], utterances=labels[D.UTTERANCE],
                              sources=labels[D.SOURCE], attrs=attrs)

@@ -9,7 +9,7 @@ from tests.landmarks.conftest import DATA
 
 
 def test_bundled_npz_reads_as_a_valid_landmarks_dataset():
-    ds = formats.read_landmark_arrays(data.grid_landmarks_path())
+    ds = formats.read_landmark_arrays(data.grid_landmarks_path(), fps=25.0)
     assert schema.check(ds, "landmarks") == []
     raw = np.load(data.grid_landmarks_path())
     np.testing.assert_array_equal(ds["landmarks"].sel(sequence="swiz3n").values, raw["swiz3n"])
@@ -17,7 +17,7 @@ def test_bundled_npz_reads_as_a_valid_landmarks_dataset():
 
 
 def test_npy_and_mediapipe_style_arrays(tmp_path, rng):
-    arr = rng.uniform(0, 300, size=(5, 478, 3)).astype(np.float32)
+    arr = np.load(DATA / "grid_mediapipe478_lbbc2a_25frames.npy")[:5]
     np.save(tmp_path / "clip.npy", arr)
     ds = formats.read_landmark_arrays(tmp_path / "clip.npy", fps=30.0)
     assert ds.attrs["scheme"] == "mediapipe478" and list(ds["axis"].values) == ["x", "y", "z"]
