@@ -36,6 +36,23 @@ __all__ = [
 ]
 
 
+# -- the door: every dataset a function takes is checked against its schema ---------------------
+
+def _checked(ds, kind: str, function: str, argument: str):
+    """``ds`` if it is a valid ``kind`` dataset, else a SchemaError listing every problem at once."""
+    from .schema import SchemaError, check
+
+    if not isinstance(ds, xr.Dataset):
+        raise TypeError(f"dynmodel.{function}: {argument!r} must be a {kind} dataset (xarray.Dataset), got "
+                        f"{type(ds).__name__}; read one with dynmodel.load or build it with dynmodel.datasets.")
+    problems = check(ds, kind)
+    if problems:
+        raise SchemaError(kind, problems + [f"fix these in {argument!r}, or make it with the dynmodel step "
+                                            f"that writes '{kind}' datasets (DESIGN.md)"],
+                          where=f"dynmodel.{function}({argument}=...)")
+    return ds
+
+
 # -- storage -------------------------------------------------------------------------------------
 
 def save(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = None) -> Path:
@@ -134,6 +151,7 @@ def landmark_groupwise(video: str | os.PathLike, mean_landmarks=None, correction
 
 def interpolate_gaps(landmarks: xr.Dataset, max_gap: int = 2) -> xr.Dataset:
     """Fill missing frames of at most ``max_gap`` frames by linear interpolation (reported in attrs)."""
+    _checked(landmarks, "landmarks", "interpolate_gaps", "landmarks")
     from .landmarks.formats import interpolate_gaps as fill
 
     return fill(landmarks, max_gap=max_gap)
@@ -143,6 +161,7 @@ def interpolate_gaps(landmarks: xr.Dataset, max_gap: int = 2) -> xr.Dataset:
 
 def fit_face_models(landmarks: xr.Dataset, videos=None, **kwargs):
     """Joint shape model, shared motion space and one appearance model per speaker."""
+    _checked(landmarks, "landmarks", "fit_face_models", "landmarks")
     from .face import fit_face_models as fit
 
     return fit(landmarks, videos=videos, **kwargs)
@@ -157,6 +176,7 @@ def load_face_models(folder: str | os.PathLike):
 
 def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -> xr.Dataset:
     """Every frame of every sequence into face space: a trajectories dataset."""
+    _checked(landmarks, "landmarks", "project", "landmarks")
     from .face import project as proj
 
     return proj(models, landmarks, videos=videos, space=space)
@@ -167,11 +187,34 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
           weights="auto", **kwargs) -> xr.Dataset:
     """All sequences on one common time base (graph-based weighted derivative DTW by default)."""
+    from . import _dims as D
+    from .datasets import resample_to_rate
+    from .exceptions import ATTR, IgnoredOptionWarning, warn
+
+    _checked(trajectories, "trajectories", "align", "trajectories")
+    notes = []
+    if D.FRAME_RATE in trajectories:  # sequences of different rates: one rate, on purpose and said
+        trajectories = resample_to_rate(trajectories)
+    if method in ("dtw", "ddtw", "linear") and weights not in (None, "auto"):
+        notes.append(IgnoredOptionWarning(f"'weights' {weights!r} has no effect with method={method!r} (only the "
+                                          "weighted methods 'wddtw' and 'gwddtw' use it); drop it or choose a "
+                                          "weighted method"))
+    if kwargs.get("window_size") is not None and not kwargs.get("window"):
+        notes.append(IgnoredOptionWarning(f"'window_size' {kwargs['window_size']!r} has no effect without 'window' "
+                                          "(e.g. window='sakoechiba'); give both or neither"))
+        kwargs.pop("window_size")
     from .alignment.common import align_to_common_time_base
 
     if method in ("dtw", "ddtw", "linear"):
         weights = None
-    return align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+    aligned = align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+    earlier = [x for x in trajectories.attrs.get(ATTR, "").split("\n") if x]
+    if earlier:  # warnings of the inputs (e.g. the resampling) stay with the result
+        mine = [x for x in aligned.attrs.get(ATTR, "").split("\n") if x]
+        aligned.attrs[ATTR] = "\n".join(dict.fromkeys(earlier + mine))
+    for note in notes:
+        aligned = warn(note, aligned)
+    return aligned
 
 
 def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: xr.Dataset | None = None,
@@ -181,6 +224,12 @@ def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: x
     ``data`` is an aligned dataset (the warp goes through the common time base) or a trajectories
     dataset (the two are aligned along their shortest graph path).
     """
+    if not isinstance(data, xr.Dataset):
+        raise TypeError(f"dynmodel.transfer_timing: 'data' must be an aligned or trajectories dataset, got "
+                        f"{type(data).__name__}.")
+    _checked(data, "aligned" if "ref_frame" in data.dims else "trajectories", "transfer_timing", "data")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "transfer_timing", "trajectories")
     if "ref_frame" in data.dims:
         from .dynamics import transfer_timing as through_common
 
@@ -194,6 +243,7 @@ def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: x
 
 def fit_dynamics(aligned: xr.Dataset, **kwargs):
     """Fit the statistical model of dynamics and judge every sequence's typicality."""
+    _checked(aligned, "aligned", "fit_dynamics", "aligned")
     from .dynamics import fit_dynamics as fit
 
     return fit(aligned, **kwargs)
@@ -215,6 +265,7 @@ def load_dynamics(path: str | os.PathLike):
 
 def typicality(model, aligned: xr.Dataset, level: float = 0.05, **kwargs):
     """Leave-one-out typicality of every sequence, corrected for testing many."""
+    _checked(aligned, "aligned", "typicality", "aligned")
     from .dynamics import typicality as judge
 
     return judge(model, aligned, level=level, **kwargs)
@@ -227,6 +278,9 @@ def exaggerate(model, aligned: xr.Dataset, sequence, alpha: float, part: str = "
     Timing is modelled as log rates, so exaggerating timing also changes a sequence's length;
     ``keep_duration=True`` keeps the source's length (only *when* things happen changes).
     """
+    _checked(aligned, "aligned", "exaggerate", "aligned")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "exaggerate", "trajectories")
     from .dynamics import exaggerate as manipulate
 
     return manipulate(model, aligned, sequence, alpha, part=part, modes=modes, trajectories=trajectories,
@@ -236,6 +290,9 @@ def exaggerate(model, aligned: xr.Dataset, sequence, alpha: float, part: str = "
 def mean_dynamics(model, aligned: xr.Dataset, sequence: str | None = None, part: str = "both",
                   trajectories: xr.Dataset | None = None, keep_duration: bool = False) -> xr.Dataset:
     """The group's mean dynamics shown on one sequence's face."""
+    _checked(aligned, "aligned", "mean_dynamics", "aligned")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "mean_dynamics", "trajectories")
     from .dynamics import mean_dynamics as mean
 
     return mean(model, aligned, sequence=sequence, part=part, trajectories=trajectories,
@@ -265,6 +322,7 @@ def render(manipulated: xr.Dataset, folder: str | os.PathLike, models=None, mode
     ``models`` (face models) are needed when the amplitude changed; timing-only manipulations
     retime the real frames.
     """
+    _checked(manipulated, "manipulated", "render", "manipulated")
     from .rendering import render_dataset
 
     synth = synthesiser(models, space=manipulated.attrs.get("space", "motion")) if models is not None else None
@@ -280,6 +338,9 @@ def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Datas
     ``"mean"`` (the group's mean dynamics on the sequence's face) and ``"transfer"``
     (``timing_from`` = the sequence whose timing is used).
     """
+    _checked(aligned, "aligned", "stimulus_manipulator", "aligned")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "stimulus_manipulator", "trajectories")
     allowed = ("exaggerate", "mean", "transfer")
 
     def manipulate(spec):

@@ -161,7 +161,7 @@ def cmd_align(args) -> None:
 
     traj = api.load(args.trajectories, kind="trajectories")
     kwargs = {"step_pattern": args.step_pattern} if args.step_pattern else {}
-    if args.window:
+    if args.window or args.window_size is not None:  # a size without a window is warned about
         kwargs.update(window=args.window, window_size=args.window_size)
     aligned = api.align(traj, method=args.method, reference=args.reference, weights=args.weights,
                         normalized=args.normalized, **kwargs)

@@ -29,16 +29,86 @@ import xarray as xr
 from .. import __version__
 from ..schema import validate
 
-__all__ = ["save_dataset", "open_dataset", "atomic_path", "KIND_ATTR"]
+__all__ = ["save_dataset", "open_dataset", "atomic_path", "KIND_ATTR", "CHECKSUM_ATTR", "dataset_checksum",
+           "remove_stale_temporaries"]
 
 KIND_ATTR = "dynmodel_kind"
+
+
+_TMP_TAG = ".tmp-"
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Remove the temporary files a killed write of ``path`` left behind; return what was removed.
+
+    Temporaries are named ``.NAME.tmp-PID-RANDOM...`` beside ``path``; those of a process that no
+    longer runs are stale (a write in progress in a live process is left alone).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / ".x.nc.tmp-999999999-abc.nc").write_text("left by a killed write")
+    >>> [p.name for p in remove_stale_temporaries(d / "x.nc")]
+    ['.x.nc.tmp-999999999-abc.nc']
+    """
+    path = Path(path)
+    removed = []
+    if not path.parent.is_dir():
+        return removed
+    for old in path.parent.glob(f".{path.name}{_TMP_TAG}*"):
+        try:
+            pid = int(old.name[len(path.name) + 1 + len(_TMP_TAG):].split("-", 1)[0])
+        except ValueError:
+            continue
+        if pid == os.getpid() or _alive(pid):
+            continue
+        if old.is_dir():
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            old.unlink(missing_ok=True)
+        removed.append(old)
+    backup = path.with_name(f".{path.name}.old")
+    if backup.is_dir() and path.exists():  # a directory swap killed after its first step
+        shutil.rmtree(backup, ignore_errors=True)
+        removed.append(backup)
+    return removed
 
 
 class atomic_path:
     """Context manager giving a temporary path beside ``path``, renamed onto it on success.
 
     Use it for every file dynmodel writes (videos, CSVs, figures) so that no half-written output
-    is ever left behind.
+    is ever left behind. The temporary is named ``.NAME.tmp-PID-RANDOM``: a later write of the
+    same target removes those of killed processes (:func:`remove_stale_temporaries`).
+
+    Parameters
+    ----------
+    path : path-like
+        The destination.
+    directory : bool
+        The output is a directory (a Zarr store, a folder of files).
+
+    Raises
+    ------
+    IsADirectoryError
+        When ``path`` is an existing directory and a file is to be written (nothing is written).
 
     Examples
     --------
@@ -55,38 +125,48 @@ class atomic_path:
         self.directory = directory
 
     def __enter__(self) -> Path:
+        if not self.directory and self.path.is_dir():
+            raise IsADirectoryError(f"{str(self.path)!r} is an existing folder; give a file name for the output "
+                                    f"(e.g. {str(self.path / ('out' + (self.path.suffix or '.nc')))!r}).")
+        if self.directory and self.path.exists() and not self.path.is_dir():
+            raise FileExistsError(f"{str(self.path)!r} is an existing file, where a folder is to be written; "
+                                  "remove it or choose another path.")
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(self.path)
         suffix = "".join(self.path.suffixes)
+        prefix = f".{self.path.name}{_TMP_TAG}{os.getpid()}-"
         if self.directory:
-            self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.stem}.", suffix=".tmp" + suffix,
-                                             dir=self.path.parent))
+            self.tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix=suffix, dir=self.path.parent))
+            os.chmod(self.tmp, 0o777 & ~_umask())
         else:
-            fd, name = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=".tmp" + suffix,
-                                        dir=self.path.parent)
+            fd, name = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=self.path.parent)
             os.close(fd)
             self.tmp = Path(name)
             os.chmod(self.tmp, 0o666 & ~_umask())
         return self.tmp
 
+    def _discard(self) -> None:
+        if self.tmp.is_dir():
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        else:
+            self.tmp.unlink(missing_ok=True)
+
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
+        if exc_type is not None:
+            self._discard()
+            return
+        try:
             if self.directory and self.path.exists():
                 old = self.path.with_name(f".{self.path.name}.old")
+                shutil.rmtree(old, ignore_errors=True)
                 os.replace(self.path, old)
                 os.replace(self.tmp, self.path)
                 shutil.rmtree(old, ignore_errors=True)
             else:
                 os.replace(self.tmp, self.path)
-        elif self.tmp.is_dir():
-            shutil.rmtree(self.tmp, ignore_errors=True)
-        else:
-            self.tmp.unlink(missing_ok=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+        except BaseException:
+            self._discard()
+            raise
 
 
 def _engine_for(path: Path) -> str:
@@ -121,6 +201,71 @@ def _prepare(ds: xr.Dataset, kind: str | None) -> xr.Dataset:
     return ds
 
 
+#: the attribute holding the sha256 of a netCDF file's variables and attributes, checked on read
+CHECKSUM_ATTR = "dynmodel_sha256"
+
+
+def _plain(value):
+    """An attribute value as plain Python (what netCDF gives back may be numpy scalars or arrays)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    if isinstance(value, np.ndarray | list | tuple):
+        return [_plain(v) for v in np.asarray(value).ravel().tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def dataset_checksum(ds: xr.Dataset) -> str:
+    """sha256 of every variable's values, dims and attributes and of the dataset's attributes.
+
+    The same dataset gives the same checksum before writing and after reading back, so that
+    :func:`open_dataset` detects any change of the file's content.
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"x": ("t", np.arange(3.0))}, attrs={"fps": 25.0})
+    >>> dataset_checksum(ds) == dataset_checksum(ds.copy(deep=True))
+    True
+    >>> dataset_checksum(ds) == dataset_checksum(ds.assign_attrs(fps=25.5))
+    False
+    """
+    import hashlib
+    import json
+
+    h = hashlib.sha256()
+    attrs = {k: _plain(v) for k, v in ds.attrs.items() if k != CHECKSUM_ATTR}
+    h.update(json.dumps(attrs, sort_keys=True, default=str).encode())
+    for name in sorted(map(str, ds.variables)):
+        var = ds.variables[name]
+        values = np.asarray(var.values)
+        head = {"name": name, "dims": list(var.dims), "shape": list(values.shape),
+                "attrs": {k: _plain(v) for k, v in var.attrs.items()}}
+        h.update(json.dumps(head, sort_keys=True, default=str).encode())
+        kind = values.dtype.kind
+        if kind in "OUS":
+            h.update("\x00".join(str(v) for v in values.ravel().tolist()).encode())
+        elif kind == "b":
+            h.update(np.ascontiguousarray(values, dtype=bool).tobytes())
+        elif kind in "iu":
+            h.update(np.ascontiguousarray(values, dtype=np.int64).tobytes())
+        elif kind in "fc":
+            h.update(np.ascontiguousarray(values, dtype=np.complex128 if kind == "c" else np.float64).tobytes())
+        else:
+            h.update(str(values.tolist()).encode())
+    return h.hexdigest()
+
+
+def _netcdf_encoding(ds: xr.Dataset) -> dict:
+    """HDF5's fletcher32 checksum filter on every variable that has chunked storage."""
+    out = {}
+    for name in ds.variables:
+        var = ds.variables[name]
+        if var.ndim and var.size and var.dtype.kind not in "OUS":
+            out[name] = {"fletcher32": True, "chunksizes": tuple(int(n) for n in var.shape)}
+    return out
+
+
 def save_dataset(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = None) -> Path:
     """Validate ``ds`` against the schema of ``kind`` (if given) and write it atomically.
 
@@ -148,8 +293,9 @@ def save_dataset(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = Non
         with atomic_path(path, directory=True) as tmp:
             ds.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
     else:
+        ds.attrs[CHECKSUM_ATTR] = dataset_checksum(ds)
         with atomic_path(path) as tmp:
-            ds.to_netcdf(tmp, engine="h5netcdf")
+            ds.to_netcdf(tmp, engine="h5netcdf", encoding=_netcdf_encoding(ds))
     return path
 
 
@@ -187,7 +333,19 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
             ds = ds.load()
             ds.close()
     except Exception as err:  # h5py/zarr raise many types for a corrupt file
-        raise ValueError(f"{str(path)!r} is not a readable {engine} dataset: {err}") from err
+        raise ValueError(f"{str(path)!r} is not a readable {engine} dataset: the file is corrupt or of another "
+                         f"format ({type(err).__name__}: {' '.join(str(err).split())[:200]}); write it again with "
+                         "the dynmodel step that made it.") from err
+    stored = ds.attrs.get(CHECKSUM_ATTR)
+    if engine != "zarr" and load and stored is not None:
+        try:
+            found_sum = dataset_checksum(ds)
+        except Exception as err:  # a value damaged so that it cannot even be serialised
+            found_sum = f"unreadable ({err})"
+        if str(stored) != found_sum:
+            raise ValueError(f"{str(path)!r}: file is corrupt (its content does not match the checksum stored "
+                             "when it was written); write it again with the dynmodel step that made it.")
+    ds.attrs.pop(CHECKSUM_ATTR, None)
     found = ds.attrs.get(KIND_ATTR)
     if kind is not None and found is not None and found != kind:
         raise ValueError(f"{str(path)!r} holds a '{found}' dataset, expected '{kind}'.")
