@@ -103,7 +103,8 @@ def _open(path: str | os.PathLike) -> av.container.InputContainer:
     try:
         return av.open(str(path))
     except av.error.FFmpegError as err:
-        raise MediaError(f"{str(path)!r} is not a readable video or audio file: {err}") from err
+        raise MediaError(f"{str(path)!r} is not a readable video or audio file ({err}); check that it is one, "
+                         "or re-encode it (e.g. ffmpeg -i IN OUT.mp4).") from err
 
 
 #: a frame step further than this fraction of the nominal step from it makes a variable frame rate
