@@ -395,6 +395,9 @@ def _what_to_do(err: BaseException) -> str:
         return "the data do not fit in memory: process fewer sequences at a time, or use a .zarr store"
     if isinstance(err, OSError):
         return "check the path, the disk space and the file's integrity"
+    if type(err).__module__.startswith("cv2"):
+        return ("an image operation of OpenCV failed: check that the landmarks belong to the video and lie "
+                "inside its frames (re-run with --debug for the details)")
     return ""
 
 

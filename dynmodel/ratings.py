@@ -35,20 +35,64 @@ __all__ = ["REQUIRED_COLUMNS", "read_ratings", "validate_ratings", "simulate_rat
 REQUIRED_COLUMNS = ("participant", "speaker", "level", "rating")
 
 
-def validate_ratings(table: pd.DataFrame, where: str = "ratings") -> pd.DataFrame:
-    """Check a ratings table; raise ``ValueError`` listing every problem at once."""
+def validate_ratings(table: pd.DataFrame, where: str = "ratings", scale: tuple | None = None,
+                     lines=None) -> pd.DataFrame:
+    """Check a ratings table; raise ``ValueError`` listing every problem at once.
+
+    Parameters
+    ----------
+    table : DataFrame
+        Columns ``participant``, ``speaker``, ``level``, ``rating``.
+    where : str
+        The input, for the message (e.g. the file's path).
+    scale : (low, high), optional
+        The rating scale (e.g. ``(1, 7)``); ratings outside it are errors.
+    lines : sequence of int, optional
+        The file line number of each row (as :func:`read_ratings` counts them, comment lines
+        included); by default row ``k`` is line ``k + 2`` (one header line).
+
+    Returns
+    -------
+    DataFrame
+        The table with numeric ratings.
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"participant": ["a", "b"], "speaker": ["s", "s"], "level": [1, 2],
+    ...                   "rating": [3, 70]})
+    >>> validate_ratings(t, scale=(1, 7))
+    Traceback (most recent call last):
+    ValueError: ratings: not a valid ratings table:
+      - 'rating' outside the scale 1..7 at line(s) [3] (values [70.0]); correct them or give the right scale
+    """
     problems = []
+    line_of = (np.asarray(lines, dtype=int) if lines is not None else np.arange(len(table)) + 2)
+    if len(line_of) != len(table):
+        raise ValueError(f"Invalid value for 'lines': {len(line_of)} line numbers for {len(table)} rows.")
     missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
     if missing:
         problems.append(f"missing column(s) {missing}; the columns are {list(table.columns)}")
     else:
         rating = pd.to_numeric(table["rating"], errors="coerce")
-        bad = rating.isna() & table["rating"].notna()
+        bad = (rating.isna() & table["rating"].notna()).to_numpy()
         if bad.any():
-            problems.append(f"'rating' is not a number in row(s) {list(table.index[bad][:5] + 2)} (file line numbers)")
-        if table[list(REQUIRED_COLUMNS)].isna().any().any():
-            counts = table[list(REQUIRED_COLUMNS)].isna().sum()
-            problems.append(f"empty cells: {counts[counts > 0].to_dict()}")
+            problems.append(f"'rating' is not a number in row(s) {line_of[bad][:5].tolist()} (file line numbers)")
+        infinite = np.isinf(rating.to_numpy(float))
+        if infinite.any():
+            problems.append(f"'rating' is infinite at line(s) {line_of[infinite][:5].tolist()}")
+        if scale is not None:
+            low, high = (float(v) for v in scale)
+            values = rating.to_numpy(float)
+            out = np.isfinite(values) & ((values < low) | (values > high))
+            if out.any():
+                problems.append(f"'rating' outside the scale {low:g}..{high:g} at line(s) "
+                                f"{line_of[out][:5].tolist()} (values {values[out][:5].tolist()}); correct them "
+                                "or give the right scale")
+        empty = table[list(REQUIRED_COLUMNS)].isna()
+        if empty.any().any():
+            counts = empty.sum()
+            rows = line_of[empty.any(axis=1).to_numpy()][:5].tolist()
+            problems.append(f"empty cells: {counts[counts > 0].to_dict()} at line(s) {rows}")
         if table["participant"].nunique() < 2:
             problems.append("at least two participants are needed for a participant random effect")
         if table["level"].nunique() < 2:
@@ -60,12 +104,56 @@ def validate_ratings(table: pd.DataFrame, where: str = "ratings") -> pd.DataFram
     return out
 
 
-def read_ratings(path: str | os.PathLike) -> pd.DataFrame:
-    """Read and validate a ratings CSV (lines starting with ``#`` are comments)."""
+def _data_lines(path: Path) -> list[int]:
+    """File line numbers (1-based) of the data rows of a CSV whose ``#`` lines are comments."""
+    numbers, header = [], False
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        for k, line in enumerate(f, start=1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            if not header:
+                header = True
+                continue
+            numbers.append(k)
+    return numbers
+
+
+def read_ratings(path: str | os.PathLike, scale: tuple | None = None) -> pd.DataFrame:
+    """Read and validate a ratings CSV (lines starting with ``#`` are comments).
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV.
+    scale : (low, high), optional
+        The rating scale, e.g. ``(1, 7)``: ratings outside it are refused.
+
+    Returns
+    -------
+    DataFrame
+        The validated table; errors name the file's own line numbers (comment lines counted).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "r.csv"
+    >>> _ = p.write_text("# study 1\\nparticipant,speaker,level,rating\\na,s,1,3\\nb,s,2,9\\n")
+    >>> read_ratings(p, scale=(1, 7))
+    Traceback (most recent call last):
+    ValueError: ...: not a valid ratings table:
+      - 'rating' outside the scale 1..7 at line(s) [4] (values [9.0]); correct them or give the right scale
+    """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"No such ratings file: {str(path)!r}.")
-    return validate_ratings(pd.read_csv(path, comment="#"), where=str(path))
+    try:
+        table = pd.read_csv(path, comment="#")
+    except Exception as err:
+        raise ValueError(f"{str(path)!r} is not a readable CSV file ({err}); check the file.") from err
+    lines = _data_lines(path)
+    return validate_ratings(table, where=str(path), scale=scale,
+                            lines=lines if len(lines) == len(table) else None)
 
 
 def simulate_ratings(

@@ -555,3 +555,59 @@ def test_57_byte_flipped_npz_never_a_traceback_nor_wrong_data(tmp_path, capsys):
             outcome["wrong"] += 1
         out.unlink()
     assert outcome["wrong"] == 0, outcome
+
+
+# -- 8. names and ratings -----------------------------------------------------------------------
+
+def test_58_stimulus_ids_keep_non_ascii_names(tmp_path):
+    from dynmodel.rendering.stimuli import read_plan
+
+    (tmp_path / "plan.toml").write_text(
+        '[[stimulus]]\nsequences = ["Zoë", "Zoé", "李 明"]\nmanipulation = "exaggerate"\nlevels = [1.5]\n',
+        encoding="utf-8")
+    ids = [s.stimulus_id for s in read_plan(tmp_path / "plan.toml").stimuli]
+    assert ids == ["Zoë_exaggerate_1p5", "Zoé_exaggerate_1p5", "李_明_exaggerate_1p5"]
+
+
+def test_59_plan_level_that_is_not_a_number(tmp_path):
+    from dynmodel.rendering.stimuli import read_plan
+
+    (tmp_path / "plan.toml").write_text('[[stimulus]]\nsequences = ["lbbc2a"]\nmanipulation = "exaggerate"\n'
+                                        'levels = ["high"]\n')
+    raises(ValueError, lambda: read_plan(tmp_path / "plan.toml"), "'level'", "'high'", "lbbc2a")
+
+
+def test_60_ratings_outside_the_scale(tmp_path):
+    from dynmodel import ratings
+
+    table = ratings.simulate_ratings(n_participants=4, seed=3)
+    table.loc[[2, 5, 9], "rating"] = [70, -3, 0]
+    path = tmp_path / "r.csv"
+    table.to_csv(path, index=False)
+    text = raises(ValueError, lambda: ratings.read_ratings(path, scale=(1, 7)), "r.csv", "1..7", "[4, 7, 11]",
+                  todo=("correct",))
+    assert "[70.0, -3.0, 0.0]" in text
+
+
+def test_61_ratings_line_numbers_count_comment_lines(tmp_path):
+    from dynmodel import ratings
+
+    table = ratings.simulate_ratings(n_participants=4, seed=3)
+    table["rating"] = table["rating"].astype(object)
+    table.loc[3, "rating"] = "seven"
+    body = table.to_csv(index=False).splitlines()
+    lines = ["# ratings of study 1", "# collected 2026-12"] + body[:3] + ["# a pause"] + body[3:]
+    (tmp_path / "r.csv").write_text("\n".join(lines) + "\n")
+    # row 3 is the 4th data line: 2 comments + header + 3 rows + 1 comment, then it: line 8
+    assert lines[7].endswith("seven")
+    raises(ValueError, lambda: ratings.read_ratings(tmp_path / "r.csv"), "[8]", todo=("line",))
+
+
+def test_62_output_folders_follow_the_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        with store.atomic_path(tmp_path / "set", directory=True) as tmp:
+            (tmp / "a.txt").write_text("x")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "set").stat().st_mode & 0o777 == 0o755

@@ -57,6 +57,7 @@ import keyword
 import os
 import re
 import tomllib
+import unicodedata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -124,8 +125,8 @@ class StimulusPlan:
 def _id_part(value) -> str:
     if isinstance(value, float) and value.is_integer():
         value = f"{value:.1f}"
-    text = str(value).replace(".", "p").replace("-", "m")
-    return re.sub(r"[^A-Za-z0-9_]+", "_", text).strip("_")
+    text = unicodedata.normalize("NFC", str(value)).replace(".", "p").replace("-", "m")
+    return re.sub(r"[^\w]+", "_", text).strip("_")  # letters of any script are kept: Zoë and Zoé differ
 
 
 def _stimulus_id(sequence: str, manipulation: str, params: dict) -> str:
@@ -153,7 +154,11 @@ def _expand(entry: Mapping) -> list[StimulusSpec]:
         for level in levels:
             params = dict(extra)
             if level is not None:
-                params["level"] = float(level)
+                try:
+                    params["level"] = float(level)
+                except (TypeError, ValueError):
+                    raise ValueError(f"plan entry for sequence {seq!r}: 'level' must be a number (e.g. 1.5 for "
+                                     f"an exaggeration by 1.5), got {level!r}; write the number.") from None
             manip = str(entry["manipulation"])
             sid = entry.get("stimulus_id") or _stimulus_id(str(seq), manip, params)
             out.append(StimulusSpec(str(sid), str(seq), manip, params))
