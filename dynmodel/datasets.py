@@ -176,7 +176,8 @@ def resample_to_rate(ds: xr.Dataset, fps: float | None = None) -> xr.Dataset:
     shown = ", ".join(f"{n} ({rates[n]:g} fps)" for n in changed)
     out.attrs["resampling"] = f"linear interpolation in time to {target:g} fps: {shown}"
     return warn(ResamplingWarning(f"sequences of different frame rates resampled to {target:g} fps by linear "
-                                  f"interpolation: {shown}; pass fps= to choose the rate"), out)
+                                  f"interpolation: {shown}; to choose the rate, resample first with "
+                                  "dynmodel.datasets.resample_to_rate(ds, fps=...)"), out)
 
 
 def _pad_stack(arrays: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

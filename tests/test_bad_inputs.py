@@ -611,3 +611,14 @@ def test_62_output_folders_follow_the_umask(tmp_path):
     finally:
         os.umask(old)
     assert (tmp_path / "set").stat().st_mode & 0o777 == 0o755
+
+
+def test_63_report_lists_the_recorded_warnings(tmp_path):
+    from dynmodel.report.run import report_from_folder
+
+    traj = trajectories_from_landmarks(fps={"lbbc2a": 25.0, "pwij3p": 25.0, "swiz3n": 30.0})
+    with pytest.warns(ResamplingWarning):
+        aligned = dm.align(traj, method="dtw")
+    store.save_dataset(aligned, tmp_path / "aligned.nc", kind="aligned")
+    html = report_from_folder(tmp_path).read_text()
+    assert "Provenance: warnings" in html and "aligned.nc: ResamplingWarning" in html and "lbbc2a (25 fps)" in html

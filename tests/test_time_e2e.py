@@ -71,3 +71,46 @@ def test_29_97_fps_speech_through_the_cli_without_giving_the_rate(tmp_path, caps
     print(f"frames {info.n_frames} at {info.fps:.5f} fps, sound {sound.duration:.3f} s, lag {before:.2f} -> "
           f"{after:.2f} frames")
     assert abs(after - before) < 1.0, (before, after)
+
+
+@pytest.mark.slow
+def test_a_mixed_25_and_29_97_fps_corpus_is_resampled_on_purpose_and_rendered_at_the_right_times(tmp_path, capsys):
+    """GRID clips (25 fps) and the downscaled 29.97 fps clip in one corpus: the landmarks hold a rate
+    per sequence, align resamples to 29.97 fps and says so, and a GRID face rendered with the
+    29.97 fps clip's timing takes its frames at the right times from its 25 fps video."""
+    from dynmodel import data, datasets
+
+    source = media.read_video(TEST_DATA / "obama2s.mp4")
+    audio = media.read_audio(TEST_DATA / "obama2s.mp4")
+    small = np.stack([cv2.resize(f, (480, 270), interpolation=cv2.INTER_AREA) for f in source.frames])
+    videos = tmp_path / "videos"
+    media.write_video(videos / "hi.mp4", small, fps=source.fps, audio=audio)
+    arrays = {"hi": np.load(TEST_DATA / "obama2s_dlib68_ours.npy") * SCALE}
+    with np.load(data.grid_landmarks_path()) as z:
+        for name in ("lbbc2a", "pwij3p"):
+            arrays[name] = z[name]
+            (videos / f"{name}.mpg").symlink_to(data.grid_video_path(name))
+    np.savez(tmp_path / "tracker.npz", **arrays)
+
+    def run(*argv):
+        capsys.readouterr()
+        assert main([str(a) for a in argv]) == 0, capsys.readouterr().err
+        return capsys.readouterr().err
+
+    run("landmarks", tmp_path / "tracker.npz", "--videos", videos, "-o", tmp_path / "landmarks.nc")
+    rates = datasets.frame_rates(store.open_dataset(tmp_path / "landmarks.nc"))
+    assert rates == {"hi": pytest.approx(29.97, abs=1e-3), "lbbc2a": 25.0, "pwij3p": 25.0}
+    run("models", tmp_path / "landmarks.nc", "-o", tmp_path / "models")
+    run("project", tmp_path / "landmarks.nc", "--models", tmp_path / "models", "-o", tmp_path / "traj.nc")
+    assert datasets.frame_rates(store.open_dataset(tmp_path / "traj.nc")) == rates
+    err = run("align", tmp_path / "traj.nc", "-o", tmp_path / "aligned.nc")
+    assert "dynmodel align: warning: ResamplingWarning" in err and "lbbc2a (25 fps)" in err
+    aligned = store.open_dataset(tmp_path / "aligned.nc")
+    assert abs(aligned.attrs["fps"] - 29.97) < 1e-3 and "ResamplingWarning" in aligned.attrs["dynmodel_warnings"]
+    run("manipulate", tmp_path / "aligned.nc", "--sequence", "lbbc2a", "--timing-from", "hi",
+        "-o", tmp_path / "stim.nc")
+    err = run("render", tmp_path / "stim.nc", "--models", tmp_path / "models", "-o", tmp_path / "out")
+    assert "time map scaled by 0.834" in err  # 25 / 29.97: frames taken at the same times
+    [rendered] = sorted((tmp_path / "out").glob("*.mp4"))
+    info = media.probe(rendered)
+    assert abs(info.fps - 29.97) < 1e-3 and abs(info.n_frames - 60) <= 1

@@ -227,11 +227,23 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         if source_frames is None:
             source_frames = media.read_video(source).frames
         interpolator = FrameInterpolator(source_frames, method=flow, preset=flow_preset)
-    if tm[-1] > len(interpolator) - 1 + 1e-6:
-        raise ValueError(f"time map of {sequence!r} reaches source frame {tm[-1]:.2f}, but "
+    video_tm = tm  # the time map in frames of the source video, which may run at another rate than the data
+    if source and Path(source).suffix.lower() in (".mp4", ".mpg", ".mpeg", ".avi", ".mov", ".mkv", ".webm") \
+            and Path(source).exists():
+        video_fps = media.probe(source).fps
+        if abs(video_fps - fps) > 1e-3 * fps:  # the data were resampled to a common rate to be aligned
+            from ..exceptions import ResamplingWarning, warn
+
+            warn(ResamplingWarning(f"sequence {sequence!r} is at {fps:g} fps but its video {source!r} at "
+                                   f"{video_fps:g} fps: its frames are taken at the same times (time map scaled "
+                                   f"by {video_fps / fps:.4f}); the stimulus is written at {fps:g} fps"))
+            video_tm = tm * (video_fps / fps)
+    if video_tm[-1] > len(interpolator) - 1 + 1e-3:
+        raise ValueError(f"time map of {sequence!r} reaches source frame {video_tm[-1]:.2f}, but "
                          f"{source!r} has {len(interpolator)} frames.")
+    video_tm = np.minimum(video_tm, len(interpolator) - 1)
     if mode == "retime":
-        frames = np.stack([interpolator.frame_at(t) for t in tm])
+        frames = np.stack([interpolator.frame_at(t) for t in video_tm])
     else:
         synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
         if type(synth).__name__ == "AppearanceModel":
@@ -245,9 +257,9 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
                 raise ValueError(f"Invalid value for 'source_poses': expected (source frame, 4), got {src.shape}.")
             grid = np.arange(len(src))
             ok = np.isfinite(src).all(axis=1)
-            poses = np.stack([np.interp(tm, grid[ok], src[ok, j]) for j in range(4)], axis=1)
+            poses = np.stack([np.interp(video_tm, grid[ok], src[ok, j]) for j in range(4)], axis=1)
         frames = synthesise_frames(_row(ds, sequence, "trajectory"), synth,
-                                   backgrounds=lambda k: interpolator.frame_at(tm[k]), poses=poses)
+                                   backgrounds=lambda k: interpolator.frame_at(video_tm[k]), poses=poses)
     warped = None
     if audio:
         if source_audio is None and source and media.probe(source).has_audio:

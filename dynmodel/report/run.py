@@ -140,6 +140,32 @@ def _alignment_items(folder: Path) -> list[dict]:
     return items
 
 
+def recorded_warnings_of(folder: str | os.PathLike) -> list[tuple[str, list[str]]]:
+    """The dynmodel warnings recorded in each dataset of a run folder: ``[(file, [warning, ...])]``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> recorded_warnings_of(pathlib.Path(tempfile.mkdtemp()))
+    []
+    """
+    import xarray as xr
+
+    from ..exceptions import ATTR
+
+    out = []
+    for path in sorted(Path(folder).glob("*.nc")):
+        try:
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                text = str(ds.attrs.get(ATTR, ""))
+        except Exception:  # an unreadable file is the business of whoever reads it; not of the listing
+            continue
+        lines = [x for x in text.split("\n") if x]
+        if lines:
+            out.append((path.name, lines))
+    return out
+
+
 def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | None = None) -> Path:
     """Write the HTML report of a run folder (default ``<folder>/report.html``)."""
     folder = Path(folder)
@@ -183,4 +209,9 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
             s.figure(item["object"], item["caption"])
         elif kind == "_table":
             s.table(item["object"], item["caption"])
+    warned = recorded_warnings_of(folder)
+    if warned:  # every fallback taken while making the run's datasets, in the provenance
+        s = section("Provenance: warnings")
+        for name, lines in warned:
+            s.provenance(f"{name}: " + "; ".join(lines))
     return report.write(output)
