@@ -408,6 +408,8 @@ def _error_line(command: str, err: BaseException) -> str:
         text = f"no entry {text!r}"
     if isinstance(err, OSError) and err.filename is not None and str(err.filename) not in text:
         text = f"{text} ({str(err.filename)!r})"
+    if not hasattr(err, "problems"):  # one line; a schema error lists its problems one per line
+        text = " ".join(text.split())
     text = text.strip() or type(err).__name__
     hint = _what_to_do(err)
     if hint:

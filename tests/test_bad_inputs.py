@@ -622,3 +622,25 @@ def test_63_report_lists_the_recorded_warnings(tmp_path):
     store.save_dataset(aligned, tmp_path / "aligned.nc", kind="aligned")
     html = report_from_folder(tmp_path).read_text()
     assert "Provenance: warnings" in html and "aligned.nc: ResamplingWarning" in html and "lbbc2a (25 fps)" in html
+
+
+def test_64_opencv_errors_are_one_line_with_advice():
+    import cv2
+
+    from dynmodel.cli import _error_line
+
+    with pytest.raises(cv2.error) as info:
+        cv2.remap(np.zeros((4, 4), np.uint8), np.zeros((40000, 2), np.float32), None, cv2.INTER_LINEAR)
+    line = _error_line("models", info.value)
+    assert line.startswith("dynmodel models: error: OpenCV") and "\n" not in line
+    assert "check that the landmarks belong to the video" in line
+
+
+def test_65_rendering_a_speaker_without_appearance_model(tmp_path):
+    from dynmodel.rendering.sequence import manipulated_dataset, render_sequence
+
+    tm = np.arange(10.0)
+    ds = manipulated_dataset({"lbbc2a": np.zeros((10, 1))}, {"lbbc2a": tm}, 25.0, sources={"lbbc2a": video()},
+                             manipulation="exaggerate amplitude x1.5")
+    raises(ValueError, lambda: render_sequence(ds, "lbbc2a", mode="synthesis", synthesiser={"pwij3p": object()},
+                                               audio=False), "'lbbc2a'", "pwij3p", todo=("fit the models",))

@@ -245,6 +245,10 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     if mode == "retime":
         frames = np.stack([interpolator.frame_at(t) for t in video_tm])
     else:
+        if isinstance(synthesiser, Mapping) and speaker not in synthesiser:
+            raise ValueError(f"sequence {sequence!r}: the face models have no appearance model of speaker "
+                             f"{speaker!r} (they have {sorted(map(str, synthesiser))}); fit the models on landmarks "
+                             "that include this speaker, or render with mode='retime'.")
         synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
         if type(synth).__name__ == "AppearanceModel":
             synth = aam_synthesiser(synth, space=str(ds.attrs.get("space", "appearance")))
