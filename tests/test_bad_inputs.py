@@ -524,6 +524,7 @@ def test_56_byte_flipped_datasets_never_load_wrong_data(tmp_path):
         except AssertionError:
             outcome["wrong"] += 1
         mutant.unlink()
+    print("byte-flipped datasets:", outcome)
     assert outcome["wrong"] == 0, outcome
     assert outcome["error"] > 150, outcome
 
@@ -554,6 +555,7 @@ def test_57_byte_flipped_npz_never_a_traceback_nor_wrong_data(tmp_path, capsys):
         else:
             outcome["wrong"] += 1
         out.unlink()
+    print("byte-flipped npz through the CLI:", outcome)
     assert outcome["wrong"] == 0, outcome
 
 
