@@ -196,7 +196,7 @@ def check(ds: xr.Dataset, kind: str) -> list[str]:
             except (TypeError, ValueError):
                 problems.append(f"attribute '{name}' should be a number, got {value!r}")
                 continue
-            if not np.isfinite(number):
+            if item.get("finite", "min" in item) and not np.isfinite(number):  # a rate, a size: finite
                 problems.append(f"attribute '{name}' must be a finite number, got {value!r}")
             elif "min" in item and not number > item["min"]:
                 problems.append(f"attribute '{name}' must be above {item['min']}, got {value!r}")

@@ -646,3 +646,21 @@ def test_65_rendering_a_speaker_without_appearance_model(tmp_path):
                              manipulation="exaggerate amplitude x1.5")
     raises(ValueError, lambda: render_sequence(ds, "lbbc2a", mode="synthesis", synthesiser={"pwij3p": object()},
                                                audio=False), "'lbbc2a'", "pwij3p", todo=("fit the models",))
+
+
+def test_66_short_rounded_timestamps_cannot_tell_30_from_29_97(tmp_path):
+    from dynmodel.exceptions import FrameRateWarning
+
+    table = openface_table()
+    table["timestamp"] = np.round((table["frame"] - 1) / 30, 3)
+    with pytest.warns(FrameRateWarning, match="cannot tell 29.97 from 30"):
+        ds = dm.read_landmarks(write_csv(table, tmp_path / "of.csv"))
+    assert ds.attrs["fps"] == 30.0 and recorded_warnings(ds)
+
+
+def test_67_millisecond_timestamps_of_a_29_97_fps_video(tmp_path):
+    table = pd.concat([openface_table()] * 15, ignore_index=True)
+    table["frame"] = np.arange(1, len(table) + 1)
+    table["timestamp"] = np.round((table["frame"] - 1) / (30000 / 1001), 3)
+    ds = dm.read_landmarks(write_csv(table, tmp_path / "of.csv"))
+    assert ds.attrs["fps"] == pytest.approx(30000 / 1001, rel=1e-9)

@@ -138,8 +138,8 @@ def resolve_frame_rates(names: list[str], fps, known: dict, where: str) -> dict:
 
     given = {}
     if fps is not None:
-        given = _per_sequence(fps, names, "fps") if not np.ndim(fps) == 0 or isinstance(fps, dict) else \
-            {n: fps for n in names}
+        one = not isinstance(fps, dict) and np.ndim(fps) == 0  # one rate for every sequence
+        given = {n: fps for n in names} if one else _per_sequence(fps, names, "fps")
         given = {n: check_range("fps", float(r) if isinstance(r, np.number) else r, low=0, low_inclusive=False)
                  for n, r in given.items()}
     out, unknown = {}, []
@@ -211,6 +211,52 @@ def check_coordinates(name: str, xy: np.ndarray, scheme: str, where: str, size: 
             raise ValueError(f"{where!r}: the landmarks of sequence {name!r} reach x {x.min():.0f}..{x.max():.0f}, "
                              f"y {y.min():.0f}..{y.max():.0f}, outside its {w}x{h} video; check that they were "
                              "tracked on this video and are in its pixels.")
+
+
+_NTSC = tuple(k * 1000 / 1001 for k in (24, 30, 60, 120))
+
+
+def _rate_from_timestamps(t: np.ndarray, frames: np.ndarray) -> tuple[float, str | None]:
+    """The constant frame rate that explains the timestamps to their written precision.
+
+    Trackers write timestamps rounded (OpenFace: to the millisecond). Each candidate rate (the
+    integer nearest the span's rate, and the NTSC rates 24000/1001, 30000/1001, 60000/1001, ...)
+    predicts every timestamp; one that does so to within the rounding is the rate. When two do
+    (a short file cannot tell 30 from 29.97), the integer is taken and a note says so (for a
+    warning); when none does, the span's own rate is returned.
+
+    Examples
+    --------
+    >>> t = np.round(np.arange(90) / (30000 / 1001), 3)  # 29.97 fps, millisecond timestamps
+    >>> rate, note = _rate_from_timestamps(t, np.arange(1, 91))
+    >>> round(rate, 5), note
+    (29.97003, None)
+    >>> _rate_from_timestamps(np.arange(6) * 0.04, np.arange(1, 7))
+    (25.0, None)
+    >>> _rate_from_timestamps(np.array([0.1, 0.133, 0.167]), np.array([4, 5, 6]))[0]
+    30.0
+    """
+    t = np.asarray(t, dtype=float) - t[0]
+    k = np.asarray(frames, dtype=float) - frames[0]
+    decimals = next((d for d in range(1, 7) if np.allclose(t * 10 ** d, np.round(t * 10 ** d), atol=1e-6)), 9)
+    half = 0.6 * 10.0 ** -decimals
+    span_rate = float(k[-1] / t[-1])
+    candidates = sorted({float(round(span_rate))} | set(_NTSC), key=lambda c: abs(c - span_rate))
+    fits = [c for c in candidates if c > 0 and np.abs(t - k / c).max() <= half]
+    if not fits:
+        return span_rate, None
+    if len(fits) > 1:
+        best = min(fits, key=lambda c: abs(c - round(c)))  # the integer rate
+        return best, (f"timestamps over {t[-1]:.3f} s written to {decimals} decimal(s) cannot tell "
+                      f"{' from '.join(f'{c:g}' for c in sorted(fits))} fps apart; {best:g} fps taken; give 'fps' or the "
+                      "video to be sure")
+    return fits[0], None
+
+
+def _snap(rate: float) -> float:
+    """``rate`` or the integer or NTSC rate within 1 % of it (the nominal rate of uneven timestamps)."""
+    best = min([float(round(rate)), *_NTSC], key=lambda c: abs(c - rate))
+    return best if abs(best - rate) <= 0.01 * rate else rate
 
 
 def _match_videos(arrays: dict, infos: dict, scheme: str, where: str, variable_rate: str):
@@ -469,15 +515,25 @@ def read_openface_csv(
 
     Examples
     --------
-    >>> from pathlib import Path
-    >>> import dynmodel
-    >>> csv = Path(dynmodel.__file__).parent.parent / "tests/data/openface_lbbc2a_6frames.csv"
-    >>> ds = read_openface_csv(csv, name="lbbc2a")  # doctest: +SKIP
+    >>> import tempfile, pathlib, warnings
+    >>> import pandas as pd
+    >>> from dynmodel import data
+    >>> xy = np.load(data.grid_landmarks_path())["lbbc2a"][:3]
+    >>> table = pd.DataFrame({"frame": [4, 5, 6], "timestamp": [0.1, 0.133, 0.167], "success": 1,
+    ...                       **{f"x_{i}": xy[:, i, 0] for i in range(68)},
+    ...                       **{f"y_{i}": xy[:, i, 1] for i in range(68)}})
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "lbbc2a.csv"
+    >>> table.to_csv(path, index=False)
+    >>> with warnings.catch_warnings(record=True):
+    ...     warnings.simplefilter("always")
+    ...     ds = read_openface_csv(path)
+    >>> ds.attrs["fps"], ds["valid"].values[0].tolist()  # 30 fps from the timestamps; frames 1-3 missing
+    (30.0, [False, False, False, True, True, True])
     """
     import pandas as pd
 
     from .._validation import check_option, check_range
-    from ..exceptions import FilledFramesWarning, QualityWarning, ResamplingWarning, warn
+    from ..exceptions import FilledFramesWarning, FrameRateWarning, QualityWarning, ResamplingWarning, warn
     from ..io import media
 
     check_option("variable_rate", variable_rate, ("refuse", "resample"))
@@ -550,12 +606,11 @@ def read_openface_csv(
                 raise ValueError(f"{where!r}: timestamps of sequence {seq!r} do not increase; check the file, or "
                                  "drop the timestamp column and give 'fps'.")
             step = float(np.median(steps))
-            rate = 1.0 / step
-            if abs(rate - round(rate)) < 0.01:
-                rate = float(round(rate))
-            elif abs(rate * 1.001 - round(rate * 1.001)) < 0.01:
-                rate = round(rate * 1.001) / 1.001
-            if (np.abs(steps / step - 1.0) > media.VFR_TOLERANCE).any():
+            uneven = bool((np.abs(steps / step - 1.0) > media.VFR_TOLERANCE).any())
+            rate, ambiguous = (_snap(1.0 / step), None) if uneven else _rate_from_timestamps(t, frames)
+            if ambiguous and fps is None and source is None:
+                notes.append(FrameRateWarning(f"{where!r}, sequence {seq!r}: {ambiguous}"))
+            if uneven:
                 what = (f"sequence {seq!r} has unevenly spaced timestamps (steps {1000 * steps.min():.1f} to "
                         f"{1000 * steps.max():.1f} ms): a variable frame rate")
                 if variable_rate == "refuse":
@@ -585,9 +640,7 @@ def read_openface_csv(
         if n not in infos:
             check_coordinates(n, a, "dlib68", where)
     rates = resolve_frame_rates(names, fps, known, where)
-    ds = landmarks_dataset(seqs, fps=rates, scheme="dlib68",
-                           speakers=[speaker or n for n in names] if len(names) == 1 or speaker is None
-                           else [speaker] * len(names),
+    ds = landmarks_dataset(seqs, fps=rates, scheme="dlib68", speakers=[speaker or n for n in names],
                            sources=[source or where for _ in names], attrs={"landmarks_source": where})
     if any(c is not None for c in confidences.values()):
         conf = np.full(ds["valid"].shape, np.nan)
