@@ -70,6 +70,16 @@ def frame_rates(ds: xr.Dataset) -> dict:
 
     From the ``frame_rate`` variable where sequences differ, else from ``attrs["fps"]``.
 
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A dataset with sequences (landmarks, trajectories, aligned, ...).
+
+    Returns
+    -------
+    dict
+        ``{sequence name: frames per second}``.
+
     Examples
     --------
     >>> ds = trajectories_dataset({"a": np.zeros((4, 2)), "b": np.zeros((5, 2))}, fps={"a": 25, "b": 29.97})
@@ -87,6 +97,22 @@ def frame_rates(ds: xr.Dataset) -> dict:
 
 def frame_rate(ds: xr.Dataset) -> float:
     """The one frame rate of every sequence of ``ds``, or an error saying how to get one.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A dataset with sequences.
+
+    Returns
+    -------
+    float
+        Frames per second.
+
+    Raises
+    ------
+    ValueError
+        When the sequences differ in rate (resample them with :func:`resample_to_rate`) or the
+        dataset records none.
 
     Examples
     --------

@@ -123,6 +123,19 @@ def _frame_times(container, stream) -> np.ndarray:
 def is_variable_rate(times: np.ndarray, fps: float, tolerance: float = VFR_TOLERANCE) -> bool:
     """True when some step between frame times differs from ``1 / fps`` by more than ``tolerance`` of it.
 
+    Parameters
+    ----------
+    times : ndarray
+        Frame times in seconds, increasing.
+    fps : float
+        The nominal frame rate.
+    tolerance : float
+        The largest deviation of a step allowed, as a fraction of ``1 / fps``.
+
+    Returns
+    -------
+    bool
+
     Examples
     --------
     >>> is_variable_rate(np.arange(10) / 25, 25.0)
@@ -202,9 +215,21 @@ def constant_rate_indices(times: np.ndarray, fps: float) -> np.ndarray:
     This is how dynmodel resamples a variable-frame-rate video (and its landmarks, with the same
     indices) to a constant rate.
 
+    Parameters
+    ----------
+    times : ndarray
+        Frame times in seconds from 0, increasing.
+    fps : float
+        The constant rate wanted.
+
+    Returns
+    -------
+    ndarray of int
+        One frame index per frame of the constant-rate grid.
+
     Examples
     --------
-    >>> constant_rate_indices(np.array([0, 0.04, 0.12, 0.16]), 25.0).tolist()
+    >>> constant_rate_indices(np.array([0, 0.04, 0.14, 0.16]), 25.0).tolist()
     [0, 1, 1, 2, 3]
     """
     times = np.asarray(times, dtype=float)

@@ -60,6 +60,16 @@ def remove_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     Temporaries are named ``.NAME.tmp-PID-RANDOM...`` beside ``path``; those of a process that no
     longer runs are stale (a write in progress in a live process is left alone).
 
+    Parameters
+    ----------
+    path : path-like
+        The target whose temporaries are looked for.
+
+    Returns
+    -------
+    list of pathlib.Path
+        What was removed.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -221,6 +231,16 @@ def dataset_checksum(ds: xr.Dataset) -> str:
 
     The same dataset gives the same checksum before writing and after reading back, so that
     :func:`open_dataset` detects any change of the file's content.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Any dataset (loaded into memory as it is hashed).
+
+    Returns
+    -------
+    str
+        The hexadecimal sha256.
 
     Examples
     --------

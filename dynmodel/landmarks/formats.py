@@ -177,6 +177,10 @@ def check_coordinates(name: str, xy: np.ndarray, scheme: str, where: str, size: 
     size : (width, height), optional
         The video's size, when known.
 
+    Returns
+    -------
+    None
+
     Raises
     ------
     ValueError

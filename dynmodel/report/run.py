@@ -143,6 +143,15 @@ def _alignment_items(folder: Path) -> list[dict]:
 def recorded_warnings_of(folder: str | os.PathLike) -> list[tuple[str, list[str]]]:
     """The dynmodel warnings recorded in each dataset of a run folder: ``[(file, [warning, ...])]``.
 
+    Parameters
+    ----------
+    folder : path-like
+        A run folder (its ``*.nc`` datasets are read, attributes only).
+
+    Returns
+    -------
+    list of (str, list of str)
+
     Examples
     --------
     >>> import tempfile, pathlib
