@@ -379,6 +379,9 @@ def _what_to_do(err: BaseException) -> str:
     """The hint added to an error message when the error itself does not say what to do."""
     import zipfile
 
+    if hasattr(err, "problems") and hasattr(err, "kind"):  # a dataset that does not match its schema
+        return (f"fix these, or make the file again with the dynmodel step that writes '{err.kind}' datasets "
+                "(see 'dynmodel --help')")
     if isinstance(err, PermissionError):
         return "check that you may read the input and write in the output's folder, or choose another path"
     if isinstance(err, IsADirectoryError):

@@ -55,9 +55,11 @@ def nothing_left(folder, allowed=()):
     assert left == [], f"left behind: {left}"
 
 
-def raises(exc, call, *names, todo=("give", "pass", "check", "re-", "use", "drop", "leave", "fix", "choose",
-                                    "write", "track", "remove", "swap", "multiply", "resample", "export",
-                                    "allowed", "must be", "read", "build")):
+ADVICE = ("give", "pass", "check", "re-", "use", "drop", "leave", "fix", "choose", "write", "track", "remove",
+          "swap", "multiply", "resample", "export", "allowed", "must be", "read", "build")
+
+
+def raises(exc, call, *names, todo=ADVICE):
     """``call()`` raises ``exc`` with a message naming every one of ``names`` and saying what to do."""
     with pytest.raises(exc) as info:
         call()
@@ -80,6 +82,8 @@ def cli_error(capsys, *argv, names=()):
     assert len(errors) == 1 and errors[0].startswith(f"dynmodel {argv[0]}: error: "), err
     for name in names:
         assert str(name) in err, f"{name!r} not named in: {err}"
+    said = errors[0].split(": error: ", 1)[1].lower()
+    assert any(w in said for w in ADVICE), f"no advice in: {err}"
     return err
 
 
@@ -396,10 +400,10 @@ def test_41_cli_wrong_kind_of_dataset(tmp_path, capsys):
 
 def test_42_cli_existing_folder_as_output(tmp_path, capsys):
     path = store.save_dataset(trajectories_from_landmarks(), tmp_path / "t.nc", kind="trajectories")
-    (tmp_path / "out").mkdir()
-    cli_error(capsys, "align", path, "--method", "dtw", "-o", tmp_path / "out", names=("out", "folder"))
-    assert list((tmp_path / "out").iterdir()) == []
-    nothing_left(tmp_path, allowed=("t.nc", "out"))
+    (tmp_path / "out.nc").mkdir()
+    cli_error(capsys, "align", path, "--method", "dtw", "-o", tmp_path / "out.nc", names=("out.nc", "existing folder"))
+    assert list((tmp_path / "out.nc").iterdir()) == []
+    nothing_left(tmp_path, allowed=("t.nc", "out.nc"))
 
 
 def test_43_cli_output_below_a_file(tmp_path, capsys):

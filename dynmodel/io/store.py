@@ -33,6 +33,10 @@ __all__ = ["save_dataset", "open_dataset", "atomic_path", "KIND_ATTR", "CHECKSUM
            "remove_stale_temporaries"]
 
 KIND_ATTR = "dynmodel_kind"
+#: the command that writes each kind of dataset, for messages
+_MADE_BY = {"landmarks": "dynmodel landmarks", "trajectories": "dynmodel project", "aligned": "dynmodel align",
+            "dynamics_model": "dynmodel dynamics", "manipulated": "dynmodel manipulate",
+            "deformations": "dynmodel landmarks --method groupwise"}
 
 
 _TMP_TAG = ".tmp-"
@@ -186,7 +190,7 @@ def _engine_for(path: Path) -> str:
         return "h5netcdf"
     raise ValueError(
         f"Invalid value for 'path': the file name must end in '.nc' (netCDF) or '.zarr' (Zarr), "
-        f"got {str(path)!r}."
+        f"got {str(path)!r}; add the suffix (e.g. {path.name or 'out'}.nc)."
     )
 
 
@@ -368,7 +372,9 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
     ds.attrs.pop(CHECKSUM_ATTR, None)
     found = ds.attrs.get(KIND_ATTR)
     if kind is not None and found is not None and found != kind:
-        raise ValueError(f"{str(path)!r} holds a '{found}' dataset, expected '{kind}'.")
+        step = _MADE_BY.get(kind)
+        raise ValueError(f"{str(path)!r} holds a '{found}' dataset, expected '{kind}'; give a '{kind}' dataset"
+                         + (f" (as '{step}' writes)." if step else "."))
     check_kind = kind or found
     if check_kind:
         validate(ds, check_kind, where=str(path))
