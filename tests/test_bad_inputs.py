@@ -668,3 +668,11 @@ def test_67_millisecond_timestamps_of_a_29_97_fps_video(tmp_path):
     table["timestamp"] = np.round((table["frame"] - 1) / (30000 / 1001), 3)
     ds = dm.read_landmarks(write_csv(table, tmp_path / "of.csv"))
     assert ds.attrs["fps"] == pytest.approx(30000 / 1001, rel=1e-9)
+
+
+def test_68_inf_in_tracker_output(tmp_path):
+    a = grid()
+    a[10, 5, 0] = np.inf
+    np.save(tmp_path / "lbbc2a.npy", a)
+    raises(ValueError, lambda: dm.read_landmarks(tmp_path / "lbbc2a.npy", fps=25), "lbbc2a", "infinite",
+           todo=("use nan",))
