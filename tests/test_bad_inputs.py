@@ -254,9 +254,8 @@ def test_17_two_videos_in_one_csv_without_names(tmp_path):
 
 
 def test_18_two_videos_in_one_csv_with_an_input_column(tmp_path):
-    a, b = openface_table(), openface_table()
-    a.insert(0, "input", "clips/first.mp4")
-    b.insert(0, "input", "clips/second.mp4")
+    a, b = (pd.concat([pd.DataFrame({"input": [f"clips/{n}.mp4"] * 6}), openface_table()], axis=1)
+            for n in ("first", "second"))
     ds = dm.read_landmarks(write_csv(pd.concat([a, b]), tmp_path / "two.csv"))
     assert ds["sequence"].values.tolist() == ["first", "second"]
     assert formats.sequence_names(tmp_path / "two.csv") == ["first", "second"]
