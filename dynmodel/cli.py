@@ -11,6 +11,8 @@ Each subcommand reads and writes the datasets of ``DESIGN.md`` (netCDF files, ch
     dynmodel manipulate aligned.nc --dynamics dynamics.nc --sequence lbbc2a --exaggerate 1.5 -o stim.nc
     dynmodel render stim.nc --models models/ -o stimuli/
     dynmodel stimuli plan.toml --aligned aligned.nc --dynamics dynamics.nc -o stimulus_set/
+    dynmodel experiment stimulus_set/ -o experiment/
+    dynmodel ratings downloads/ratings_*.csv -o ratings_report/
     dynmodel report run_folder/ -o report.html
     dynmodel demo
 """
@@ -39,6 +41,21 @@ def _weights(text: str):
     if len(values) != 3:
         raise argparse.ArgumentTypeError(f"weights are 'auto' or three numbers w0,w1,w2 (got {text!r})")
     return values
+
+
+def _scale(text: str):
+    try:
+        low, high = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"the scale is two whole numbers LOW,HIGH such as 1,7 (got {text!r})")
+    return low, high
+
+
+def _new_folder(text: str) -> str:
+    """An output folder, checked before any work: not an existing file."""
+    if Path(text).exists() and not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file; give a folder")
+    return text
 
 
 def _say(text: str) -> None:
@@ -233,6 +250,24 @@ def cmd_stimuli(args) -> None:
          f"PsychoPy conditions files in {result.folder / 'conditions'}")
 
 
+def cmd_experiment(args) -> None:
+    from .experiment import write_experiment
+
+    page = write_experiment(args.stimulus_set, args.output, question=args.question, scale=args.scale,
+                            low=args.low, high=args.high, title=args.title,
+                            attention_checks=args.attention_checks, must_watch=not args.answer_while_playing)
+    _say(f"experiment: {page.parent} — open {page} in a browser (add ?participant=1), or upload the "
+         f"folder to Pavlovia/JATOS; each participant's ratings come back as a CSV for 'dynmodel ratings'")
+
+
+def cmd_ratings(args) -> None:
+    from .report.study import analyse_ratings_files
+
+    result = analyse_ratings_files(args.ratings, args.output, min_attention=args.min_attention)
+    _say(result.summary)
+    _say(f"report: {result.report}\nratings analysed: {result.table_file}")
+
+
 def cmd_report(args) -> None:
     from .report.run import report_from_folder
 
@@ -350,6 +385,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models", help="face models folder (needed for amplitude manipulations)")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_stimuli)
+
+    p = sub.add_parser("experiment", help="a stimulus set as an online rating study (self-contained jsPsych folder)",
+                       description="Write a jsPsych rating study of a stimulus set: consent, instructions, every "
+                                   "video in the participant's counterbalanced order with the plan's question and "
+                                   "scale, attention checks, and a ratings CSV at the end. It runs from the folder "
+                                   "(offline) or on any static host (Pavlovia, JATOS).")
+    p.add_argument("stimulus_set", help="stimulus set folder (from 'dynmodel stimuli' or the demo's stimuli/)")
+    p.add_argument("-o", "--output", required=True, type=_new_folder,
+                   help="folder for the experiment (new, empty, or an earlier experiment)")
+    p.add_argument("--question", help="what participants are asked (default: the plan's [rating] question)")
+    p.add_argument("--scale", type=_scale, metavar="LOW,HIGH",
+                   help="the answers, whole numbers LOW to HIGH, e.g. 1,7 (default: the plan's)")
+    p.add_argument("--low", help="what the lowest answer means (default: the plan's)")
+    p.add_argument("--high", help="what the highest answer means (default: the plan's)")
+    p.add_argument("--title", help="title on the consent page (default: the plan's name)")
+    p.add_argument("--attention-checks", type=int, metavar="N",
+                   help="attention checks spread through the trials (default 2)")
+    p.add_argument("--answer-while-playing", action="store_true",
+                   help="let participants answer before the video has ended (default: they watch it to the end)")
+    p.set_defaults(func=cmd_experiment)
+
+    p = sub.add_parser("ratings", help="analyse the ratings of a study: mixed model of rating by manipulation level",
+                       description="Read the ratings CSVs of a study (one per participant, as the experiment "
+                                   "downloads them, or one combined file), fit rating ~ level + "
+                                   "(1|participant) + (1|speaker), and write an HTML report.")
+    p.add_argument("ratings", nargs="+", help="ratings CSV file(s) or folder(s) of them")
+    p.add_argument("-o", "--output", required=True, type=_new_folder, help="folder for the report and the table analysed")
+    p.add_argument("--min-attention", type=float, default=1.0, metavar="FRACTION",
+                   help="leave out participants who passed fewer than this fraction of the attention checks "
+                        "(default 1: all; 0 keeps everyone)")
+    p.set_defaults(func=cmd_ratings)
 
     p = sub.add_parser("report", help="an HTML report of a run folder (the datasets and stimuli in it)")
     p.add_argument("folder")

@@ -25,7 +25,7 @@ any parameters). :func:`make_stimulus_set` runs it: a *manipulator* you give —
 ``spec -> manipulated dataset`` (the dynamics model, or simple time maps) — makes each stimulus's
 trajectories and time map, :func:`dynmodel.rendering.render_sequence` draws it, and the folder gets::
 
-    stimuli/<id>.mp4, stimuli/<id>.wav      the stimuli (H.264 + AAC; 16-bit WAV)
+    videos/<id>.mp4, videos/<id>.wav        the stimuli (H.264 + AAC; 16-bit WAV)
     datasets/<id>.nc                        the manipulated dataset each was rendered from
     manifest.csv                            one row per stimulus, with sha256 of every file
     orders.csv                              participant, trial, stimulus_id (long format)
@@ -33,8 +33,18 @@ trajectories and time map, :func:`dynmodel.rendering.render_sequence` draws it, 
 
 The conditions files have one row per trial in presentation order and columns that are valid
 Python identifiers (``trial``, ``stimulus_id``, ``video_file``, ``audio_file``, ...), which is what
-PsychoPy's ``data.importConditions`` requires; ``video_file`` is relative to the stimulus folder,
-so an experiment saved in that folder finds the videos.
+PsychoPy's ``data.importConditions`` requires. Every path in the manifest, the conditions files
+and ``plan.json`` is relative to the set's folder (``source_file`` is the source video's file
+name only), so a set copied to another machine still works; an experiment saved in the set's
+folder finds the videos. ``dynmodel experiment`` turns a set into an online (jsPsych) study.
+
+A plan may also say what participants are asked (used by :mod:`dynmodel.experiment`)::
+
+    [rating]
+    question = "How natural does this face's movement look?"
+    scale = [1, 7]                        # the lowest and highest answer (whole numbers)
+    low = "not at all natural"            # what the ends of the scale mean
+    high = "completely natural"
 
 Examples
 --------
@@ -81,6 +91,7 @@ __all__ = [
     "presentation_orders",
     "make_stimulus_set",
     "sha256",
+    "read_rating",
 ]
 
 DESIGNS = ("balanced_latin", "latin", "random")
@@ -112,6 +123,7 @@ class StimulusPlan:
     design: str = "balanced_latin"
     name: str = "stimuli"
     mode: str = "auto"
+    rating: dict = field(default_factory=dict)
 
     def to_dataframe(self) -> pd.DataFrame:
         """One row per stimulus: id, sequence, manipulation, parameters (as JSON)."""
@@ -210,7 +222,49 @@ def read_plan(plan) -> StimulusPlan:
         raise ValueError(f"Invalid value for 'participants': must be at least 1, got {participants}.")
     return StimulusPlan(stimuli=specs, participants=participants, seed=int(plan.get("seed", 0)),
                         design=design, name=str(plan.get("name", "stimuli")),
-                        mode=str(plan.get("mode", "auto")))
+                        mode=str(plan.get("mode", "auto")), rating=read_rating(plan.get("rating", {})))
+
+
+RATING_KEYS = ("question", "scale", "low", "high")
+
+
+def read_rating(rating) -> dict:
+    """Check a plan's ``[rating]`` table: the question participants answer and its scale.
+
+    Parameters
+    ----------
+    rating : dict
+        ``question`` (text), ``scale`` (``[lowest, highest]`` whole numbers, 2 to 11 points),
+        ``low`` and ``high`` (what the ends mean). An empty dict means the plan asks nothing.
+
+    Returns
+    -------
+    dict
+        The same keys, checked, with ``scale`` a list of two integers.
+
+    Examples
+    --------
+    >>> read_rating({"question": "How natural?", "scale": [1, 7], "low": "not at all", "high": "very"})
+    {'question': 'How natural?', 'scale': [1, 7], 'low': 'not at all', 'high': 'very'}
+    """
+    from .._validation import check_int, check_option, check_type
+
+    check_type("rating", rating, Mapping, "a table (question, scale, low, high)")
+    if not rating:
+        return {}
+    for key in rating:
+        check_option("rating key", key, RATING_KEYS)
+    missing = [k for k in RATING_KEYS if k not in rating]
+    if missing:
+        raise ValueError(f"the plan's [rating] table lacks {missing}: give question, scale = [lowest, "
+                         f"highest], low and high.")
+    out = {k: check_type(f"rating.{k}", rating[k], str) for k in ("question", "low", "high")}
+    scale = check_type("rating.scale", rating["scale"], list | tuple, "a list [lowest, highest]")
+    if len(scale) != 2:
+        raise ValueError(f"Invalid value for 'rating.scale': give [lowest, highest], got {list(scale)!r}.")
+    lo = check_int("rating.scale[0]", scale[0])
+    hi = check_int("rating.scale[1]", scale[1], low=lo + 1, high=lo + 10)
+    return {"question": out["question"], "scale": [lo, hi], "low": out["low"], "high": out["high"]}
 
 
 def latin_square(n: int) -> np.ndarray:
@@ -358,14 +412,14 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
             one = ds.sel({D.SEQUENCE: [name]})
             store.save_dataset(one, tmp / "datasets" / f"{spec.stimulus_id}.nc", kind="manipulated")
             out = render_sequence(one, name, mode=mode, synthesiser=synthesiser, flow=flow)
-            paths = out.write(tmp / "stimuli", spec.stimulus_id)
-            rel_video = f"stimuli/{spec.stimulus_id}.mp4"
-            rel_audio = f"stimuli/{spec.stimulus_id}.wav" if paths["audio"] else ""
+            paths = out.write(tmp / "videos", spec.stimulus_id)
+            rel_video = f"videos/{spec.stimulus_id}.mp4"
+            rel_audio = f"videos/{spec.stimulus_id}.wav" if paths["audio"] else ""
             rows.append({
                 "stimulus_id": spec.stimulus_id,
                 "source_sequence": spec.sequence,
                 "speaker": out.attrs.get("speaker", ""),
-                "source_file": out.source,
+                "source_file": Path(out.source).name if out.source else "",  # no machine paths
                 "manipulation": spec.manipulation,
                 "level": spec.level if spec.level is not None else "",
                 "parameters": json.dumps(spec.parameters, sort_keys=True),
@@ -403,7 +457,7 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
         orders = pd.concat(long, ignore_index=True)
         _write_csv(orders, tmp / "orders.csv")
         info = {"name": plan.name, "participants": plan.participants, "seed": plan.seed,
-                "design": plan.design, "dynmodel_version": __version__,
+                "design": plan.design, "rating": plan.rating, "dynmodel_version": __version__,
                 "plan": plan.to_dataframe().to_dict("records")}
         with store.atomic_path(tmp / "plan.json") as p:
             p.write_text(json.dumps(info, indent=2))
