@@ -51,6 +51,21 @@ def _scale(text: str):
     return low, high
 
 
+def _output_file(*suffixes):
+    """An argparse type: an output file name with one of ``suffixes``, checked before any work."""
+    def check(text: str) -> str:
+        if not text.lower().endswith(suffixes):
+            raise argparse.ArgumentTypeError(f"{text!r} must end in {' or '.join(suffixes)}")
+        if Path(text).is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r} is a folder; give a file name ending in {suffixes[0]}")
+        return text
+
+    return check
+
+
+_DATASET = _output_file(".nc", ".zarr")
+
+
 def _new_folder(text: str) -> str:
     """An output folder, checked before any work: not an existing file."""
     if Path(text).exists() and not Path(text).is_dir():
@@ -297,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("landmarks", help="landmarks for every frame: import tracker output, run a tracker, or groupwise propagation")
     p.add_argument("inputs", nargs="+", help="tracker output (.npz/.npy/OpenFace .csv) or video(s)")
-    p.add_argument("-o", "--output", required=True, help="landmarks dataset to write (.nc)")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="landmarks dataset to write (.nc)")
     p.add_argument("--method", choices=["import", "tracker", "groupwise"], default="import",
                    help="import tracker output (default), run MediaPipe on videos, or the paper's groupwise propagation")
     p.add_argument("--fps", type=float, default=25.0, help="frame rate of the tracked videos (import only; default 25)")
@@ -315,10 +330,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("models", help="fit the face models: joint shape model, shared motion space, per-speaker AAMs")
     p.add_argument("landmarks", help="landmarks dataset (.nc); videos from its 'source' coordinate")
-    p.add_argument("-o", "--output", required=True, help="folder for the models")
-    p.add_argument("--shape-variance", type=float, default=0.95)
-    p.add_argument("--texture-variance", type=float, default=0.99)
-    p.add_argument("--motion-variance", type=float, default=0.95)
+    p.add_argument("-o", "--output", required=True, type=_new_folder, help="folder for the models")
+    p.add_argument("--shape-variance", type=float, default=0.95,
+                   help="fraction of shape variance the shape model keeps (default 0.95)")
+    p.add_argument("--texture-variance", type=float, default=0.99,
+                   help="fraction of texture variance each appearance model keeps (default 0.99)")
+    p.add_argument("--motion-variance", type=float, default=0.95,
+                   help="fraction of movement variance the shared motion space keeps (default 0.95)")
     p.set_defaults(func=cmd_models)
 
     p = sub.add_parser("project", help="every frame into face space: the trajectories dataset")
@@ -326,12 +344,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models", required=True, help="folder written by 'dynmodel models'")
     p.add_argument("--space", choices=["motion", "shape", "appearance"], default="motion",
                    help="motion (default: comparable across speakers), shape, or appearance")
-    p.add_argument("-o", "--output", required=True, help="trajectories dataset to write (.nc)")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="trajectories dataset to write (.nc)")
     p.set_defaults(func=cmd_project)
 
     p = sub.add_parser("align", help="all sequences on one common time base (graph-based weighted derivative DTW)")
     p.add_argument("trajectories", help="trajectories dataset (.nc or .zarr), from 'dynmodel project'")
-    p.add_argument("-o", "--output", required=True, help="aligned dataset to write (.nc)")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="aligned dataset to write (.nc)")
     p.add_argument("--method", choices=["gwddtw", "wddtw", "ddtw", "dtw", "linear"], default="gwddtw",
                    help="gwddtw: graph-based (default); wddtw: weighted derivative DTW; ddtw; dtw; linear")
     p.add_argument("--reference", help="sequence whose time base is the common one (default: the graph's medoid)")
@@ -345,12 +363,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")
     p.add_argument("aligned", help="aligned dataset, from 'dynmodel align'")
-    p.add_argument("-o", "--output", required=True, help="dynamics model to write (.nc)")
-    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="dynamics model to write (.nc)")
+    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both",
+                   help="model timing and amplitude together (default), or one of them")
     p.add_argument("--variance", type=float, default=0.95, help="variance kept by the PCA (default 0.95)")
     p.add_argument("--level", type=float, default=0.05, help="flag atypical sequences at this level (default 0.05)")
-    p.add_argument("--n-bootstrap", type=int, default=999)
-    p.add_argument("--table", help="also write the typicality table as CSV")
+    p.add_argument("--n-bootstrap", type=int, default=999,
+                   help="simulated draws per sequence for the typicality p-values (default 999)")
+    p.add_argument("--table", type=_output_file(".csv"), help="also write the typicality table as CSV")
     p.set_defaults(func=cmd_dynamics)
 
     p = sub.add_parser("manipulate", help="exaggerate, reduce or average dynamics, or transfer another speaker's timing")
@@ -366,12 +386,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what to manipulate (default both)")
     p.add_argument("--keep-duration", action="store_true",
                    help="keep the sequence's length when timing changes (only when things happen changes)")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="manipulated dataset to write (.nc)")
     p.set_defaults(func=cmd_manipulate)
 
     p = sub.add_parser("render", help="render manipulated sequences as MP4 (H.264 + AAC) and WAV, speech in sync")
     p.add_argument("manipulated", help="manipulated dataset, from 'dynmodel manipulate'")
-    p.add_argument("-o", "--output", required=True, help="folder for the videos")
+    p.add_argument("-o", "--output", required=True, type=_new_folder, help="folder for the videos")
     p.add_argument("--models", help="face models folder (needed when amplitude changed)")
     p.add_argument("--mode", choices=["auto", "retime", "synthesis"], default="auto",
                    help="retime real frames (timing only), synthesise (amplitude), or auto (default)")
@@ -379,11 +399,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("stimuli", help="a stimulus set from a plan: videos, manifest, counterbalanced orders")
     p.add_argument("plan", help="plan file (.toml/.json/.csv); see dynmodel.rendering.stimuli.read_plan")
-    p.add_argument("--aligned", required=True)
+    p.add_argument("--aligned", required=True, help="aligned dataset, from 'dynmodel align'")
     p.add_argument("--dynamics", help="dynamics model (.nc), for exaggeration levels and mean dynamics")
-    p.add_argument("--trajectories")
+    p.add_argument("--trajectories", help="original trajectories (exact source values; optional)")
     p.add_argument("--models", help="face models folder (needed for amplitude manipulations)")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, type=_new_folder,
+                   help="folder for the stimulus set (new, empty, or an earlier set, replaced whole)")
     p.set_defaults(func=cmd_stimuli)
 
     p = sub.add_parser("experiment", help="a stimulus set as an online rating study (self-contained jsPsych folder)",
@@ -418,8 +439,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_ratings)
 
     p = sub.add_parser("report", help="an HTML report of a run folder (the datasets and stimuli in it)")
-    p.add_argument("folder")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("folder", help="run folder (e.g. the demo's output folder)")
+    p.add_argument("-o", "--output", required=True, type=_output_file(".html"), help="HTML file to write")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="the whole pipeline on the bundled GRID clips: report and stimuli out")

@@ -107,6 +107,8 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
     others = [str(s) for s in aligned["sequence"].values if str(s) not in speakers]
     plan = {
         "name": "demo stimuli", "participants": 6, "seed": 1, "design": "balanced_latin",
+        "rating": {"question": "How natural does this face's movement look?", "scale": [1, 7],
+                   "low": "not at all natural", "high": "completely natural"},
         "stimulus": [
             {"sequences": speakers, "manipulation": "exaggerate", "levels": [0.5, 1.0, 1.5], "part": "both"},
             {"sequences": speakers[:1], "manipulation": "transfer", "timing_from": others[0]},
@@ -122,6 +124,10 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
     record.table("Stimuli", shown, "The stimulus set (stimuli/manifest.csv has checksums of every file; "
                  "stimuli/conditions/ has one PsychoPy conditions file per participant, in counterbalanced "
                  "order).", name="manifest")
+    record.text("Stimuli", "The plan that made these stimuli is stimuli/plan.toml (a plan's format: see "
+                "dynmodel.rendering.stimuli); edit it and run 'dynmodel stimuli stimuli/plan.toml --aligned "
+                "aligned.nc --dynamics dynamics_model.nc --models models -o my_set/', then 'dynmodel "
+                "experiment my_set/ -o my_experiment/' for an online rating study.")
     sections.record_stimuli(record, out, manifest, landmarks)
 
     step("measure audio-video sync of every stimulus (mouth opening vs speech envelope)")
@@ -129,7 +135,8 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
 
     step("write the report")
     record.provenance("Provenance", f"dynmodel {__version__}; aligned: {aligned.attrs.get('method')}; "
-                                    f"reference {aligned.attrs.get('reference')}; datasets in {out.resolve()}")
+                                    f"reference {aligned.attrs.get('reference')}; datasets (*.nc) in the report's folder; "
+                                    "the stimuli's plan in stimuli/plan.toml")
     report = report_from_folder(out)
     if progress:
         print(f"\nDone. Report: {report.resolve()}\nStimuli: {(out / 'stimuli').resolve()} "

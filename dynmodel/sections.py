@@ -81,9 +81,37 @@ def record_dynamics(record, dynamics, aligned) -> None:
         name="dynamics")
     record.table("Dynamics", dynamics.model.modes_table().reset_index(), "Modes of the joint model of timing and amplitude.",
                  name="dynamics_modes")
+    record.text("Summary", typicality_sentence(typ, aligned))
     record.table("Dynamics", table.reset_index(), "Typicality of every speaker's dynamics, judged by a model "
                  "fitted without that speaker (leave-one-out), corrected for testing many. Highlighted rows "
                  "are atypical.", name="typicality", flag_column=typ.flag_column)
+
+
+def typicality_sentence(typ, aligned=None) -> str:
+    """The typicality verdict in plain words, from the same table as the report's.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from types import SimpleNamespace
+    >>> typ = SimpleNamespace(table=pd.DataFrame({"atypical at 5 %": [False, True]}, index=["a", "b"]),
+    ...                       level=0.05, correction="holm", atypical=lambda: ["b"])
+    >>> print(typicality_sentence(typ))
+    1 of 2 sequences has atypical dynamics at the 5 % level (Holm-corrected): b.
+    """
+    n = len(typ.table)
+    what = "sequences"
+    if aligned is not None and "speaker" in aligned.coords and len(set(aligned["speaker"].values.astype(str))) == n:
+        what = "speakers"
+    corr = {"holm": "Holm-corrected", "bonferroni": "Bonferroni-corrected",
+            "fdr_bh": "Benjamini-Hochberg false discovery rate", "none": "uncorrected"}.get(typ.correction, typ.correction)
+    flagged = typ.atypical()
+    if not flagged:
+        return (f"No {what[:-1]}'s dynamics are atypical at the {100 * typ.level:g} % level "
+                f"({corr}, {n} {what}).")
+    verb = "has" if len(flagged) == 1 else "have"
+    return (f"{len(flagged)} of {n} {what} {verb} atypical dynamics at the {100 * typ.level:g} % level "
+            f"({corr}): {', '.join(flagged)}.")
 
 
 def face_box(landmarks, sequence: str, margin: float = 0.25) -> tuple[slice, slice]:
@@ -116,6 +144,25 @@ def record_stimuli(record, out, manifest, landmarks) -> None:
                       "evenly over each video (so a column is the same fraction of every video).",
                       name=f"contact_{sequence}")
     record.videos("Stimuli", entries)
+
+
+def sync_sentence(table: pd.DataFrame, fps: float) -> str:
+    """Audio-video sync of a set of stimuli in plain words, from the sync table's lags.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> t = pd.DataFrame({"lag before (frames)": [0.2, -0.5], "lag after (frames)": [0.1, -0.75],
+    ...                   "change in lag (frames)": [-0.1, -0.25]})
+    >>> sync_sentence(t, 25.0)
+    'Audio and mouth stay within 30 ms of each other in every stimulus (source clips: within 20 ms); manipulating changed the lag by at most 10 ms.'
+    """
+    ms = 1000.0 / fps
+    after = float(np.nanmax(np.abs(table["lag after (frames)"]))) * ms
+    before = float(np.nanmax(np.abs(table["lag before (frames)"]))) * ms
+    change = float(np.nanmax(np.abs(table["change in lag (frames)"]))) * ms
+    return (f"Audio and mouth stay within {after:.0f} ms of each other in every stimulus (source clips: "
+            f"within {before:.0f} ms); manipulating changed the lag by at most {change:.0f} ms.")
 
 
 def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
@@ -156,6 +203,9 @@ def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
                 "Mouth opening and speech envelope of the source clip (top) and of the stimulus with "
                 "another speaker's timing (middle), whose time map is at the bottom.", name=f"sync_{row['stimulus_id']}")
     table = pd.DataFrame(rows)
+    if len(table):
+        record.text("Summary", sync_sentence(table, fps))
+        record.text("Sync", sync_sentence(table, fps))
     record.table("Sync", table, "Lag of the speech envelope behind the mouth opening, in frames, in the "
                  "source clip and in each stimulus; a change within ±1 frame means the speech stayed in "
                  "sync with the face.", name="sync")

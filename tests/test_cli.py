@@ -6,6 +6,7 @@ each test then checks one subcommand's output against its schema and its meaning
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 
@@ -164,3 +165,28 @@ def test_landmarks_with_the_mediapipe_tracker(tmp_path):
         "--max-frames", 5, "-o", tmp_path / "mp.nc")
     ds = store.open_dataset(tmp_path / "mp.nc", kind="landmarks")
     assert ds.attrs["scheme"] == "mediapipe478" and ds.sizes["frame"] == 5 and bool(ds["valid"].all())
+
+
+def test_every_option_has_help():
+    from dynmodel.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    missing = [f"{name} {a.option_strings or a.dest}" for name, p in sub.choices.items() for a in p._actions
+               if not a.help]
+    assert not missing
+
+
+@pytest.mark.parametrize("argv", [
+    ["dynamics", "aligned.nc", "-o", "x.txt"],
+    ["align", "traj.nc", "-o", "aligned.csv"],
+    ["dynamics", "aligned.nc", "-o", "d.nc", "--table", "t.nc"],
+    ["report", ".", "-o", "report.pdf"],
+])
+def test_outputs_are_refused_before_any_work(argv, tmp_path, capsys):
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)  # the inputs do not even exist: the output is checked first
+    assert exit_.value.code == 2 and time.perf_counter() - t0 < 1.0
+    assert "must end in" in capsys.readouterr().err

@@ -28,6 +28,7 @@ trajectories and time map, :func:`dynmodel.rendering.render_sequence` draws it, 
     videos/<id>.mp4, videos/<id>.wav        the stimuli (H.264 + AAC; 16-bit WAV)
     datasets/<id>.nc                        the manipulated dataset each was rendered from
     manifest.csv                            one row per stimulus, with sha256 of every file
+    plan.toml                               the plan, one [[stimulus]] per stimulus (re-runnable)
     orders.csv                              participant, trial, stimulus_id (long format)
     conditions/participant_01.csv ...       one PsychoPy conditions file per participant
 
@@ -92,6 +93,7 @@ __all__ = [
     "make_stimulus_set",
     "sha256",
     "read_rating",
+    "plan_to_toml",
 ]
 
 DESIGNS = ("balanced_latin", "latin", "random")
@@ -265,6 +267,48 @@ def read_rating(rating) -> dict:
     lo = check_int("rating.scale[0]", scale[0])
     hi = check_int("rating.scale[1]", scale[1], low=lo + 1, high=lo + 10)
     return {"question": out["question"], "scale": [lo, hi], "low": out["low"], "high": out["high"]}
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return json.dumps(str(value))  # a TOML basic string is a JSON string
+
+
+def plan_to_toml(plan) -> str:
+    """A plan as TOML text that :func:`read_plan` reads back (one ``[[stimulus]]`` per stimulus).
+
+    Parameters
+    ----------
+    plan : dict, path or StimulusPlan
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> plan = read_plan({"participants": 2, "stimulus": [
+    ...     {"sequences": ["s1"], "manipulation": "exaggerate", "levels": [0.5, 1.5]}]})
+    >>> again = read_plan(tomllib.loads(plan_to_toml(plan)))
+    >>> [s.stimulus_id for s in again.stimuli] == [s.stimulus_id for s in plan.stimuli]
+    True
+    """
+    plan = read_plan(plan)
+    lines = [f"# a stimulus plan (dynmodel {__version__}); see dynmodel.rendering.stimuli.read_plan",
+             f"name = {_toml_value(plan.name)}", f"participants = {plan.participants}",
+             f"seed = {plan.seed}", f"design = {_toml_value(plan.design)}", f"mode = {_toml_value(plan.mode)}"]
+    if plan.rating:
+        lines += ["", "[rating]"] + [f"{k} = {_toml_value(v)}" for k, v in plan.rating.items()]
+    for spec in plan.stimuli:
+        lines += ["", "[[stimulus]]", f"stimulus_id = {_toml_value(spec.stimulus_id)}",
+                  f"sequences = [{_toml_value(spec.sequence)}]", f"manipulation = {_toml_value(spec.manipulation)}"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in sorted(spec.parameters.items())]
+    return "\n".join(lines) + "\n"
 
 
 def latin_square(n: int) -> np.ndarray:
@@ -461,4 +505,5 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
                 "plan": plan.to_dataframe().to_dict("records")}
         with store.atomic_path(tmp / "plan.json") as p:
             p.write_text(json.dumps(info, indent=2))
+        (tmp / "plan.toml").write_text(plan_to_toml(plan))
     return StimulusSet(folder=folder, manifest=manifest, orders=orders)

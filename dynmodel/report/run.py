@@ -156,6 +156,8 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
             sections[name] = report.section(name)
         return sections[name]
 
+    if any(i.get("section") == "Summary" for i in index["items"]):
+        section("Summary")  # the plain-words verdicts come first, whenever they were recorded
     has_alignment = any(i.get("section") == "Alignment" for i in index["items"])
     items = list(index["items"])
     if not has_alignment:

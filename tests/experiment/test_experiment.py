@@ -38,6 +38,9 @@ def test_experiment_folder_is_complete_and_follows_the_set(stimulus_set, tmp_pat
     for sid, s in config["stimuli"].items():
         assert (exp / s["video_file"]).read_bytes() == (folder / f"videos/{sid}.mp4").read_bytes()
     levels = {sid: s["level"] for sid, s in config["stimuli"].items()}
+    again = read_plan(folder / "plan.toml")  # the set carries its plan, re-runnable
+    assert [s.stimulus_id for s in again.stimuli] == manifest["stimulus_id"].tolist()
+    assert again.rating["scale"] == [1, 7] and again.participants == 6
     assert levels["s1_exaggerate_1p5"] == 1.5 and levels["s1_transfer_from_s2"] is None
     # the page loads only files in the folder: no URL to elsewhere
     for p in (page, exp / "experiment.js", *(exp / "vendor").glob("*.js"), exp / "vendor" / "jspsych.css"):
