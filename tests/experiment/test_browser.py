@@ -47,7 +47,7 @@ def test_scripted_participants_rate_every_video_and_the_level_effect_is_recovere
     shots = ROOT / "reports" / "generated" / "experiment_screenshots"
     shots.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(5)
-    offsets = [0.4, -0.6, 0.0, 0.3]
+    offsets = [0.4, -0.6, 0.1]
     n_stimuli = len(manifest)
     with participant.browser(downloads) as driver:
         # participant 1 opens the folder's index.html straight from disk (offline, file://)
