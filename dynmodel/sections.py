@@ -72,12 +72,18 @@ def record_dynamics(record, dynamics, aligned) -> None:
 
     typ = dynamics.typicality
     table = typ.to_dataframe()
-    timing = DynamicsModel(part="timing").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
-    amplitude = DynamicsModel(part="amplitude").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
+    sd = 2.0  # the caption below says what the figure draws, from the same values
+    timing = DynamicsModel(part="timing").fit(aligned).mode_curves(sd=(-sd, 0.0, sd))
+    amplitude = DynamicsModel(part="amplitude").fit(aligned).mode_curves(sd=(-sd, 0.0, sd))
+    flagged = typ.atypical()
     record.figure("Dynamics", dynamics_figures.dynamics_figure(
         timing, amplitude, table, fps=float(aligned.attrs["fps"]), aligned_time_maps=aligned["time_map"]),
-        "Mean dynamics (black) with the first timing mode (left) and the first amplitude mode of "
-        "motion mode 1 (middle) at ±2 standard deviations, and every sequence's typicality (right).",
+        f"Left: the mean timing (black) and the first timing mode at −{sd:g} and +{sd:g} standard "
+        f"deviations (blue, red), over the time maps of all {len(table)} sequences (grey). Middle: the "
+        f"mean amplitude of face-space mode 1 and the first amplitude mode at ±{sd:g} standard "
+        f"deviations. Right: each sequence's leave-one-out Mahalanobis distance, labelled with its "
+        f"typicality p-value and, in brackets, the corrected p-value; red bars are atypical at "
+        f"{100 * typ.level:g} % ({', '.join(flagged) if flagged else 'none'}).",
         name="dynamics")
     record.table("Dynamics", dynamics.model.modes_table().reset_index(), "Modes of the joint model of timing and amplitude.",
                  name="dynamics_modes")
@@ -206,7 +212,8 @@ def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
     if len(table):
         record.text("Summary", sync_sentence(table, fps))
         record.text("Sync", sync_sentence(table, fps))
-    record.table("Sync", table, "Lag of the speech envelope behind the mouth opening, in frames, in the "
-                 "source clip and in each stimulus; a change within ±1 frame means the speech stayed in "
-                 "sync with the face.", name="sync")
+    record.table("Sync", table, f"Lag of the speech envelope behind the mouth opening, in frames of "
+                 f"{1000 / fps:.0f} ms (positive: the sound follows the mouth), in the source clip and in "
+                 "each stimulus; a change within ±1 frame means the speech stayed in sync with the face.",
+                 name="sync")
     return table

@@ -94,6 +94,35 @@ def _z(x) -> np.ndarray:
     return (x - np.nanmean(x)) / (s if s > 0 else 1.0)
 
 
+def lag_in_words(lag: float, fps: float) -> str:
+    """A measured audio-video lag in plain words (no signed "lags by -x").
+
+    Parameters
+    ----------
+    lag : float
+        Lag of the speech behind the mouth, in frames (positive: the sound follows the mouth).
+    fps : float
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> lag_in_words(-0.26, 25.0)
+    'audio and mouth within 10 ms of each other (speech 10 ms ahead)'
+    >>> lag_in_words(0.5, 25.0)
+    'audio and mouth within 20 ms of each other (speech 20 ms behind)'
+    """
+    ms = 1000.0 * abs(lag) / fps
+    if not np.isfinite(ms):
+        return "audio-video lag not measurable"
+    if round(ms) == 0:
+        return "audio and mouth in step (within 1 ms)"
+    side = "behind" if lag > 0 else "ahead"
+    return f"audio and mouth within {ms:.0f} ms of each other (speech {ms:.0f} ms {side})"
+
+
 def sync_figure(mouth_before, speech_before, mouth_after, speech_after, fps: float,
                 lag_before: float | None = None, lag_after: float | None = None,
                 time_map=None, title: str | None = None) -> Figure:
@@ -123,7 +152,7 @@ def sync_figure(mouth_before, speech_before, mouth_after, speech_after, fps: flo
         t = np.arange(len(m)) / fps
         ax.plot(t, _z(m), color="tab:red", label="mouth opening (inner lips)")
         ax.plot(np.arange(len(s)) / fps, _z(s), color="tab:blue", label="speech envelope (RMS)")
-        head = what if lag is None else f"{what}: speech lags mouth by {lag:+.2f} frames ({1000 * lag / fps:+.0f} ms)"
+        head = what if lag is None else f"{what}: {lag_in_words(lag, fps)}"
         ax.set_title(head, fontsize=9)
         ax.set_ylabel("z-score")
         ax.legend(fontsize=7, loc="upper right")
