@@ -38,3 +38,23 @@ def test_report_renders_in_headless_chromium(tmp_path):
     assert seen["title"] == "Test &lt;report&gt;"
     assert seen["images"] == 1 and seen["broken_images"] == 0
     assert (tmp_path / "shot.png").stat().st_size > 10_000
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(chromium() is None, reason="needs Debian's chromium (apt-get install chromium)")
+def test_a_wide_table_does_not_widen_the_page_at_1024_px(tmp_path):
+    import re
+    import subprocess
+
+    from .browser import FLAGS
+
+    wide = pd.DataFrame({f"a long column name {k}": [123456.789, 0.5] for k in range(18)})
+    wide["video"] = ["stimuli/videos/a_very_long_stimulus_file_name_without_spaces_0p5.mp4"] * 2
+    report = Report("Wide")
+    report.section("Typicality").table(wide, caption="many columns")
+    path = report.write(tmp_path / "wide.html")
+    dom = subprocess.run([chromium(), *FLAGS, "--window-size=1024,768", f"--user-data-dir={tmp_path / 'profile'}",
+                          "--dump-dom", path.resolve().as_uri()], capture_output=True, text=True, timeout=120).stdout
+    overflow = re.search(r'data-page-overflow="(\d+)"', dom)
+    assert overflow is not None and int(overflow.group(1)) == 0
+    assert 'class="table-scroll"' in dom  # the table scrolls inside its section instead
