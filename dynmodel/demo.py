@@ -24,7 +24,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from . import __version__
@@ -141,6 +140,7 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
     if progress:
         print(f"\nDone. Report: {report.resolve()}\nStimuli: {(out / 'stimuli').resolve()} "
               f"({len(manifest)} videos, manifest.csv, conditions/)\nDatasets: {out.resolve()}/*.nc")
-        worst = float(np.nanmax(np.abs(sync_table["change in lag (frames)"]))) if len(sync_table) else float("nan")
-        print(f"Largest change of audio-video lag over the stimuli: {worst:.2f} frames")
+        if len(sync_table):
+            print(sections.sync_sentence(sync_table, float(landmarks.attrs["fps"])))
+        print(f"Online rating study: dynmodel experiment {out / 'stimuli'} -o {out / 'experiment'}")
     return report
