@@ -58,6 +58,27 @@ def browser(downloads: Path, width: int = 1024, height: int = 768):
         driver.quit()
 
 
+def wait_for_downloads(folder: Path, n: int, timeout: float = 30.0) -> list[Path]:
+    """The ``n`` finished ratings downloads in ``folder`` (Chromium writes ``.crdownload`` first)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        done = sorted(folder.glob("ratings_*.csv"))
+        if len(done) >= n and not list(folder.glob("*.crdownload")):
+            return done
+        time.sleep(0.1)
+    raise TimeoutError(f"{n} downloads expected in {folder}, found {sorted(p.name for p in folder.iterdir())}")
+
+
+def _gone(element) -> bool:
+    from selenium.common.exceptions import StaleElementReferenceException
+
+    try:
+        element.is_enabled()
+        return False
+    except StaleElementReferenceException:
+        return True
+
+
 def _wait(driver, find, timeout=30.0, what="element"):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -81,7 +102,8 @@ def _click_button(driver, text=None):
     button.click()
 
 
-def take_study(driver, url: str, rate, screenshots: Path | None = None, max_trials: int = 100) -> dict:
+def take_study(driver, url: str, rate, screenshots: Path | None = None, max_trials: int = 100,
+               type_participant: str | None = None) -> dict:
     """Take the study at ``url``: consent, instructions, every video (watched to its end) and check.
 
     ``rate(info) -> answer`` is called with the trial's ``stimulus_id`` (from the video's file
@@ -95,6 +117,10 @@ def take_study(driver, url: str, rate, screenshots: Path | None = None, max_tria
     _wait(driver, lambda: driver.find_elements(By.ID, "dm-consent"), what="consent page")
     shot("1_consent.png")
     _click_button(driver, "I agree to take part")
+    if type_participant is not None:  # no ?participant= in the link: the study asks
+        box = _wait(driver, lambda: driver.find_elements(By.ID, "dm-participant-input"), what="participant box")[0]
+        box.send_keys(type_participant)
+        _click_button(driver, "Continue")
     _wait(driver, lambda: driver.find_elements(By.ID, "dm-instructions"), what="instructions page")
     shot("2_instructions.png")
     _click_button(driver, "Start")
@@ -115,12 +141,14 @@ def take_study(driver, url: str, rate, screenshots: Path | None = None, max_tria
                 "var v = arguments[0]; return {ended: v.ended, decoded: v.videoWidth > 0 && v.readyState >= 2, "
                 "time: v.currentTime, duration: v.duration};", page)
             _click_button(driver, answer)
+            _wait(driver, lambda: _gone(page), what="the next page")  # never read a trial twice
             seen["videos"].append(stimulus)
             seen["played"].append(played)
         else:
             if not seen["checks"]:
                 shot("4_attention_check.png")
             _click_button(driver, page.get_attribute("data-target"))
+            _wait(driver, lambda: _gone(page), what="the next page")
             seen["checks"] += 1
     _wait(driver, lambda: driver.execute_script("return window.DYNMODEL_RATINGS_CSV || null"), what="ratings CSV")
     shot("5_end.png")

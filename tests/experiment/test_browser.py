@@ -54,19 +54,23 @@ def test_scripted_participants_rate_every_video_and_the_level_effect_is_recovere
         seen = participant.take_study(driver, (exp / "index.html").as_uri() + "?participant=1",
                                       _rater(manifest, offsets[0], rng), screenshots=shots)
         runs = [seen]
+        participant.wait_for_downloads(downloads, 1)
         with participant.serve(exp) as url:  # the others take it from a web server (as on Pavlovia)
-            for p in range(2, len(offsets) + 1):
-                runs.append(participant.take_study(driver, f"{url}?participant={p}", _rater(manifest, offsets[p - 1], rng)))
+            runs.append(participant.take_study(driver, f"{url}?participant=2", _rater(manifest, offsets[1], rng)))
+            participant.wait_for_downloads(downloads, 2)
+            # a link without ?participant=: the participant types 9, which is order ((9 - 1) mod 6) + 1 = 3
+            runs.append(participant.take_study(driver, url, _rater(manifest, offsets[2], rng), type_participant="9"))
+            participant.wait_for_downloads(downloads, 3)
     for run in runs:
         assert sorted(run["videos"]) == sorted(manifest["stimulus_id"])  # every video, once
         assert run["checks"] == 2
         assert all(p["ended"] and p["decoded"] for p in run["played"])  # each watched to its end
     orders = pd.read_csv(folder / "orders.csv")
-    first = orders[orders.participant == 1].sort_values("trial")["stimulus_id"].tolist()
-    assert runs[0]["videos"] == first  # participant 1 saw the set's counterbalanced order 1
-    assert len({tuple(r["videos"]) for r in runs}) == len(runs)
+    for run, order in zip(runs, (1, 2, 3)):  # each saw the set's counterbalanced order
+        assert run["videos"] == orders[orders.participant == order].sort_values("trial")["stimulus_id"].tolist()
     files = sorted(downloads.glob("ratings_p0*.csv"))
-    assert len(files) == len(offsets)
+    assert [f.name[:11] for f in files] == ["ratings_p01", "ratings_p02", "ratings_p09"]
+    assert pd.read_csv(files[2])["order"].eq(3).all()
     assert pd.read_csv(files[0])["rating"].size == n_stimuli
 
     out = tmp_path / "analysis"

@@ -7,14 +7,17 @@
  * schema (participant, speaker, manipulation, level, rating, ...), read by `dynmodel ratings`.
  *
  * URL parameters:  ?participant=3   which participant (an integer picks order ((3 - 1) mod n) + 1;
- *                                    any other text is kept as the id and an order is drawn)
+ *                                    any other text, e.g. Prolific's PROLIFIC_PID, is kept as the id
+ *                                    and an order is drawn at random, recorded in the CSV's "order")
  *                  &order=2         force a presentation order (1-based)
  */
 (function () {
   "use strict";
   var cfg = window.DYNMODEL_EXPERIMENT;
   var params = new URLSearchParams(window.location.search);
-  var state = { participant: params.get("participant") || "", order: null, started: new Date().toISOString() };
+  // ?participant=N, or the id a recruitment site passes (Prolific: PROLIFIC_PID)
+  var state = { participant: params.get("participant") || params.get("PROLIFIC_PID") || "", order: null,
+    started: new Date().toISOString() };
 
   function escapeHtml(text) {
     return String(text).replace(/[&<>"']/g, function (c) {
