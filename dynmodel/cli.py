@@ -268,9 +268,17 @@ def cmd_stimuli(args) -> None:
 def cmd_experiment(args) -> None:
     from .experiment import write_experiment
 
+    texts = {}
+    for name in ("consent", "instructions", "debrief"):
+        path = getattr(args, name)
+        if path is not None:
+            if not Path(path).is_file():
+                raise FileNotFoundError(f"--{name}: no such file {path!r} (an HTML fragment).")
+            texts[name] = Path(path).read_text(encoding="utf-8")
     page = write_experiment(args.stimulus_set, args.output, question=args.question, scale=args.scale,
                             low=args.low, high=args.high, title=args.title,
-                            attention_checks=args.attention_checks, must_watch=not args.answer_while_playing)
+                            attention_checks=args.attention_checks, must_watch=not args.answer_while_playing,
+                            **texts)
     _say(f"experiment: {page.parent} — open {page} in a browser (add ?participant=1), or upload the "
          f"folder to Pavlovia/JATOS; each participant's ratings come back as a CSV for 'dynmodel ratings'")
 
@@ -423,6 +431,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--title", help="title on the consent page (default: the plan's name)")
     p.add_argument("--attention-checks", type=int, metavar="N",
                    help="attention checks spread through the trials (default 2)")
+    p.add_argument("--consent", metavar="FILE.html",
+                   help="your information sheet and consent text (an HTML fragment; default: a short generic text)")
+    p.add_argument("--instructions", metavar="FILE.html", help="instructions before the first video (HTML fragment)")
+    p.add_argument("--debrief", metavar="FILE.html", help="what participants read at the end (HTML fragment)")
     p.add_argument("--answer-while-playing", action="store_true",
                    help="let participants answer before the video has ended (default: they watch it to the end)")
     p.set_defaults(func=cmd_experiment)

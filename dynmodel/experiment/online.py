@@ -35,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 from .. import __version__
-from .._validation import check_int, check_option, check_type
+from .._validation import check_int, check_type
 from ..io import store
 from ..rendering.stimuli import read_rating, sha256
 
@@ -43,7 +43,6 @@ __all__ = ["write_experiment", "read_stimulus_set", "scale_values", "VENDORED"]
 
 VENDORED = ("jspsych.min.js", "jspsych.css", "plugin-html-button-response.min.js",
             "plugin-video-button-response.min.js", "LICENSE")
-EXPERIMENT_KEYS = ("title", "consent", "instructions", "debrief", "attention_checks")
 
 CONSENT = (
     "<p>In this study you will watch short videos of people speaking and answer one question "
@@ -124,19 +123,18 @@ def read_stimulus_set(folder) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     return manifest, orders, plan
 
 
-def _experiment_options(plan: dict, overrides: dict) -> dict:
-    given = dict(plan.get("experiment", {}) or {})
-    for key in given:
-        check_option("experiment key", key, EXPERIMENT_KEYS)
-    given.update({k: v for k, v in overrides.items() if v is not None})
-    out = {
-        "title": check_type("title", given.get("title", plan.get("name") or "Rating study"), str),
-        "consent_html": check_type("consent", given.get("consent", CONSENT), str),
-        "instructions_html": check_type("instructions", given.get("instructions", INSTRUCTIONS), str),
-        "debrief_html": check_type("debrief", given.get("debrief", DEBRIEF), str),
-        "attention_checks": check_int("attention_checks", given.get("attention_checks", 2), low=0, high=10),
+def _experiment_options(plan: dict, title, consent, instructions, debrief, attention_checks) -> dict:
+    def given(name, value, default):
+        return check_type(name, default if value is None else value, str)
+
+    return {
+        "title": given("title", title, plan.get("name") or "Rating study"),
+        "consent_html": given("consent", consent, CONSENT),
+        "instructions_html": given("instructions", instructions, INSTRUCTIONS),
+        "debrief_html": given("debrief", debrief, DEBRIEF),
+        "attention_checks": check_int("attention_checks", 2 if attention_checks is None else attention_checks,
+                                      low=0, high=10),
     }
-    return out
 
 
 def _level(text: str):
@@ -145,6 +143,7 @@ def _level(text: str):
 
 def write_experiment(stimulus_set, output, question: str | None = None, scale=None, low: str | None = None,
                      high: str | None = None, title: str | None = None, attention_checks: int | None = None,
+                     consent: str | None = None, instructions: str | None = None, debrief: str | None = None,
                      must_watch: bool = True) -> Path:
     """Write a self-contained jsPsych rating study of a stimulus set.
 
@@ -162,8 +161,10 @@ def write_experiment(stimulus_set, output, question: str | None = None, scale=No
     title : str, optional
         Shown on the consent page (default: the plan's ``name``).
     attention_checks : int, optional
-        How many attention checks ("please press 3") are spread through the trials (default 2,
-        or the plan's ``[experiment] attention_checks``).
+        How many attention checks ("please press 3") are spread through the trials (default 2).
+    consent, instructions, debrief : str, optional
+        HTML for the consent page (your ethics committee's information sheet), the instructions
+        before the first video and the page at the end; the defaults are short generic texts.
     must_watch : bool
         The answer buttons wait until the video has played to the end (default True).
 
@@ -189,7 +190,7 @@ def write_experiment(stimulus_set, output, question: str | None = None, scale=No
                          "[rating] table (question, scale, low, high) to the plan, or give question=, "
                          "scale=, low= and high= (--question, --scale, --low, --high).")
     rating = read_rating(rating)
-    options = _experiment_options(plan, {"title": title, "attention_checks": attention_checks})
+    options = _experiment_options(plan, title, consent, instructions, debrief, attention_checks)
     output = Path(output)
     source = Path(stimulus_set).resolve()
     if output.resolve() == source or source in output.resolve().parents:

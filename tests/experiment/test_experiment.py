@@ -126,3 +126,13 @@ def test_a_tampered_video_is_refused(stimulus_set, tmp_path):
     (copy / "videos" / "s1_exaggerate_0p5.mp4").write_bytes(b"not a video")
     with pytest.raises(ValueError, match="checksum"):
         write_experiment(copy, tmp_path / "exp")
+
+
+def test_the_researcher_s_consent_text_is_used(stimulus_set, tmp_path):
+    folder, _ = stimulus_set
+    sheet = tmp_path / "consent.html"
+    sheet.write_text("<p>Ethics approval 2026/123: you may withdraw at any time.</p>", encoding="utf-8")
+    assert main(["experiment", str(folder), "-o", str(tmp_path / "exp"), "--consent", str(sheet)]) == 0
+    assert "Ethics approval 2026/123" in (tmp_path / "exp" / "config.js").read_text()
+    assert main(["experiment", str(folder), "-o", str(tmp_path / "exp2"), "--consent", str(tmp_path / "no.html")]) == 2
+    assert not (tmp_path / "exp2").exists()
