@@ -96,6 +96,13 @@ def read_stimulus_set(folder) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
         When the folder or one of its files is missing.
     ValueError
         When a video does not match its checksum in the manifest.
+
+    Examples
+    --------
+    >>> read_stimulus_set(".")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: '.' is not a stimulus set: it has no ['manifest.csv', 'orders.csv', 'plan.json'] (make one with 'dynmodel stimuli' or 'dynmodel demo').
     """
     folder = Path(folder)
     if not folder.is_dir():

@@ -34,7 +34,21 @@ __all__ = ["read_ratings_files", "analyse_ratings_files", "StudyRatings"]
 
 @dataclass
 class StudyRatings:
-    """What :func:`analyse_ratings_files` found and wrote."""
+    """What :func:`analyse_ratings_files` found and wrote.
+
+    Attributes
+    ----------
+    table : DataFrame
+        The ratings the model saw.
+    by_level, per_unit : dynmodel.ratings.RatingsResult
+        The model with the level as a factor and as a number.
+    summary : str
+        The result in one plain sentence.
+    report, table_file : pathlib.Path
+        The HTML report and the CSV of ``table``.
+    excluded : list of str
+        Participants left out for failed attention checks.
+    """
 
     table: pd.DataFrame
     by_level: object
@@ -56,6 +70,13 @@ def read_ratings_files(paths) -> pd.DataFrame:
     Returns
     -------
     DataFrame
+
+    Examples
+    --------
+    >>> read_ratings_files("no_such_ratings.csv")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No such ratings file or folder: 'no_such_ratings.csv'.
     """
     if isinstance(paths, str | os.PathLike):
         paths = [paths]
@@ -101,6 +122,10 @@ def analyse_ratings_files(paths, output, min_attention: float = 1.0) -> StudyRat
     Returns
     -------
     StudyRatings
+
+    Examples
+    --------
+    See the module docstring: a simulated ratings file analysed into a report.
     """
     from .. import ratings
     from .figures.ratings import plot_ratings_by_level
