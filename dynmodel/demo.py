@@ -126,7 +126,8 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
     record.text("Stimuli", "The plan that made these stimuli is stimuli/plan.toml (a plan's format: see "
                 "dynmodel.rendering.stimuli); edit it and run 'dynmodel stimuli stimuli/plan.toml --aligned "
                 "aligned.nc --dynamics dynamics_model.nc --models models -o my_set/', then 'dynmodel "
-                "experiment my_set/ -o my_experiment/' for an online rating study.")
+                "experiment my_set/ -o my_experiment/' for an online rating study.",
+                link=("open plan.toml", out / "stimuli" / "plan.toml"))
     sections.record_stimuli(record, out, manifest, landmarks)
 
     step("measure audio-video sync of every stimulus (mouth opening vs speech envelope)")

@@ -73,8 +73,12 @@ class Section:
         self.anchor = re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-") or "section"
         self.items: list[dict] = []
 
-    def text(self, text: str) -> Section:
-        self.items.append({"kind": "text", "text": text})
+    def text(self, text: str, link: tuple[str, str] | None = None) -> Section:
+        """A paragraph; ``link=(label, href)`` ends it with a link (href relative to the report)."""
+        item = {"kind": "text", "text": text}
+        if link is not None:
+            item["label"], item["href"] = link
+        self.items.append(item)
         return self
 
     def figure(self, fig, caption: str = "", dpi: int = 110) -> Section:

@@ -62,8 +62,12 @@ class RunRecord:
         self.index["items"].append(item)
         self._save()
 
-    def text(self, section: str, text: str) -> None:
-        self._add({"section": section, "kind": "text", "text": text})
+    def text(self, section: str, text: str, link: tuple[str, str | os.PathLike] | None = None) -> None:
+        """A paragraph; ``link=(label, path)`` ends it with a link to a file of the run."""
+        item = {"section": section, "kind": "text", "text": text}
+        if link is not None:
+            item["link"] = [link[0], os.path.relpath(Path(link[1]).resolve(), self.folder.resolve())]
+        self._add(item)
 
     def figure(self, section: str, fig, caption: str, name: str | None = None, dpi: int = 110) -> Path:
         import matplotlib.pyplot as plt
@@ -170,7 +174,10 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
         s = section(item["section"])
         kind = item["kind"]
         if kind == "text":
-            s.text(item["text"])
+            link = item.get("link")
+            if link:
+                link = (link[0], os.path.relpath((folder / link[1]).resolve(), output.parent.resolve()))
+            s.text(item["text"], link=link)
         elif kind == "provenance":
             s.provenance(item["text"])
         elif kind == "figure":

@@ -58,3 +58,15 @@ def test_a_wide_table_does_not_widen_the_page_at_1024_px(tmp_path):
     overflow = re.search(r'data-page-overflow="(\d+)"', dom)
     assert overflow is not None and int(overflow.group(1)) == 0
     assert 'class="table-scroll"' in dom  # the table scrolls inside its section instead
+
+
+def test_a_run_record_links_a_file_relative_to_the_report(tmp_path):
+    from dynmodel.report.run import RunRecord, report_from_folder
+
+    run = tmp_path / "run"
+    (run / "stimuli").mkdir(parents=True)
+    (run / "stimuli" / "plan.toml").write_text("name = 'x'\n")
+    RunRecord(run).text("Stimuli", "The plan:", link=("open plan.toml", run / "stimuli" / "plan.toml"))
+    html = report_from_folder(run, tmp_path / "elsewhere" / "report.html").read_text()
+    assert '<a href="../run/stimuli/plan.toml">open plan.toml</a>' in html
+    assert str(tmp_path) not in html
