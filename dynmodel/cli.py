@@ -533,14 +533,14 @@ def _user_errors() -> tuple:
     return tuple(types)
 
 
-def _show_warning(command: str):
-    """A ``warnings.showwarning`` that prints each warning as one line on stderr."""
+def _format_warning(command: str):
+    """A ``warnings.formatwarning`` that gives each warning as one line (a recorder still records)."""
 
-    def show(message, category, filename, lineno, file=None, line=None):
+    def format(message, category, filename, lineno, line=None):
         text = " ".join(str(message).split())
-        print(f"dynmodel {command}: warning: {category.__name__}: {text}", file=sys.stderr, flush=True)
+        return f"dynmodel {command}: warning: {category.__name__}: {text}\n"
 
-    return show
+    return format
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -564,9 +564,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    with warnings.catch_warnings():
-        if not debug:
-            warnings.showwarning = _show_warning(args.command)
+    formatwarning = warnings.formatwarning
+    if not debug:
+        warnings.formatwarning = _format_warning(args.command)
+    try:
         try:
             args.func(args)
         except KeyboardInterrupt:
@@ -583,6 +584,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"dynmodel {args.command}: internal error: {type(err).__name__}: {err}; re-run with "
                   f"--debug for the traceback and report it at dynmodel's issue tracker.", file=sys.stderr)
             return 3
+    finally:
+        warnings.formatwarning = formatwarning
     return 0
 
 

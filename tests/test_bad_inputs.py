@@ -354,11 +354,17 @@ def test_34_window_size_without_window():
         dm.align(trajectories_from_landmarks(), method="dtw", window_size=5)
 
 
-def test_35_cli_window_size_without_window(tmp_path, capsys):
+def test_35_cli_window_size_without_window(tmp_path):
+    """Run as a user runs it (a subprocess): the warning is one line on stderr."""
     path = store.save_dataset(trajectories_from_landmarks(), tmp_path / "t.nc", kind="trajectories")
-    assert main(["align", str(path), "--method", "dtw", "--window-size", "5", "-o", str(tmp_path / "a.nc")]) == 0
-    err = capsys.readouterr().err
-    assert "dynmodel align: warning: IgnoredOptionWarning: 'window_size'" in err
+    done = subprocess.run([sys.executable, "-m", "dynmodel.cli", "align", str(path), "--method", "dtw",
+                           "--window-size", "5", "-o", str(tmp_path / "a.nc")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    warned = [x for x in done.stderr.splitlines() if "warning:" in x]
+    assert warned == [x for x in warned if x.startswith("dynmodel align: warning: ")]
+    assert any(x.startswith("dynmodel align: warning: IgnoredOptionWarning: 'window_size' 5 has no effect")
+               for x in warned), done.stderr
+    assert "Traceback" not in done.stderr and (tmp_path / "a.nc").exists()
 
 
 def test_36_bad_variable_rate_option():

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from dynmodel.cli import main
+from dynmodel.exceptions import ResamplingWarning
 from dynmodel.io import media, store
 from dynmodel.rendering.sync import envelope_lag, speech_envelope
 from tests.conftest import TEST_DATA
@@ -103,14 +104,14 @@ def test_a_mixed_25_and_29_97_fps_corpus_is_resampled_on_purpose_and_rendered_at
     run("models", tmp_path / "landmarks.nc", "-o", tmp_path / "models")
     run("project", tmp_path / "landmarks.nc", "--models", tmp_path / "models", "-o", tmp_path / "traj.nc")
     assert datasets.frame_rates(store.open_dataset(tmp_path / "traj.nc")) == rates
-    err = run("align", tmp_path / "traj.nc", "-o", tmp_path / "aligned.nc")
-    assert "dynmodel align: warning: ResamplingWarning" in err and "lbbc2a (25 fps)" in err
+    with pytest.warns(ResamplingWarning, match=r"lbbc2a \(25 fps\)"):
+        run("align", tmp_path / "traj.nc", "-o", tmp_path / "aligned.nc")
     aligned = store.open_dataset(tmp_path / "aligned.nc")
     assert abs(aligned.attrs["fps"] - 29.97) < 1e-3 and "ResamplingWarning" in aligned.attrs["dynmodel_warnings"]
     run("manipulate", tmp_path / "aligned.nc", "--sequence", "lbbc2a", "--timing-from", "hi",
         "-o", tmp_path / "stim.nc")
-    err = run("render", tmp_path / "stim.nc", "--models", tmp_path / "models", "-o", tmp_path / "out")
-    assert "time map scaled by 0.834" in err  # 25 / 29.97: frames taken at the same times
+    with pytest.warns(ResamplingWarning, match="time map scaled by 0.834"):  # 25 / 29.97: frames at the same times
+        run("render", tmp_path / "stim.nc", "--models", tmp_path / "models", "-o", tmp_path / "out")
     [rendered] = sorted((tmp_path / "out").glob("*.mp4"))
     info = media.probe(rendered)
     assert abs(info.fps - 29.97) < 1e-3 and abs(info.n_frames - 60) <= 1
