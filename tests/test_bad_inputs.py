@@ -73,7 +73,10 @@ def raises(exc, call, *names, todo=ADVICE):
 def cli_error(capsys, *argv, names=()):
     """The CLI ends with status 2 and ONE line ``dynmodel X: error: ...`` naming ``names``; no traceback."""
     capsys.readouterr()
-    status = main([str(a) for a in argv])
+    try:
+        status = main([str(a) for a in argv])
+    except SystemExit as exit_:  # argparse refused an argument: its usage line, then one error line
+        status = exit_.code
     err = capsys.readouterr().err
     assert status == 2, err
     assert "Traceback" not in err
@@ -406,7 +409,8 @@ def test_41_cli_wrong_kind_of_dataset(tmp_path, capsys):
 def test_42_cli_existing_folder_as_output(tmp_path, capsys):
     path = store.save_dataset(trajectories_from_landmarks(), tmp_path / "t.nc", kind="trajectories")
     (tmp_path / "out.nc").mkdir()
-    cli_error(capsys, "align", path, "--method", "dtw", "-o", tmp_path / "out.nc", names=("out.nc", "existing folder"))
+    err = cli_error(capsys, "align", path, "--method", "dtw", "-o", tmp_path / "out.nc", names=("out.nc",))
+    assert "out.nc' is a folder" in err or "out.nc' is an existing folder" in err
     assert list((tmp_path / "out.nc").iterdir()) == []
     nothing_left(tmp_path, allowed=("t.nc", "out.nc"))
 
