@@ -57,8 +57,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
-from .dtw import check_window
-from .pairwise import _as_list, pair_costs
+from .pairwise import _as_list, edge_costs, pair_costs
 
 __all__ = ["pairwise_costs_distributed", "alignment_graph_distributed", "default_block_size"]
 
@@ -117,21 +116,13 @@ def _members(rows, cols) -> list[int]:
 
 
 def _run_block(rows, cols, arrays, names, dtw_kwargs, no_path):
-    """One task: the costs of a block of pairs, as ``(rows, cols, costs)``."""
+    """One task: the costs of a block of pairs, as ``(rows, cols, costs)``.
+
+    ``no_path="inf"`` (the graph's rule): a pair left without a warping path has no edge (inf)."""
     pairs = _block_pairs(rows, cols)
-    costs = np.full(len(pairs), np.inf)
-    ok = np.ones(len(pairs), bool)
-    if no_path == "inf":  # a window too narrow for a pair: no edge, not an error (the graph's rule)
-        lengths = [len(a) for a in arrays]
-        for k, (a, b) in enumerate(pairs.tolist()):
-            try:
-                check_window(dtw_kwargs.get("window"), dtw_kwargs.get("window_size"), lengths[a], lengths[b])
-            except ValueError as err:
-                if "window too narrow" not in str(err):
-                    raise
-                ok[k] = False
-    costs[ok] = pair_costs(arrays, names, pairs[ok], no_path=no_path, **dtw_kwargs)
-    return rows, cols, costs
+    if no_path == "inf":
+        return rows, cols, edge_costs(arrays, names, pairs, **dtw_kwargs)
+    return rows, cols, pair_costs(arrays, names, pairs, no_path=no_path, **dtw_kwargs)
 
 
 def _block_in_memory(rows, cols, arrays, idx, names, dtw_kwargs, no_path="raise"):
@@ -441,35 +432,6 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     return costs if out is not None else _labelled(costs, seq_names, name, _label_attrs(var, dtw_kwargs))
 
 
-class _PathsOnDemand(dict):
-    """The graph's ``results``: a pair's alignment (with its path) computed when first asked for."""
-
-    def __init__(self, arrays, names, cost, dtw_kwargs):
-        super().__init__()
-        self._arrays, self._names, self._cost, self._kwargs = arrays, names, cost, dtw_kwargs
-
-    def _aligned(self, key) -> bool:
-        try:
-            i, j = (int(v) for v in key)
-        except (TypeError, ValueError):
-            return False
-        return 0 <= i < j < len(self._arrays) and bool(np.isfinite(self._cost[i, j]))
-
-    def __contains__(self, key) -> bool:
-        return dict.__contains__(self, key) or self._aligned(key)
-
-    def __missing__(self, key):
-        if not self._aligned(key):
-            raise KeyError(key)
-        from .dtw import dtw
-
-        i, j = (int(v) for v in key)
-        res = dtw(self._arrays[i], self._arrays[j], return_path=True, names=(self._names[i], self._names[j]),
-                  **self._kwargs)
-        self[i, j] = res
-        return res
-
-
 def alignment_graph_distributed(sequences, client=None, weights="auto", normalized: bool = False,
                                 step_pattern: str = "symmetric1", *, block_size=None, progress=True,
                                 **dtw_kwargs):
@@ -510,7 +472,7 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     >>> path_text(shortest_path(g, "c", "a")), np.array_equal(g.cost, local.cost)
     ('c → b → a', True)
     """
-    from .graph import AlignmentGraph, _as_sequences
+    from .graph import AlignmentGraph, PathsOnDemand, _as_sequences
 
     if normalized and step_pattern == "symmetric1":
         raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
@@ -532,5 +494,5 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     unaligned = [(names[i], names[j]) for i in range(n) for j in range(i + 1, n) if not np.isfinite(cost[i, j])]
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
               "step_pattern": step_pattern, **dtw_kwargs, "unaligned_pairs": unaligned}
-    results = _PathsOnDemand(arrays, names, cost, kw)
+    results = PathsOnDemand(arrays, names, cost, kw)
     return AlignmentGraph(names, [len(a) for a in arrays], cost, results, bool(normalized), params)

@@ -229,7 +229,7 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
     -------
     AlignmentGraph
     """
-    from .pairwise import pairwise_alignments
+    from .pairwise import _as_list, edge_costs
 
     if normalized and step_pattern == "symmetric1":
         raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
@@ -249,38 +249,60 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
                 index_pairs.append((min(where[a], where[b]), max(where[a], where[b])))
         index_pairs = sorted(set(index_pairs))
     arrays = [seqs[name] for name in names]
-    try:
-        results = pairwise_alignments(arrays, pairs=index_pairs, names=names, weights=weights,
-                                      return_path=True, step_pattern=step_pattern, **dtw_kwargs)
-        unaligned = []
-    except ValueError as err:
-        if not _no_path(err):
-            raise
-        # a window or step pattern leaves some pairs without a path: align the others one by one
-        # and leave these out of the graph (no edge); the graph's paths go around them
-        results, unaligned = {}, []
-        for pair in index_pairs:
-            try:
-                results.update(pairwise_alignments(arrays, pairs=[pair], names=names, weights=weights,
-                                                   return_path=True, step_pattern=step_pattern,
-                                                   **{**dtw_kwargs, "n_jobs": 1}))
-            except ValueError as err_pair:
-                if not _no_path(err_pair):
-                    raise
-                unaligned.append((names[pair[0]], names[pair[1]]))
+    n_jobs = dtw_kwargs.get("n_jobs")
+    kw = {"weights": weights, "step_pattern": step_pattern, **{k: v for k, v in dtw_kwargs.items() if k != "n_jobs"}}
+    checked, _ = _as_list(arrays, names)
+    index = np.array(index_pairs, np.int64).reshape(-1, 2)
+    # costs only (memory linear in the sequence length, all cores); paths when a warp asks
+    costs = edge_costs(checked, names, index, normalized=normalized, n_jobs=n_jobs, **kw)
+    if np.any(costs < 0):
+        i, j = index[int(np.flatnonzero(costs < 0)[0])].tolist()
+        raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {costs[costs < 0][0]!r}.")
     cost = np.full((n, n), np.inf)
     np.fill_diagonal(cost, 0.0)
-    for (i, j), res in results.items():
-        c = float(res.normalized_cost if normalized else res.cost)
-        if normalized and np.isnan(c):
-            raise ValueError(f"normalized=True needs a step pattern with a length-normalised cost "
-                             f"(symmetric2, symmetricP1); got step_pattern={res.step_pattern!r}.")
-        if not np.isfinite(c) or c < 0:
-            raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {c!r}.")
-        cost[i, j] = cost[j, i] = c
+    cost[index[:, 0], index[:, 1]] = costs
+    cost[index[:, 1], index[:, 0]] = costs
+    unaligned = [(names[i], names[j]) for i, j in index[~np.isfinite(costs)].tolist()]
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
               "step_pattern": step_pattern, **dtw_kwargs, "unaligned_pairs": unaligned}
-    return AlignmentGraph(names, [len(a) for a in arrays], cost, dict(results), bool(normalized), params)
+    results = PathsOnDemand(checked, names, cost, kw)
+    return AlignmentGraph(names, [len(a) for a in arrays], cost, results, bool(normalized), params)
+
+
+class PathsOnDemand(dict):
+    """An alignment graph's ``results``: a pair's alignment (with its warping path) computed the
+    first time it is asked for, then kept.
+
+    A shortest-path tree uses ``n - 1`` of the ``n (n - 1) / 2`` edges: only those paths are
+    computed (by :func:`~dynmodel.alignment.dtw.dtw` on the pair, as the graph's costs were),
+    so the graph of 1,000 sequences holds 999 paths, not 499,500. ``key in results`` is true
+    for every pair with an edge; iterating gives the pairs computed so far.
+    """
+
+    def __init__(self, arrays, names, cost, dtw_kwargs):
+        super().__init__()
+        self._arrays, self._names, self._cost, self._kwargs = arrays, names, cost, dtw_kwargs
+
+    def _aligned(self, key) -> bool:
+        try:
+            i, j = (int(v) for v in key)
+        except (TypeError, ValueError):
+            return False
+        return 0 <= i < j < len(self._arrays) and bool(np.isfinite(self._cost[i, j]))
+
+    def __contains__(self, key) -> bool:
+        return dict.__contains__(self, key) or self._aligned(key)
+
+    def __missing__(self, key):
+        if not self._aligned(key):
+            raise KeyError(key)
+        from .dtw import dtw
+
+        i, j = (int(v) for v in key)
+        res = dtw(self._arrays[i], self._arrays[j], return_path=True, names=(self._names[i], self._names[j]),
+                  **self._kwargs)
+        self[i, j] = res
+        return res
 
 
 def _no_path(err: ValueError) -> bool:

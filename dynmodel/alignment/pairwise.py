@@ -42,6 +42,8 @@ from .dtw import (
     feature_groups,
     normalization,
 )
+from .weights import WEIGHT_METHODS
+from .weights import pair_weights as automatic_pair_weights
 
 __all__ = ["pairwise_costs", "pairwise_alignments"]
 
@@ -161,13 +163,14 @@ def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeucli
     _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     lengths = [len(a) for a in arrays]
-    kinds = [check_window(window, window_size, lengths[a], lengths[b], (names[a], names[b]))
-             for a, b in pairs.tolist()]
-    kind, band = kinds[0] if kinds else (K.NO_WINDOW, -1)
+    kind, band = _check_windows(window, window_size, lengths, names, pairs)
     auto = isinstance(weights, str)
     if auto:
-        pair_weights = np.array([check_weights(weights, metric, arrays[a], arrays[b], weights_method, seed,
-                                               (names[a], names[b])) for a, b in pairs.tolist()]).reshape(-1, 3)
+        if weights != "auto":
+            check_weights(weights, metric, None, None, weights_method, seed, None)  # raises, naming it
+        _check_choice(weights_method, WEIGHT_METHODS, "weights_method")
+        # each sequence's share of the estimate once, not once per pair (bitwise the same)
+        pair_weights = automatic_pair_weights(arrays, pairs, weights_method, seed, metric, names)
         w_for_groups = (1.0, 1.0, 1.0)
     else:
         w_for_groups = check_weights(weights, metric, None, None, weights_method, seed, None)
@@ -193,21 +196,59 @@ def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeucli
                                          group_start, pair_weights[sel], take_sqrt,
                                          STEP_PATTERNS[step_pattern], kind, band),
         lengths[pairs[:, 0]] * lengths[pairs[:, 1]], n_jobs)
-    out = np.empty(len(pairs))
-    for k, ((a, b), c) in enumerate(zip(pairs.tolist(), costs.tolist())):
-        if not np.isfinite(c) and no_path == "inf":
-            out[k] = np.inf
-            continue
-        if not np.isfinite(c):
-            raise ValueError(
-                f"no warping path joins the corners of sequences {names[a]!r} ({lengths[a]} frames) and "
-                f"{names[b]!r} ({lengths[b]} frames) under step_pattern={step_pattern!r} and "
-                f"window={window!r}; use a wider window or a less constrained step pattern."
-            )
-        if normalized:
-            c = c / normalization(step_pattern, lengths[a], lengths[b])
-        out[k] = c
-    return out
+    unreachable = ~np.isfinite(costs)
+    if unreachable.any() and no_path != "inf":
+        a, b = pairs[int(np.flatnonzero(unreachable)[0])].tolist()
+        raise ValueError(
+            f"no warping path joins the corners of sequences {names[a]!r} ({lengths[a]} frames) and "
+            f"{names[b]!r} ({lengths[b]} frames) under step_pattern={step_pattern!r} and "
+            f"window={window!r}; use a wider window or a less constrained step pattern."
+        )
+    costs[unreachable] = np.inf
+    if normalized:  # as ``c / normalization(step_pattern, M, N)``, pair by pair
+        divisor = (lengths[pairs[:, 0]] + lengths[pairs[:, 1]]).astype(np.float64)
+        costs = costs / (np.full(len(pairs), np.nan) if step_pattern == "symmetric1" else divisor)
+    return costs
+
+
+def _check_windows(window, window_size, lengths, names, pairs):
+    """``check_window`` of every pair, once per distinct pair of lengths (in pair order, so the
+    first pair at fault is the one named)."""
+    seen = {}
+    kind, band = K.NO_WINDOW, -1
+    for a, b in pairs.tolist():
+        key = (lengths[a], lengths[b])
+        if key not in seen:
+            seen[key] = kind, band = check_window(window, window_size, key[0], key[1], (names[a], names[b]))
+    return kind, band
+
+
+def edge_costs(arrays, names, pairs, **kwargs) -> np.ndarray:
+    """:func:`pair_costs` of the ``pairs`` of an alignment graph: ``inf`` (no edge) for a pair that
+    the window or step pattern leaves without a warping path, instead of an error.
+
+    The one way to the graph's edges: :func:`dynmodel.alignment.graph.alignment_graph` and the
+    blocks of :mod:`dynmodel.alignment.distributed` both call it.
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    lengths = [len(a) for a in arrays]
+    window, window_size = kwargs.get("window"), kwargs.get("window_size")
+    ok = np.ones(len(pairs), bool)
+    narrow = {}
+    for k, (a, b) in enumerate(pairs.tolist()):
+        key = (lengths[a], lengths[b])
+        if key not in narrow:
+            try:
+                check_window(window, window_size, key[0], key[1])
+                narrow[key] = False
+            except ValueError as err:
+                if "window too narrow" not in str(err):
+                    raise
+                narrow[key] = True
+        ok[k] = not narrow[key]
+    costs = np.full(len(pairs), np.inf)
+    costs[ok] = pair_costs(arrays, names, pairs[ok], **{**kwargs, "no_path": "inf"})
+    return costs
 
 
 def pairwise_alignments(sequences, pairs=None, *, names=None, return_path=True, n_jobs=None,

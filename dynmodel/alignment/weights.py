@@ -35,7 +35,7 @@ import numpy as np
 
 from .derivatives import derivative
 
-__all__ = ["automatic_weights", "signal_weights", "WEIGHT_METHODS"]
+__all__ = ["automatic_weights", "signal_weights", "pair_weights", "WEIGHT_METHODS"]
 
 WEIGHT_METHODS = ("permutation", "expectation")
 _MAX_REDRAWS = 100
@@ -119,7 +119,11 @@ def signal_weights(s, method: str = "permutation", rng=None, n_permutations: int
     if method == "expectation":
         num = s.var(axis=0).sum()
         return (1.0,) + tuple(float(num / ders[q].var(axis=0).sum()) for q in (1, 2))
-    rng = np.random.default_rng(rng)
+    return (1.0,) + _permuted_ratios(s, ders, np.random.default_rng(rng), n_permutations, name)
+
+
+def _permuted_ratios(s, ders, rng, n_permutations, name):
+    """``(w1, w2)`` of the permutation estimator: the one computation behind every caller."""
     sums = np.zeros(3)
     for _ in range(n_permutations):
         for _attempt in range(_MAX_REDRAWS):
@@ -134,7 +138,7 @@ def signal_weights(s, method: str = "permutation", rng=None, n_permutations: int
                 "Use method='expectation' or explicit weights."
             )
         sums += drawn
-    return (1.0, float(sums[0] / sums[1]), float(sums[0] / sums[2]))
+    return (float(sums[0] / sums[1]), float(sums[0] / sums[2]))
 
 
 def automatic_weights(
@@ -203,3 +207,102 @@ def automatic_weights(
     if metric == "euclidean":
         w = np.sqrt(w)
     return (1.0, float(w[1]), float(w[2]))
+
+
+def _state_key(rng) -> tuple:
+    """A hashable copy of a generator's state (two generators with equal keys draw alike)."""
+    state = rng.bit_generator.state
+    inner = state["state"]
+    return (state["bit_generator"], *(inner[k] for k in sorted(inner)), state.get("has_uint32"),
+            state.get("uinteger"))
+
+
+def pair_weights(signals, pairs, method: str = "permutation", seed=0, metric: str = "sqeuclidean",
+                 names=None) -> np.ndarray:
+    """``automatic_weights(signals[a], signals[b], ...)`` of many pairs, each signal's work done once.
+
+    The weights of a pair are the mean of two per-signal estimates (eqs. 7-9). The closed form
+    (``"expectation"``) depends on the signal alone: it is computed once per signal, ``n`` in
+    all. The permutation estimator draws the first signal's permutation from a fresh generator
+    seeded with ``seed``, then the second's from the same generator: the first signal's estimate
+    is fixed (once per signal), the second's depends on the generator state the first left, which
+    depends only on the first signal's length (and, for signals of a handful of frames, on
+    redraws). It is computed once per signal and distinct state: ``n × L`` estimates in all, ``L``
+    the number of distinct lengths (30 for sequences of 60-90 frames), not one per pair. A seed
+    that is not an integer (a ``Generator``, whose state runs on from pair to pair, or ``None``)
+    leaves nothing to share: every pair is estimated in turn, as ``automatic_weights`` does.
+
+    Parameters
+    ----------
+    signals : list of array_like (n_frames, n_features)
+        The signals.
+    pairs : array_like of int, shape (n_pairs, 2)
+        Index pairs ``(a, b)``: ``signals[a]`` is the first signal of the pair.
+    method, seed, metric
+        As in :func:`automatic_weights`.
+    names : list of str, optional
+        Names of the signals in error messages.
+
+    Returns
+    -------
+    ndarray, shape (n_pairs, 3)
+        Row ``p`` equals ``automatic_weights(signals[a], signals[b], method, seed, metric)``, bit
+        for bit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> s = [np.cumsum(rng.normal(size=(n, 2)), axis=0) for n in (30, 40, 30)]
+    >>> w = pair_weights(s, [(0, 1), (0, 2), (1, 2)], seed=5)
+    >>> bool(np.all(w[2] == automatic_weights(s[1], s[2], seed=5)))
+    True
+    """
+    if metric not in ("sqeuclidean", "euclidean"):
+        raise ValueError(f"Invalid value for 'metric': allowed are ['sqeuclidean', 'euclidean'], got {metric!r}.")
+    if method not in WEIGHT_METHODS:
+        raise ValueError(f"Invalid value for 'method': allowed are {list(WEIGHT_METHODS)}, got {method!r}.")
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    names = [f"sequence {k}" for k in range(len(signals))] if names is None else list(names)
+    shared = method == "expectation" or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool))
+    if not shared:
+        return np.array([automatic_weights(signals[a], signals[b], method, seed, metric, names=(names[a], names[b]))
+                         for a, b in pairs.tolist()]).reshape(-1, 3)
+    used = np.unique(pairs)
+    checked = {}
+    for k in used.tolist():  # in index order: the first bad signal is the one named
+        s = _as_signal(signals[k], names[k])
+        ders = {q: derivative(s, q, name=names[k]) for q in (1, 2)}
+        _check_not_constant(s, ders, names[k])
+        checked[k] = (s, ders)
+    first, second = {}, {}
+    if method == "expectation":
+        for k, (s, ders) in checked.items():
+            num = s.var(axis=0).sum()
+            first[k] = (1.0,) + tuple(float(num / ders[q].var(axis=0).sum()) for q in (1, 2))
+        state_of = {}
+    else:
+        state_of, states = {}, {}
+        for k in np.unique(pairs[:, 0]).tolist():
+            rng = np.random.default_rng(seed)
+            s, ders = checked[k]
+            first[k] = (1.0,) + _permuted_ratios(s, ders, rng, 1, names[k])
+            key = _state_key(rng)
+            state_of[k] = states.setdefault(key, rng.bit_generator.state)
+    out = np.empty((len(pairs), 3))
+    for p, (a, b) in enumerate(pairs.tolist()):
+        if method == "expectation":
+            wb = first[b]
+        else:
+            key = (b, id(state_of[a]))
+            wb = second.get(key)
+            if wb is None:
+                rng = np.random.default_rng(seed)
+                rng.bit_generator.state = state_of[a]
+                s, ders = checked[b]
+                wb = second[key] = (1.0,) + _permuted_ratios(s, ders, rng, 1, names[b])
+        out[p] = np.array([first[a], wb]).mean(axis=0)
+    if metric == "euclidean":
+        out = np.sqrt(out)
+    out[:, 0] = 1.0
+    return out

@@ -1,0 +1,80 @@
+"""The common time base at corpus scale (issue #17): the engine computes costs for all pairs but
+paths only for the edges a warp uses, and every sequence's share of the automatic weights once.
+The result must be the one the engine gave before, bit for bit (reference file written by
+``_make_scale_reference.py`` on the commit before the rewrite)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynmodel.alignment import weights as W
+from dynmodel.alignment.common import align_to_common_time_base
+from dynmodel.alignment.dtw import dtw
+from dynmodel.alignment.graph import alignment_graph
+from dynmodel.datasets import trajectories_dataset
+
+from ._make_scale_reference import OUT, SETTINGS, digest
+
+
+def _reference(key):
+    ref = np.load(OUT)
+    names = [str(v) for v in ref[f"{key}_names"]]
+    splits = np.cumsum(ref[f"{key}_lengths"])[:-1]
+    seqs = dict(zip(names, np.split(ref[f"{key}_inputs"].astype(np.float64), splits)))
+    return ref, trajectories_dataset(seqs, fps=25.0)
+
+
+@pytest.mark.parametrize("key", ["grid", "synthetic"])
+def test_common_time_base_identical_to_the_engine_before(key):
+    ref, ds = _reference(key)
+    aligned = align_to_common_time_base(ds, **SETTINGS)
+    assert aligned.attrs["reference"] == str(ref[f"{key}_reference"])
+    assert aligned["path"].values.astype(str).tolist() == ref[f"{key}_path"].tolist()
+    for var in ("time_map", "raw_time_map", "cost"):
+        np.testing.assert_array_equal(aligned[var].values, ref[f"{key}_{var}"], err_msg=var)
+    assert digest(aligned["edge_cost"].values) == str(ref[f"{key}_edge_cost_sha256"])
+    assert digest(aligned["trajectory"].values) == str(ref[f"{key}_trajectory_sha256"])
+
+
+def test_graph_holds_paths_only_for_the_tree_edges():
+    _, ds = _reference("synthetic")
+    sub = ds.isel(sequence=slice(0, 40))
+    g = alignment_graph(sub, weights="auto", step_pattern="symmetric1")
+    assert len(g.results) == 0
+    aligned = align_to_common_time_base(sub, graph=g, **{k: v for k, v in SETTINGS.items()})
+    n_edges = sum(p.count("→") for p in aligned["path"].values)
+    assert 0 < len(g.results) <= 39 <= n_edges  # one path per tree edge, however many warps use it
+    i, j = next(iter(g.results))
+    direct = dtw(g.results._arrays[i], g.results._arrays[j], weights="auto", step_pattern="symmetric1")
+    np.testing.assert_array_equal(g.results[i, j].path, direct.path)
+    assert g.results[i, j].cost == direct.cost == g.cost[i, j]
+
+
+@pytest.mark.parametrize("method", ["permutation", "expectation"])
+@pytest.mark.parametrize("seed", [0, 11])
+@pytest.mark.parametrize("metric", ["sqeuclidean", "euclidean"])
+def test_pair_weights_equal_the_per_pair_estimator(method, seed, metric):
+    rng = np.random.default_rng(seed)
+    signals = [np.cumsum(rng.normal(size=(int(n), 3)), axis=0) for n in rng.integers(5, 12, size=9)]
+    pairs = [(a, b) for a in range(9) for b in range(9) if a != b]
+    got = W.pair_weights(signals, pairs, method=method, seed=seed, metric=metric)
+    want = np.array([W.automatic_weights(signals[a], signals[b], method=method, seed=seed, metric=metric)
+                     for a, b in pairs])
+    np.testing.assert_array_equal(got, want)
+
+
+def test_pair_weights_with_a_generator_seed_runs_on_pair_by_pair():
+    rng = np.random.default_rng(3)
+    signals = [np.cumsum(rng.normal(size=(20, 2)), axis=0) for _ in range(4)]
+    pairs = [(0, 1), (0, 2), (1, 3)]
+    got = W.pair_weights(signals, pairs, seed=np.random.default_rng(5))
+    g = np.random.default_rng(5)
+    want = [W.automatic_weights(signals[a], signals[b], seed=g) for a, b in pairs]
+    np.testing.assert_array_equal(got, want)
+
+
+def test_pair_weights_names_a_constant_sequence():
+    signals = [np.cos(0.7 * np.arange(10.0)), np.ones(10), np.sin(np.arange(10.0))]
+    with pytest.raises(ValueError, match="'flat' is constant"):
+        W.pair_weights(signals, [(0, 1)], names=["cos", "flat", "sin"])
