@@ -47,7 +47,7 @@ from .. import _dims as D
 from ..io.store import KIND_ATTR
 from . import timemap as tm
 from .graph import (ARROW, PEER, AlignmentGraph, alignment_graph, medoid, path_text,
-                    sequences_from_dataset, shortest_path, shortest_path_tree, warp_along_path)
+                    sequences_from_dataset, shortest_path, shortest_path_tree, warp_along_path, warp_along_tree)
 
 __all__ = ["align_to_common_time_base", "transfer_timing", "METHODS"]
 
@@ -182,12 +182,13 @@ def align_to_common_time_base(
         else:
             tree = {name: ([reference] if name == reference else [name, reference]) for name in names}
         results = {}
+        warps = warp_along_tree(graph, {n: tree[n] for n in names if n != reference}, smooth=smooth)
         for name in names:
             if name == reference:
                 ident = np.arange(n_ref, dtype=float)
                 results[name] = ([reference], ident, ident, 0.0)
                 continue
-            warp = warp_along_path(graph, tree[name], smooth=smooth)
+            warp = warps[name]
             results[name] = (warp.path, warp.time_map, warp.raw_time_map, warp.cost)
         edge_cost = graph.to_dataarray() if graph is not None else None
 

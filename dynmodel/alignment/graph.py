@@ -49,6 +49,7 @@ __all__ = [
     "path_text",
     "medoid",
     "warp_along_path",
+    "warp_along_tree",
     "sequences_from_dataset",
     "PEER",
     "ARROW",
@@ -293,15 +294,34 @@ class PathsOnDemand(dict):
     def __contains__(self, key) -> bool:
         return dict.__contains__(self, key) or self._aligned(key)
 
+    def compute(self, keys, n_jobs: int | None = None) -> None:
+        """Compute (and keep) the alignments of the pairs ``keys`` not computed yet, in threads."""
+        import os
+        from concurrent.futures import ThreadPoolExecutor
+
+        todo = [tuple(int(v) for v in k) for k in keys if not dict.__contains__(self, tuple(k))]
+        todo = [k for k in todo if self._aligned(k)]
+        workers = min(n_jobs or os.cpu_count() or 1, len(todo))
+        if workers <= 1:
+            for k in todo:
+                self[k]
+            return
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for k, res in zip(todo, pool.map(self._align, todo)):
+                self[k] = res
+
+    def _align(self, key):
+        from .dtw import dtw
+
+        i, j = key
+        return dtw(self._arrays[i], self._arrays[j], return_path=True, names=(self._names[i], self._names[j]),
+                   **self._kwargs)
+
     def __missing__(self, key):
         if not self._aligned(key):
             raise KeyError(key)
-        from .dtw import dtw
-
         i, j = (int(v) for v in key)
-        res = dtw(self._arrays[i], self._arrays[j], return_path=True, names=(self._names[i], self._names[j]),
-                  **self._kwargs)
-        self[i, j] = res
+        res = self[i, j] = self._align((i, j))
         return res
 
 
@@ -370,10 +390,52 @@ def path_text(path: Sequence[str]) -> str:
 
 def medoid(graph: AlignmentGraph) -> str:
     """The sequence whose shortest-path distances to all others have the smallest sum."""
-    c = graph.cost.copy()
+    return graph.names[int(np.argmin(_distance_sums(graph.cost)))]
+
+
+def _distance_sums(cost: np.ndarray, n_jobs: int | None = None, block: int = 256) -> np.ndarray:
+    """Each node's sum of shortest-path distances (bitwise scipy's ``dijkstra(...).sum(axis=1)``).
+
+    The ``n`` single-source problems run in a thread pool over GIL-free kernels
+    (:mod:`dynmodel.alignment._shortest_paths`), dense or sparse by the graph's density, in
+    blocks of rows so that memory stays ``O(block · n)``.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from . import _shortest_paths as SP
+
+    n = cost.shape[0]
+    c = np.array(cost, dtype=np.float64, order="C")
     np.fill_diagonal(c, np.inf)
-    dist = dijkstra(csgraph_from_dense(c, null_value=np.inf), directed=False)
-    return graph.names[int(np.argmin(dist.sum(axis=1)))]
+    finite = np.isfinite(c)
+    dense = finite.sum() > n * n / 8
+    if not dense:
+        rows, cols = np.nonzero(finite)
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int64)
+        indices, data = cols.astype(np.int64), c[rows, cols]
+        del c
+    sums = np.empty(n)
+    spans = [(k, min(k + block, n)) for k in range(0, n, block)]
+
+    def run(span):
+        sources = np.arange(*span, dtype=np.int64)
+        out = np.empty((len(sources), n))
+        # the kernels' outer loop is serial: split the block so that every thread has work
+        if dense:
+            SP.dense_distances(c, sources, out)
+        else:
+            SP.sparse_distances(indptr, indices, data, sources, out)
+        sums[span[0]:span[1]] = out.sum(axis=1)
+
+    workers = min(n_jobs or os.cpu_count() or 1, len(spans))
+    if workers <= 1:
+        for span in spans:
+            run(span)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(run, spans))
+    return sums
 
 
 def warp_along_path(graph: AlignmentGraph, path: Sequence[str], smooth: bool = True) -> WarpAlongPath:
@@ -397,3 +459,62 @@ def warp_along_path(graph: AlignmentGraph, path: Sequence[str], smooth: bool = T
         raw = tm.compose(raw, edge_raw)
         cost += float(graph.cost[graph.index(reference), graph.index(source)])
     return WarpAlongPath(path, h, raw, cost, tm.frozen_fraction(raw))
+
+
+def warp_along_tree(graph: AlignmentGraph, paths: Mapping, smooth: bool = True,
+                    n_jobs: int | None = None) -> dict:
+    """:func:`warp_along_path` of many paths to one reference, each edge and each sub-path once.
+
+    ``paths`` maps names to ``[name, ..., reference]`` (a shortest-path tree, as
+    :func:`shortest_path_tree` gives, or direct edges). Paths that share their end share its
+    warp: the warp of ``[v, u, ..., reference]`` is that of ``[u, ..., reference]`` composed with
+    the edge ``u → v``, so a tree of ``n`` sequences costs ``n - 1`` compositions and edges,
+    however deep it is. The warping paths of the edges used are computed first, in a thread pool
+    (for a graph whose paths are computed on demand). Every warp is bitwise what
+    :func:`warp_along_path` gives.
+
+    Returns
+    -------
+    dict of str to WarpAlongPath
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 1, 30)[:, None]
+    >>> g = alignment_graph({"a": np.sin(6 * t), "b": 2 * np.sin(6 * t**1.3), "c": 4 * np.sin(6 * t**1.6)},
+    ...                     weights=(1, 0, 0))
+    >>> tree = {name: p for name, (p, _) in shortest_path_tree(g, "a").items()}
+    >>> warps = warp_along_tree(g, tree)
+    >>> bool(np.array_equal(warps["c"].time_map, warp_along_path(g, tree["c"]).time_map))
+    True
+    """
+    paths = {str(k): [str(p) for p in v] for k, v in paths.items()}
+    if not paths:
+        return {}
+    edges = sorted({(min(graph.index(a), graph.index(b)), max(graph.index(a), graph.index(b)))
+                    for p in paths.values() for a, b in zip(p[:-1], p[1:]) if a != b})
+    if isinstance(graph.results, PathsOnDemand):
+        graph.results.compute(edges, n_jobs)
+    memo = {}
+
+    def warp(path: tuple):
+        if path in memo:
+            return memo[path]
+        if len(path) == 1:
+            h = np.arange(graph.lengths[graph.index(path[0])], dtype=float)
+            out = (h, h.copy(), 0.0)
+        else:
+            h, raw, cost = warp(path[1:])
+            edge, edge_raw = graph.edge(path[1], path[0], smooth=smooth)
+            out = (tm.compose(h, edge), tm.compose(raw, edge_raw),
+                   cost + float(graph.cost[graph.index(path[1]), graph.index(path[0])]))
+        memo[path] = out
+        return out
+
+    result = {}
+    for name, path in sorted(paths.items(), key=lambda item: len(item[1])):  # short first: no deep recursion
+        if not path:
+            raise ValueError(f"the path of {name!r} must name at least one sequence.")
+        h, raw, cost = warp(tuple(path))
+        result[name] = WarpAlongPath(path, h, raw, cost, tm.frozen_fraction(raw))
+    return {name: result[name] for name in paths}

@@ -211,15 +211,25 @@ def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeucli
     return costs
 
 
+def _length_pairs(lengths, pairs):
+    """The distinct ``(M, N)`` of the pairs, in the order of their first pair, and that pair."""
+    lengths = np.asarray(lengths, np.int64)
+    if not len(pairs):
+        return [], np.zeros(0, np.int64), np.zeros(0, np.int64)
+    m, n = lengths[pairs[:, 0]], lengths[pairs[:, 1]]
+    code = m * (int(lengths.max()) + 1) + n
+    distinct, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    return [(int(m[first[k]]), int(n[first[k]]), int(first[k])) for k in order], order, inverse
+
+
 def _check_windows(window, window_size, lengths, names, pairs):
     """``check_window`` of every pair, once per distinct pair of lengths (in pair order, so the
     first pair at fault is the one named)."""
-    seen = {}
     kind, band = K.NO_WINDOW, -1
-    for a, b in pairs.tolist():
-        key = (lengths[a], lengths[b])
-        if key not in seen:
-            seen[key] = kind, band = check_window(window, window_size, key[0], key[1], (names[a], names[b]))
+    for m, n, p in _length_pairs(lengths, pairs)[0]:
+        a, b = pairs[p].tolist()
+        kind, band = check_window(window, window_size, m, n, (names[a], names[b]))
     return kind, band
 
 
@@ -231,21 +241,21 @@ def edge_costs(arrays, names, pairs, **kwargs) -> np.ndarray:
     blocks of :mod:`dynmodel.alignment.distributed` both call it.
     """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    lengths = [len(a) for a in arrays]
     window, window_size = kwargs.get("window"), kwargs.get("window_size")
+    distinct, order, inverse = _length_pairs([len(a) for a in arrays], pairs)
+    narrow = np.zeros(len(distinct), bool)
+    for k, (m, n, _) in enumerate(distinct):
+        try:
+            check_window(window, window_size, m, n)
+        except ValueError as err:
+            if "window too narrow" not in str(err):
+                raise
+            narrow[k] = True
     ok = np.ones(len(pairs), bool)
-    narrow = {}
-    for k, (a, b) in enumerate(pairs.tolist()):
-        key = (lengths[a], lengths[b])
-        if key not in narrow:
-            try:
-                check_window(window, window_size, key[0], key[1])
-                narrow[key] = False
-            except ValueError as err:
-                if "window too narrow" not in str(err):
-                    raise
-                narrow[key] = True
-        ok[k] = not narrow[key]
+    if len(pairs):
+        rank = np.empty(len(order), np.int64)
+        rank[order] = np.arange(len(order))
+        ok = ~narrow[rank[inverse.ravel()]]
     costs = np.full(len(pairs), np.inf)
     costs[ok] = pair_costs(arrays, names, pairs[ok], **{**kwargs, "no_path": "inf"})
     return costs

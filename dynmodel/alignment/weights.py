@@ -275,33 +275,37 @@ def pair_weights(signals, pairs, method: str = "permutation", seed=0, metric: st
         ders = {q: derivative(s, q, name=names[k]) for q in (1, 2)}
         _check_not_constant(s, ders, names[k])
         checked[k] = (s, ders)
-    first, second = {}, {}
+    n = len(signals)
+    first = np.zeros((n, 3))
     if method == "expectation":
         for k, (s, ders) in checked.items():
             num = s.var(axis=0).sum()
             first[k] = (1.0,) + tuple(float(num / ders[q].var(axis=0).sum()) for q in (1, 2))
-        state_of = {}
+        second, which = first, pairs[:, 1]
     else:
-        state_of, states = {}, {}
+        # the state the first signal's draw leaves, as a small integer per signal
+        state_class = np.zeros(n, np.int64)
+        states, keys = [], {}
         for k in np.unique(pairs[:, 0]).tolist():
             rng = np.random.default_rng(seed)
             s, ders = checked[k]
             first[k] = (1.0,) + _permuted_ratios(s, ders, rng, 1, names[k])
             key = _state_key(rng)
-            state_of[k] = states.setdefault(key, rng.bit_generator.state)
-    out = np.empty((len(pairs), 3))
-    for p, (a, b) in enumerate(pairs.tolist()):
-        if method == "expectation":
-            wb = first[b]
-        else:
-            key = (b, id(state_of[a]))
-            wb = second.get(key)
-            if wb is None:
-                rng = np.random.default_rng(seed)
-                rng.bit_generator.state = state_of[a]
-                s, ders = checked[b]
-                wb = second[key] = (1.0,) + _permuted_ratios(s, ders, rng, 1, names[b])
-        out[p] = np.array([first[a], wb]).mean(axis=0)
+            if key not in keys:
+                keys[key] = len(states)
+                states.append(rng.bit_generator.state)
+            state_class[k] = keys[key]
+        code = pairs[:, 1] * len(states) + state_class[pairs[:, 0]]
+        distinct, which = np.unique(code, return_inverse=True)
+        second = np.empty((len(distinct), 3))
+        for m, c in enumerate(distinct.tolist()):
+            b, cls = divmod(c, len(states))
+            rng = np.random.default_rng(seed)
+            rng.bit_generator.state = states[cls]
+            s, ders = checked[b]
+            second[m] = (1.0,) + _permuted_ratios(s, ders, rng, 1, names[b])
+    # the mean of the two estimates, as ``np.array([w_a, w_b]).mean(axis=0)`` computes it
+    out = (first[pairs[:, 0]] + second[which]) / 2.0
     if metric == "euclidean":
         out = np.sqrt(out)
     out[:, 0] = 1.0
