@@ -40,7 +40,7 @@ _ENGINE = [
     "pairwise_costs_distributed",
     "alignment_graph_distributed",
 ]
-_LAZY_MODULES = ("common", "graph", "timemap", "synthetic")
+_LAZY_MODULES = ("common", "graph", "sparse", "timemap", "synthetic")
 
 
 def _lazy_names() -> dict[str, str]:

@@ -174,10 +174,24 @@ def sequences_from_dataset(trajectories: xr.Dataset) -> tuple[dict, int]:
             f"variable), got {type(trajectories).__name__}."
         )
     out, filled = {}, 0
-    for name, x in iter_sequences(trajectories, "trajectory"):
+    for name, x in _sequences(trajectories, iter_sequences):
         filled += int((~np.isfinite(x).all(axis=1)).sum())
         out[name] = _fill_missing(name, x)
     return out, filled
+
+
+def _sequences(ds: xr.Dataset, iter_sequences):
+    """``iter_sequences(ds, "trajectory")``, reading the array once (not one ``sel`` per sequence:
+    3.6 s for 1,000 sequences) when it has the schema's layout."""
+    da = ds["trajectory"]
+    names = [str(v) for v in ds[D.SEQUENCE].values.tolist()]
+    if da.dims != (D.SEQUENCE, D.FRAME, D.MODE) or D.N_FRAMES not in ds or len(set(names)) != len(names):
+        yield from iter_sequences(ds, "trajectory")
+        return
+    values = np.asarray(da.values)
+    n_frames = np.asarray(ds[D.N_FRAMES].values).astype(np.int64)
+    for k, name in enumerate(names):
+        yield name, values[k, : n_frames[k]]
 
 
 def _as_sequences(sequences) -> dict:

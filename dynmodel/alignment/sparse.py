@@ -1,0 +1,154 @@
+"""Sparse alignment graphs for large corpora: exact DTW only between near neighbours.
+
+The complete graph of ``n`` sequences has ``n (n - 1) / 2`` edges: 50 million DTW alignments for
+10,000 sequences, hours on a small machine. The common time base needs far fewer: a shortest
+path hops between similar sequences, so an edge between two sequences that are far apart is
+rarely on one. :func:`nearest_neighbour_pairs` finds, for every sequence, its ``n_neighbors``
+nearest others by a cheap proxy — the squared Euclidean distance between copies linearly
+stretched to ``n_frames`` frames (the cost of a linear alignment of the downsampled copies; one
+matrix product for all pairs, in blocks of rows) — and :func:`sparse_alignment_graph` runs exact
+DTW on those candidate edges only (symmetrised: ``n · n_neighbors`` edges at most) and builds the
+graph on them. A proxy graph that falls into pieces is joined, piece by piece, by its
+proxy-nearest pair between pieces (the pairs added are listed in the graph's
+``parameters["sparse"]``), so every sequence has a path to the reference.
+
+How often the common time base differs from the complete graph's is measured in
+``benchmarks/bench_scale.py`` (reference, tree paths, time maps).
+
+Examples
+--------
+>>> from dynmodel.alignment.synthetic import synthetic_family
+>>> from dynmodel.alignment.common import align_to_common_time_base
+>>> ds = synthetic_family(n_sequences=30, n_frames=40, seed=2).trajectories
+>>> g = sparse_alignment_graph(ds, n_neighbors=5)
+>>> bool(len(g.parameters["sparse"]["pairs"]) < 30 * 29 // 2)
+True
+>>> aligned = align_to_common_time_base(ds, graph=g)
+>>> aligned.sizes["sequence"]
+30
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import check_int
+from . import timemap as tm
+from .graph import AlignmentGraph, _as_sequences, alignment_graph
+
+__all__ = ["nearest_neighbour_pairs", "sparse_alignment_graph"]
+
+
+def _downsampled(arrays, n_frames: int) -> np.ndarray:
+    """Each sequence linearly stretched to ``n_frames`` frames, flattened: ``(n, n_frames · n_features)``."""
+    return np.stack([tm.resample(a, tm.linear_time_map(n_frames, len(a))).ravel() for a in arrays])
+
+
+def _proxy_rows(x, norms, rows):
+    """Squared Euclidean distances of rows ``rows`` of ``x`` to all rows (``inf`` to themselves)."""
+    d = norms[rows, None] + norms[None, :] - 2.0 * (x[rows] @ x.T)
+    np.maximum(d, 0.0, out=d)
+    d[np.arange(len(rows)), rows] = np.inf
+    return d
+
+
+def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16, block: int = 1024) -> np.ndarray:
+    """Candidate edges of a sparse alignment graph: every sequence with its proxy-nearest others.
+
+    Parameters
+    ----------
+    sequences : list of array_like (n_frames, n_features)
+        The sequences (lengths may differ).
+    n_neighbors : int
+        Neighbours per sequence (the union over sequences is returned, so a sequence may have
+        more edges than this).
+    n_frames : int
+        Length of the linearly stretched copies the proxy compares.
+    block : int
+        Rows of the proxy distance matrix held at once (memory ``block · n`` floats).
+
+    Returns
+    -------
+    ndarray of int64, shape (n_pairs, 2)
+        Sorted pairs ``(i, j)``, ``i < j``, without repeats; a graph on them is connected
+        (pieces are joined by their proxy-nearest pair).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> seqs = [np.full((10, 1), v) + np.linspace(0, 1, 10)[:, None] for v in (0.0, 0.1, 5.0, 5.1)]
+    >>> nearest_neighbour_pairs(seqs, n_neighbors=1).tolist()
+    [[0, 1], [1, 2], [2, 3]]
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    arrays = [np.asarray(a, dtype=np.float64).reshape(len(a), -1) for a in sequences]
+    n = len(arrays)
+    k = check_int("n_neighbors", n_neighbors, low=1)
+    n_frames = check_int("n_frames", n_frames, low=2)
+    block = check_int("block", block, low=1)
+    if n < 2:
+        return np.zeros((0, 2), np.int64)
+    k = min(k, n - 1)
+    x = _downsampled(arrays, n_frames)
+    norms = np.einsum("ij,ij->i", x, x)
+    found = []
+    for start in range(0, n, block):
+        rows = np.arange(start, min(start + block, n))
+        d = _proxy_rows(x, norms, rows)
+        near = np.argpartition(d, k - 1, axis=1)[:, :k]
+        found.append(np.column_stack([np.repeat(rows, k), near.ravel()]))
+    pairs = np.sort(np.concatenate(found), axis=1)
+    pairs = np.unique(pairs, axis=0)
+    while True:  # join the pieces of the proxy graph, the smallest first, by its nearest pair
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        n_pieces, label = connected_components(graph, directed=False)
+        if n_pieces == 1:
+            return pairs
+        sizes = np.bincount(label)
+        piece = int(np.argmin(sizes))
+        members = np.flatnonzero(label == piece)
+        d = _proxy_rows(x, norms, members)
+        d[:, members] = np.inf
+        r, c = np.unravel_index(int(np.argmin(d)), d.shape)
+        pairs = np.unique(np.vstack([pairs, np.sort([[members[r], c]], axis=1)]), axis=0)
+
+
+def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16, weights="auto",
+                           normalized: bool = False, step_pattern: str = "symmetric1",
+                           **dtw_kwargs) -> AlignmentGraph:
+    """The alignment graph on the k-nearest-neighbour candidate edges (exact DTW on each).
+
+    Parameters
+    ----------
+    sequences : mapping of str to ndarray (frame, mode), or a trajectories dataset
+        As for :func:`~dynmodel.alignment.graph.alignment_graph`.
+    n_neighbors, n_frames
+        As in :func:`nearest_neighbour_pairs`.
+    weights, normalized, step_pattern, **dtw_kwargs
+        As in :func:`~dynmodel.alignment.graph.alignment_graph`: the edges are what the complete
+        graph would hold for the same pairs, bit for bit.
+
+    Returns
+    -------
+    AlignmentGraph
+        ``cost`` is ``inf`` off the candidate edges; ``parameters["sparse"]`` records
+        ``n_neighbors``, ``n_frames`` and the index ``pairs`` aligned.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 1, 30)[:, None]
+    >>> seqs = {f"s{k}": (1 + k / 4) * np.sin(6 * t ** (1 + k / 10)) for k in range(6)}
+    >>> g = sparse_alignment_graph(seqs, n_neighbors=2, weights=(1, 0, 0))
+    >>> int(np.isfinite(g.cost).sum() - 6) // 2 < 15
+    True
+    """
+    seqs = _as_sequences(sequences)
+    names = list(seqs)
+    pairs = nearest_neighbour_pairs([seqs[k] for k in names], n_neighbors, n_frames)
+    graph = alignment_graph(seqs, weights=weights, normalized=normalized, step_pattern=step_pattern,
+                            pairs=[(names[i], names[j]) for i, j in pairs.tolist()], **dtw_kwargs)
+    graph.parameters["sparse"] = {"n_neighbors": int(n_neighbors), "n_frames": int(n_frames), "pairs": pairs}
+    return graph
