@@ -432,6 +432,56 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     return costs if out is not None else _labelled(costs, seq_names, name, _label_attrs(var, dtw_kwargs))
 
 
+def _index_pairs(pairs, names) -> np.ndarray:
+    """Name pairs as sorted, distinct index pairs ``i < j`` (as ``alignment_graph`` reads them)."""
+    where = {name: k for k, name in enumerate(names)}
+    out = set()
+    for a, b in pairs:
+        if a not in where or b not in where:
+            raise ValueError(f"Invalid pair ({a!r}, {b!r}) in 'pairs': names allowed are {names}.")
+        if a != b:
+            out.add((min(where[a], where[b]), max(where[a], where[b])))
+    return np.array(sorted(out), np.int64).reshape(-1, 2)
+
+
+def _pairs_task(arrays, pairs, dtw_kwargs):
+    """One task of a sparse graph: the edge costs of a chunk of index pairs of ``arrays``."""
+    members, local = np.unique(pairs, return_inverse=True)
+    names = [f"sequence {k}" for k in members.tolist()]
+    return edge_costs([arrays[k] for k in members.tolist()], names, local.reshape(-1, 2), **dtw_kwargs)
+
+
+def _pairs_on_cluster(client, arrays, names, index, progress, dtw_kwargs, chunk=None):
+    """The edge costs of the index pairs, in chunks of pairs, one task each (same kernel, same bits)."""
+    from distributed import as_completed
+    from tqdm.auto import tqdm
+
+    if not len(index):
+        return np.zeros(0)
+    threads = sum(client.nthreads().values()) or 1
+    chunk = chunk or int(min(4096, max(64, math.ceil(len(index) / (8 * threads)))))
+    # names and pairs checked here (errors name the sequence); the tasks see the checked arrays
+    edge_costs(arrays, names, np.zeros((0, 2), np.int64), **dtw_kwargs)
+    [scattered] = client.scatter([list(arrays)], broadcast=True, hash=False)
+    starts = list(range(0, len(index), chunk))
+    futures = {client.submit(_pairs_task, scattered, index[k:k + chunk], dtw_kwargs, pure=False): k for k in starts}
+    out = np.empty(len(index))
+    bar = tqdm(total=len(futures), desc="DTW edges", unit="chunk", disable=not progress)
+    try:
+        for future in as_completed(list(futures), loop=client.loop):
+            k = futures[future]
+            out[k:k + chunk] = future.result()
+            future.release()
+            bar.update()
+    except BaseException:
+        client.cancel([f for f in futures if not f.done()])
+        raise
+    finally:
+        bar.close()
+        client.cancel([scattered])
+    return out
+
+
 def alignment_graph_distributed(sequences, client=None, weights="auto", normalized: bool = False,
                                 step_pattern: str = "symmetric1", *, block_size=None, progress=True,
                                 **dtw_kwargs):
@@ -451,8 +501,11 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     client, block_size, progress
         As in :func:`pairwise_costs_distributed`.
     weights, normalized, step_pattern, **dtw_kwargs
-        As in ``alignment_graph`` (``weights="auto"`` needs an integer ``seed``). Pairs left
-        without a warping path get no edge and are listed in ``parameters["unaligned_pairs"]``.
+        As in ``alignment_graph`` (``weights="auto"`` needs an integer ``seed``), ``pairs``
+        included (a sparse graph, e.g. from
+        :func:`~dynmodel.alignment.sparse.nearest_neighbour_pairs`: the pairs run in chunks, one
+        task each). Pairs left without a warping path get no edge and are listed in
+        ``parameters["unaligned_pairs"]``.
 
     Returns
     -------
@@ -477,21 +530,30 @@ def alignment_graph_distributed(sequences, client=None, weights="auto", normaliz
     if normalized and step_pattern == "symmetric1":
         raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
                          "('symmetric2', 'symmetricP1'); got step_pattern='symmetric1'.")
-    for unsupported in ("pairs", "n_jobs"):
-        if unsupported in dtw_kwargs:
-            raise TypeError(f"alignment_graph_distributed takes no {unsupported!r}: it aligns all pairs on the "
-                            "cluster (use alignment_graph for a sparse graph).")
+    if "n_jobs" in dtw_kwargs:
+        raise TypeError("alignment_graph_distributed takes no 'n_jobs': the cluster's threads are the parallelism.")
+    pairs = dtw_kwargs.pop("pairs", None)
     client = _get_client(client)
     kw = {"weights": weights, "step_pattern": step_pattern, **dtw_kwargs}
     _check_seed(kw)
     seqs = _as_sequences(sequences)
     names = list(seqs)
     arrays, names = _as_list([seqs[name] for name in names], names)
-    spans = _spans(len(arrays), _block_size(client, len(arrays), block_size))
-    cost = _matrix_in_memory(client, arrays, names, spans, progress,
-                             {**kw, "normalized": normalized, "n_jobs": 1}, no_path="inf")
     n = len(names)
-    unaligned = [(names[i], names[j]) for i in range(n) for j in range(i + 1, n) if not np.isfinite(cost[i, j])]
+    kernel_kwargs = {**kw, "normalized": normalized, "n_jobs": 1}
+    if pairs is None:
+        spans = _spans(len(arrays), _block_size(client, len(arrays), block_size))
+        cost = _matrix_in_memory(client, arrays, names, spans, progress, kernel_kwargs, no_path="inf")
+        unaligned = [(names[i], names[j]) for i in range(n) for j in range(i + 1, n) if not np.isfinite(cost[i, j])]
+    else:
+        index = _index_pairs(pairs, names)
+        chunk = None if block_size is None else _block_size(client, n, block_size)
+        costs = _pairs_on_cluster(client, arrays, names, index, progress, kernel_kwargs, chunk)
+        cost = np.full((n, n), np.inf)
+        np.fill_diagonal(cost, 0.0)
+        cost[index[:, 0], index[:, 1]] = costs
+        cost[index[:, 1], index[:, 0]] = costs
+        unaligned = [(names[i], names[j]) for i, j in index[~np.isfinite(costs)].tolist()]
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
               "step_pattern": step_pattern, **dtw_kwargs, "unaligned_pairs": unaligned}
     results = PathsOnDemand(arrays, names, cost, kw)

@@ -90,10 +90,14 @@ class AlignmentGraph:
     parameters: dict = field(default_factory=dict)
 
     def index(self, name: str) -> int:
-        try:
-            return self.names.index(str(name))
-        except ValueError:
-            raise ValueError(f"Invalid sequence name: allowed are {self.names}, got {name!r}.") from None
+        where = self.__dict__.get("_where")
+        if where is None or where[0] is not self.names or len(where[1]) > len(self.names):  # O(1), not list.index
+            where = (self.names, {str(v): k for k, v in reversed(list(enumerate(self.names)))})
+            self.__dict__["_where"] = where
+        k = where[1].get(str(name))
+        if k is None:
+            raise ValueError(f"Invalid sequence name: allowed are {self.names}, got {name!r}.")
+        return k
 
     def edge(self, reference: str, source: str, smooth: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The direct edge as ``(time_map, raw_time_map)``: source times at reference frames."""

@@ -116,8 +116,8 @@ def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16
 
 
 def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16, weights="auto",
-                           normalized: bool = False, step_pattern: str = "symmetric1",
-                           **dtw_kwargs) -> AlignmentGraph:
+                           normalized: bool = False, step_pattern: str = "symmetric1", client=None,
+                           block_size=None, **dtw_kwargs) -> AlignmentGraph:
     """The alignment graph on the k-nearest-neighbour candidate edges (exact DTW on each).
 
     Parameters
@@ -129,6 +129,10 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
     weights, normalized, step_pattern, **dtw_kwargs
         As in :func:`~dynmodel.alignment.graph.alignment_graph`: the edges are what the complete
         graph would hold for the same pairs, bit for bit.
+    client : distributed.Client, optional
+        Run the exact DTW of the candidate edges on this dask cluster
+        (:func:`~dynmodel.alignment.distributed.alignment_graph_distributed` with ``pairs``;
+        ``block_size`` pairs per task); the graph is bitwise the local one.
 
     Returns
     -------
@@ -148,7 +152,15 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
     seqs = _as_sequences(sequences)
     names = list(seqs)
     pairs = nearest_neighbour_pairs([seqs[k] for k in names], n_neighbors, n_frames)
-    graph = alignment_graph(seqs, weights=weights, normalized=normalized, step_pattern=step_pattern,
-                            pairs=[(names[i], names[j]) for i, j in pairs.tolist()], **dtw_kwargs)
+    name_pairs = [(names[i], names[j]) for i, j in pairs.tolist()]
+    if client is None:
+        graph = alignment_graph(seqs, weights=weights, normalized=normalized, step_pattern=step_pattern,
+                                pairs=name_pairs, **dtw_kwargs)
+    else:
+        from .distributed import alignment_graph_distributed
+
+        graph = alignment_graph_distributed(seqs, client, weights=weights, normalized=normalized,
+                                            step_pattern=step_pattern, pairs=name_pairs, block_size=block_size,
+                                            progress=False, **dtw_kwargs)
     graph.parameters["sparse"] = {"n_neighbors": int(n_neighbors), "n_frames": int(n_frames), "pairs": pairs}
     return graph

@@ -183,8 +183,23 @@ def test_graph_pairs_without_a_path_get_no_edge(client):
     g = alignment_graph_distributed(seqs, client, progress=False, **kw)
     np.testing.assert_array_equal(g.cost, alignment_graph(seqs, **kw).cost)
     assert ("short", "long") in g.parameters["unaligned_pairs"]
-    with pytest.raises(TypeError, match="no 'pairs'"):
-        alignment_graph_distributed(seqs, client, pairs=[("short", "mid")])
+    # a sparse graph: the given pairs only, in chunks of pairs, the same edges as the local graph
+    pairs = [("short", "mid"), ("long", "mid")]
+    g = alignment_graph_distributed(seqs, client, progress=False, pairs=pairs, **kw)
+    np.testing.assert_array_equal(g.cost, alignment_graph(seqs, pairs=pairs, **kw).cost)
+    assert np.isinf(g.cost[0, 2]) and g.parameters["unaligned_pairs"] == [("mid", "long")]
+
+
+def test_sparse_graph_on_the_cluster_equals_the_local_one(client):
+    from dynmodel.alignment.sparse import sparse_alignment_graph
+    from dynmodel.alignment.synthetic import synthetic_family
+
+    ds = synthetic_family(n_sequences=40, n_frames=30, seed=8).trajectories
+    g_local = sparse_alignment_graph(ds, n_neighbors=4)
+    g = sparse_alignment_graph(ds, n_neighbors=4, client=client, block_size=16)
+    assert np.isinf(g.cost).any()
+    np.testing.assert_array_equal(g.cost, g_local.cost)
+    xr.testing.assert_identical(align_to_common_time_base(ds, graph=g), align_to_common_time_base(ds, graph=g_local))
 
 
 def test_no_client_says_how_to_start_one(unequal):
