@@ -348,10 +348,25 @@ def _no_path(err: ValueError) -> bool:
     return "no warping path" in text or "window too narrow" in text
 
 
+def _csr(cost: np.ndarray, finite: np.ndarray | None = None):
+    """The edges of a cost matrix (finite, off the diagonal; zeros are edges) as CSR arrays,
+    in ``csgraph_from_dense(cost, null_value=inf)``'s order (row by row, columns sorted)."""
+    if finite is None:
+        finite = np.isfinite(cost)
+        np.fill_diagonal(finite, False)
+    rows, cols = np.nonzero(finite)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=cost.shape[0]))]).astype(np.int64)
+    return indptr, cols.astype(np.int64), np.asarray(cost[rows, cols], dtype=np.float64)
+
+
 def _distances_and_predecessors(graph: AlignmentGraph, source: int) -> tuple[np.ndarray, np.ndarray]:
-    c = graph.cost.copy()
-    np.fill_diagonal(c, np.inf)  # csgraph_from_dense: inf = no edge, explicit zeros stay edges
-    dist, pred = dijkstra(csgraph_from_dense(c, null_value=np.inf), directed=False, indices=source,
+    from scipy.sparse import csr_matrix
+
+    # the graph csgraph_from_dense(cost with an inf diagonal, null_value=inf) gives, without
+    # copying the matrix (a sparse graph of 10,000 sequences: 800 MB): explicit zeros stay edges
+    n = graph.cost.shape[0]
+    indptr, indices, data = _csr(graph.cost)
+    dist, pred = dijkstra(csr_matrix((data, indices, indptr), shape=(n, n)), directed=False, indices=source,
                           return_predecessors=True)
     pred = pred.astype(np.int64)
     # on a tie between the direct edge and a chain, take the direct edge
@@ -424,15 +439,15 @@ def _distance_sums(cost: np.ndarray, n_jobs: int | None = None, block: int = 256
     from . import _shortest_paths as SP
 
     n = cost.shape[0]
-    c = np.array(cost, dtype=np.float64, order="C")
-    np.fill_diagonal(c, np.inf)
-    finite = np.isfinite(c)
+    finite = np.isfinite(cost)
+    np.fill_diagonal(finite, False)
     dense = finite.sum() > n * n / 8
-    if not dense:
-        rows, cols = np.nonzero(finite)
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int64)
-        indices, data = cols.astype(np.int64), c[rows, cols]
-        del c
+    if dense:
+        c = np.array(cost, dtype=np.float64, order="C")
+        np.fill_diagonal(c, np.inf)
+    else:  # no copy of the matrix: its edges as CSR
+        indptr, indices, data = _csr(cost, finite)
+    del finite
     sums = np.empty(n)
     spans = [(k, min(k + block, n)) for k in range(0, n, block)]
 

@@ -78,3 +78,46 @@ def test_pair_weights_names_a_constant_sequence():
     signals = [np.cos(0.7 * np.arange(10.0)), np.ones(10), np.sin(np.arange(10.0))]
     with pytest.raises(ValueError, match="'flat' is constant"):
         W.pair_weights(signals, [(0, 1)], names=["cos", "flat", "sin"])
+
+
+def test_sparse_graph_edges_are_the_complete_graphs_and_paths_go_through_them():
+    from dynmodel.alignment.sparse import nearest_neighbour_pairs, sparse_alignment_graph
+
+    _, ds = _reference("synthetic")
+    sub = ds.isel(sequence=slice(0, 60))
+    full = alignment_graph(sub, weights="auto", step_pattern="symmetric1")
+    g = sparse_alignment_graph(sub, n_neighbors=6)
+    pairs = g.parameters["sparse"]["pairs"]
+    assert 60 * 6 // 2 <= len(pairs) < 60 * 59 // 2 / 4
+    edge = np.isfinite(g.cost)
+    np.testing.assert_array_equal(g.cost[edge], full.cost[edge])  # exact DTW on the candidates
+    assert edge[pairs[:, 0], pairs[:, 1]].all() and edge.sum() == 60 + 2 * len(pairs)
+    aligned = align_to_common_time_base(sub, graph=g)
+    for text in aligned["path"].values:  # every hop is a candidate edge
+        hops = [g.index(v) for v in text.split(" → ")]
+        assert all(edge[a, b] for a, b in zip(hops[:-1], hops[1:]))
+
+
+def test_nearest_neighbour_pairs_against_a_slow_obvious_search():
+    from dynmodel.alignment import timemap as tm
+    from dynmodel.alignment.sparse import nearest_neighbour_pairs
+
+    rng = np.random.default_rng(6)
+    seqs = [np.cumsum(rng.normal(size=(int(n), 2)), axis=0) for n in rng.integers(20, 40, size=25)]
+    got = {tuple(p) for p in nearest_neighbour_pairs(seqs, n_neighbors=3, n_frames=8, block=7).tolist()}
+    x = [tm.resample(s, tm.linear_time_map(8, len(s))).ravel() for s in seqs]
+    want = set()
+    for i in range(25):
+        d = [((x[i] - x[j]) ** 2).sum() if j != i else np.inf for j in range(25)]
+        want |= {tuple(sorted((i, int(j)))) for j in np.argsort(d)[:3]}
+    assert want <= got and len(got - want) <= 2  # plus at most the pairs that join pieces
+
+
+def test_nearest_neighbour_pairs_join_separate_clusters():
+    from dynmodel.alignment.sparse import nearest_neighbour_pairs
+
+    t = np.linspace(0, 1, 20)[:, None]
+    seqs = [np.sin(6 * t) + 0.01 * k for k in range(4)] + [100 + np.cos(5 * t) + 0.01 * k for k in range(4)]
+    pairs = nearest_neighbour_pairs(seqs, n_neighbors=2)
+    across = [(a, b) for a, b in pairs.tolist() if (a < 4) != (b < 4)]
+    assert len(across) == 1
