@@ -53,6 +53,7 @@ __all__ = [
     "sequences_from_dataset",
     "PEER",
     "ARROW",
+    "PathsOnDemand",
 ]
 
 #: dimension of the second sequence of a pair in an edge-cost matrix ``(sequence, peer)``
@@ -75,7 +76,9 @@ class AlignmentGraph:
     cost : ndarray (n, n)
         Edge weights: symmetric, zero diagonal, ``inf`` where a pair was not aligned.
     results : dict of (int, int) to DTW result
-        The alignment of every computed pair ``(i, j)``, ``i < j``, of ``dtw(seq_i, seq_j)``.
+        The alignment ``dtw(seq_i, seq_j)`` (with its warping path) of a pair ``(i, j)``,
+        ``i < j``, with an edge; for the graphs built here (:class:`PathsOnDemand`) computed
+        when first asked for (a warp uses only the shortest-path tree's ``n - 1`` edges).
     normalized : bool
         Whether ``cost`` holds the length-normalised costs.
     parameters : dict
@@ -221,6 +224,13 @@ def _as_sequences(sequences) -> dict:
 def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=None,
                     step_pattern: str = "symmetric1", **dtw_kwargs) -> AlignmentGraph:
     """Align every pair of sequences (in parallel) and build the complete graph.
+
+    The edges come from the distance-only DTW kernel (memory linear in the shorter sequence per
+    pair, all cores, the GIL released), with ``weights="auto"`` estimated once per sequence
+    (:func:`~dynmodel.alignment.weights.pair_weights`); a pair's warping path is computed when a
+    warp first asks for it and then kept (``results``). Costs and paths are bitwise those of
+    :func:`~dynmodel.alignment.dtw.dtw` on each pair. For thousands of sequences see
+    :func:`~dynmodel.alignment.sparse.sparse_alignment_graph` (exact DTW on near neighbours only).
 
     Parameters
     ----------
