@@ -144,16 +144,56 @@ def run_one(kind, n):
     print(json.dumps(out))
 
 
+def sweep(n, neighbours=(5, 10, 20, 40)):
+    """How the sparse graph's common time base approaches the complete graph's as k grows."""
+    from dynmodel.alignment.common import align_to_common_time_base
+    from dynmodel.alignment.graph import alignment_graph
+    from dynmodel.alignment.sparse import sparse_alignment_graph
+
+    from dynmodel.alignment.synthetic import synthetic_family
+
+    fam = synthetic_family(n_sequences=n, n_frames=75, n_modes=10, length_spread=0.1, seed=1)
+    ds = fam.trajectories
+
+    def error(aligned):  # mean |time map - true warp| in frames, over sequences and reference frames
+        ref = aligned.attrs["reference"]
+        errs = []
+        for name in fam.names:
+            if name != ref:
+                h = aligned["time_map"].sel(sequence=name).values
+                errs.append(np.abs(h - fam.true_time_map(ref, name)).mean())
+        return float(np.mean(errs))
+
+    full_graph = alignment_graph(ds, **SETTINGS)
+    full = align_to_common_time_base(ds, graph=full_graph, **SETTINGS)
+    print(f"n = {n}: sparse k-NN graph against the complete graph ({n * (n - 1) // 2} edges); "
+          f"complete graph's error against the true warps {error(full):.3f} frames")
+    for k in neighbours:
+        g = sparse_alignment_graph(ds, n_neighbors=k, **SETTINGS)
+        own = align_to_common_time_base(ds, graph=g, **SETTINGS)
+        on_ref = align_to_common_time_base(ds, graph=g, reference=full.attrs["reference"], **SETTINGS)
+        c = compare(on_ref, full)
+        print(f"  k = {k:3d}: {len(g.parameters['sparse']['pairs']):6d} edges; own medoid "
+              f"{'same' if own.attrs['reference'] == full.attrs['reference'] else 'different'}; on the complete graph's "
+              f"reference: paths differ {c['paths_differ']:.0%}, time maps differ by {c['time_map_mean_diff']:.2f} frames "
+              f"on average (max {c['time_map_max_diff']:.1f}), {c['sequences_with_diff_over_1_frame']:.0%} of "
+              f"sequences by more than 1 frame somewhere; error against the true warps {error(on_ref):.3f} frames "
+              f"(own medoid {error(own):.3f})", flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--sizes", type=int, nargs="*", default=None, help="complete-graph sizes")
     parser.add_argument("--sparse", type=int, nargs="*", default=None, help="sparse-graph sizes")
     parser.add_argument("--cluster", type=int, nargs="*", default=None, help="sparse sizes on a LocalCluster")
+    parser.add_argument("--sweep", type=int, default=None, help="only: sparse k sweep against the complete graph at this n")
     parser.add_argument("--one", nargs=2, metavar=("KIND", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
         return run_one(args.one[0], int(args.one[1]))
+    if args.sweep:
+        return sweep(args.sweep)
     sizes = args.sizes if args.sizes is not None else ([100, 300] if args.quick else [100, 300, 1000])
     sparse = args.sparse if args.sparse is not None else ([1000] if args.quick else [1000, 10000])
     cluster = args.cluster if args.cluster is not None else ([] if args.quick else [10000])
