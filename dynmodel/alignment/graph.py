@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
-from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
 from .. import _dims as D
 from . import timemap as tm

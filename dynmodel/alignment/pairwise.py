@@ -40,7 +40,6 @@ from .dtw import (
     check_window,
     dtw,
     feature_groups,
-    normalization,
 )
 from .weights import WEIGHT_METHODS
 from .weights import pair_weights as automatic_pair_weights
