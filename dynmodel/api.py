@@ -4,7 +4,7 @@ An analysis reads top to bottom like an R script::
 
     import dynmodel as dm
 
-    landmarks = dm.read_landmarks("tracker_output.npz", fps=25)      # or dm.track_landmarks(video, model=...)
+    landmarks = dm.read_landmarks("tracker_output.npz", sources=videos)  # rate from the videos
     models = dm.fit_face_models(landmarks)                           # shape, motion space, per-speaker AAMs
     trajectories = dm.project(models, landmarks, space="motion")
     aligned = dm.align(trajectories, method="gwddtw", weights="auto")
@@ -36,6 +36,23 @@ __all__ = [
 ]
 
 
+# -- the door: every dataset a function takes is checked against its schema ---------------------
+
+def _checked(ds, kind: str, function: str, argument: str):
+    """``ds`` if it is a valid ``kind`` dataset, else a SchemaError listing every problem at once."""
+    from .schema import SchemaError, check
+
+    if not isinstance(ds, xr.Dataset):
+        raise TypeError(f"dynmodel.{function}: {argument!r} must be a {kind} dataset (xarray.Dataset), got "
+                        f"{type(ds).__name__}; read one with dynmodel.load or build it with dynmodel.datasets.")
+    problems = check(ds, kind)
+    if problems:
+        raise SchemaError(kind, problems + [f"fix these in {argument!r}, or make it with the dynmodel step "
+                                            f"that writes '{kind}' datasets (DESIGN.md)"],
+                          where=f"dynmodel.{function}({argument}=...)")
+    return ds
+
+
 # -- storage -------------------------------------------------------------------------------------
 
 def save(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = None) -> Path:
@@ -56,9 +73,40 @@ def load(path: str | os.PathLike, kind: str | None = None, lazy: bool | None = N
 
 # -- 1. landmarks --------------------------------------------------------------------------------
 
-def read_landmarks(path: str | os.PathLike, fps: float = 25.0, scheme: str | None = None,
-                   speakers=None, sources=None) -> xr.Dataset:
-    """Read tracker output: ``.npz``/``.npy`` arrays, an OpenFace 2.x CSV, or a saved dataset."""
+def read_landmarks(path: str | os.PathLike, fps: float | None = None, scheme: str | None = None,
+                   speakers=None, sources=None, variable_rate: str = "refuse") -> xr.Dataset:
+    """Read tracker output: ``.npz``/``.npy`` arrays, an OpenFace 2.x CSV, or a saved dataset.
+
+    The frame rate comes from the source: each sequence's video (``sources``) or the CSV's
+    timestamps; ``fps`` is needed only when neither gives it, and a given ``fps`` that
+    disagrees with them is an error naming both.
+
+    Parameters
+    ----------
+    path : path-like
+        The tracker output (or a dynmodel ``.nc``/``.zarr`` landmarks dataset).
+    fps : float or mapping, optional
+        Frames per second, when the source does not say.
+    scheme : str, optional
+        Landmark scheme (default from the number of points).
+    speakers, sources : mapping or sequence, optional
+        Per-sequence speakers and videos (the videos give the rate, length and size checked).
+    variable_rate : {"refuse", "resample"}
+        What to do with a variable frame rate.
+
+    Returns
+    -------
+    xarray.Dataset
+        A landmarks dataset.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel import data
+    >>> ds = dm.read_landmarks(data.grid_landmarks_path(), fps=25)
+    >>> ds.attrs["fps"], ds.sizes["sequence"]
+    (25.0, 11)
+    """
     from .landmarks import formats
 
     path = Path(path)
@@ -66,11 +114,18 @@ def read_landmarks(path: str | os.PathLike, fps: float = 25.0, scheme: str | Non
         return load(path, kind="landmarks")
     if path.suffix.lower() == ".csv":
         if speakers is not None and not isinstance(speakers, str):
-            raise TypeError("an OpenFace CSV holds one sequence: give 'speakers' as one name.")
+            raise TypeError("an OpenFace CSV holds one speaker: give 'speakers' as one name.")
+        if sources is not None and not isinstance(sources, str | os.PathLike):
+            sources = list(sources)
+            if len(sources) != 1:
+                raise ValueError(f"Invalid value for 'sources': {str(path)!r} is read as one sequence; give one video.")
+            sources = sources[0]
         return formats.read_openface_csv(path, fps=fps, speaker=speakers,
-                                         source=None if sources is None else str(sources))
+                                         source=None if sources is None else str(sources),
+                                         variable_rate=variable_rate)
     if path.suffix.lower() in (".npz", ".npy"):
-        return formats.read_landmark_arrays(path, fps=fps, scheme=scheme, speakers=speakers, sources=sources)
+        return formats.read_landmark_arrays(path, fps=fps, scheme=scheme, speakers=speakers, sources=sources,
+                                            variable_rate=variable_rate)
     raise ValueError(
         f"Invalid value for 'path': landmark files are .npz/.npy arrays, OpenFace .csv or dynmodel "
         f".nc/.zarr datasets, got {str(path)!r}."
@@ -96,6 +151,7 @@ def landmark_groupwise(video: str | os.PathLike, mean_landmarks=None, correction
 
 def interpolate_gaps(landmarks: xr.Dataset, max_gap: int = 2) -> xr.Dataset:
     """Fill missing frames of at most ``max_gap`` frames by linear interpolation (reported in attrs)."""
+    _checked(landmarks, "landmarks", "interpolate_gaps", "landmarks")
     from .landmarks.formats import interpolate_gaps as fill
 
     return fill(landmarks, max_gap=max_gap)
@@ -105,6 +161,7 @@ def interpolate_gaps(landmarks: xr.Dataset, max_gap: int = 2) -> xr.Dataset:
 
 def fit_face_models(landmarks: xr.Dataset, videos=None, **kwargs):
     """Joint shape model, shared motion space and one appearance model per speaker."""
+    _checked(landmarks, "landmarks", "fit_face_models", "landmarks")
     from .face import fit_face_models as fit
 
     return fit(landmarks, videos=videos, **kwargs)
@@ -119,6 +176,7 @@ def load_face_models(folder: str | os.PathLike):
 
 def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -> xr.Dataset:
     """Every frame of every sequence into face space: a trajectories dataset."""
+    _checked(landmarks, "landmarks", "project", "landmarks")
     from .face import project as proj
 
     return proj(models, landmarks, videos=videos, space=space)
@@ -129,11 +187,34 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
           weights="auto", **kwargs) -> xr.Dataset:
     """All sequences on one common time base (graph-based weighted derivative DTW by default)."""
+    from . import _dims as D
+    from .datasets import resample_to_rate
+    from .exceptions import ATTR, IgnoredOptionWarning, warn
+
+    _checked(trajectories, "trajectories", "align", "trajectories")
+    notes = []
+    if D.FRAME_RATE in trajectories:  # sequences of different rates: one rate, on purpose and said
+        trajectories = resample_to_rate(trajectories)
+    if method in ("dtw", "ddtw", "linear") and weights not in (None, "auto"):
+        notes.append(IgnoredOptionWarning(f"'weights' {weights!r} has no effect with method={method!r} (only the "
+                                          "weighted methods 'wddtw' and 'gwddtw' use it); drop it or choose a "
+                                          "weighted method"))
+    if kwargs.get("window_size") is not None and not kwargs.get("window"):
+        notes.append(IgnoredOptionWarning(f"'window_size' {kwargs['window_size']!r} has no effect without 'window' "
+                                          "(e.g. window='sakoechiba'); give both or neither"))
+        kwargs.pop("window_size")
     from .alignment.common import align_to_common_time_base
 
     if method in ("dtw", "ddtw", "linear"):
         weights = None
-    return align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+    aligned = align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+    earlier = [x for x in trajectories.attrs.get(ATTR, "").split("\n") if x]
+    if earlier:  # warnings of the inputs (e.g. the resampling) stay with the result
+        mine = [x for x in aligned.attrs.get(ATTR, "").split("\n") if x]
+        aligned.attrs[ATTR] = "\n".join(dict.fromkeys(earlier + mine))
+    for note in notes:
+        aligned = warn(note, aligned)
+    return aligned
 
 
 def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: xr.Dataset | None = None,
@@ -143,6 +224,12 @@ def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: x
     ``data`` is an aligned dataset (the warp goes through the common time base) or a trajectories
     dataset (the two are aligned along their shortest graph path).
     """
+    if not isinstance(data, xr.Dataset):
+        raise TypeError(f"dynmodel.transfer_timing: 'data' must be an aligned or trajectories dataset, got "
+                        f"{type(data).__name__}.")
+    _checked(data, "aligned" if "ref_frame" in data.dims else "trajectories", "transfer_timing", "data")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "transfer_timing", "trajectories")
     if "ref_frame" in data.dims:
         from .dynamics import transfer_timing as through_common
 
@@ -156,6 +243,7 @@ def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: x
 
 def fit_dynamics(aligned: xr.Dataset, **kwargs):
     """Fit the statistical model of dynamics and judge every sequence's typicality."""
+    _checked(aligned, "aligned", "fit_dynamics", "aligned")
     from .dynamics import fit_dynamics as fit
 
     return fit(aligned, **kwargs)
@@ -177,6 +265,7 @@ def load_dynamics(path: str | os.PathLike):
 
 def typicality(model, aligned: xr.Dataset, level: float = 0.05, **kwargs):
     """Leave-one-out typicality of every sequence, corrected for testing many."""
+    _checked(aligned, "aligned", "typicality", "aligned")
     from .dynamics import typicality as judge
 
     return judge(model, aligned, level=level, **kwargs)
@@ -189,6 +278,9 @@ def exaggerate(model, aligned: xr.Dataset, sequence, alpha: float, part: str = "
     Timing is modelled as log rates, so exaggerating timing also changes a sequence's length;
     ``keep_duration=True`` keeps the source's length (only *when* things happen changes).
     """
+    _checked(aligned, "aligned", "exaggerate", "aligned")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "exaggerate", "trajectories")
     from .dynamics import exaggerate as manipulate
 
     return manipulate(model, aligned, sequence, alpha, part=part, modes=modes, trajectories=trajectories,
@@ -198,6 +290,9 @@ def exaggerate(model, aligned: xr.Dataset, sequence, alpha: float, part: str = "
 def mean_dynamics(model, aligned: xr.Dataset, sequence: str | None = None, part: str = "both",
                   trajectories: xr.Dataset | None = None, keep_duration: bool = False) -> xr.Dataset:
     """The group's mean dynamics shown on one sequence's face."""
+    _checked(aligned, "aligned", "mean_dynamics", "aligned")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "mean_dynamics", "trajectories")
     from .dynamics import mean_dynamics as mean
 
     return mean(model, aligned, sequence=sequence, part=part, trajectories=trajectories,
@@ -227,6 +322,7 @@ def render(manipulated: xr.Dataset, folder: str | os.PathLike, models=None, mode
     ``models`` (face models) are needed when the amplitude changed; timing-only manipulations
     retime the real frames.
     """
+    _checked(manipulated, "manipulated", "render", "manipulated")
     from .rendering import render_dataset
 
     synth = synthesiser(models, space=manipulated.attrs.get("space", "motion")) if models is not None else None
@@ -242,6 +338,9 @@ def stimulus_manipulator(aligned: xr.Dataset, model=None, trajectories: xr.Datas
     ``"mean"`` (the group's mean dynamics on the sequence's face) and ``"transfer"``
     (``timing_from`` = the sequence whose timing is used).
     """
+    _checked(aligned, "aligned", "stimulus_manipulator", "aligned")
+    if trajectories is not None:
+        _checked(trajectories, "trajectories", "stimulus_manipulator", "trajectories")
     allowed = ("exaggerate", "mean", "transfer")
 
     def manipulate(spec):

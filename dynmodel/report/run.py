@@ -62,8 +62,12 @@ class RunRecord:
         self.index["items"].append(item)
         self._save()
 
-    def text(self, section: str, text: str) -> None:
-        self._add({"section": section, "kind": "text", "text": text})
+    def text(self, section: str, text: str, link: tuple[str, str | os.PathLike] | None = None) -> None:
+        """A paragraph; ``link=(label, path)`` ends it with a link to a file of the run."""
+        item = {"section": section, "kind": "text", "text": text}
+        if link is not None:
+            item["link"] = [link[0], os.path.relpath(Path(link[1]).resolve(), self.folder.resolve())]
+        self._add(item)
 
     def figure(self, section: str, fig, caption: str, name: str | None = None, dpi: int = 110) -> Path:
         import matplotlib.pyplot as plt
@@ -140,6 +144,41 @@ def _alignment_items(folder: Path) -> list[dict]:
     return items
 
 
+def recorded_warnings_of(folder: str | os.PathLike) -> list[tuple[str, list[str]]]:
+    """The dynmodel warnings recorded in each dataset of a run folder: ``[(file, [warning, ...])]``.
+
+    Parameters
+    ----------
+    folder : path-like
+        A run folder (its ``*.nc`` datasets are read, attributes only).
+
+    Returns
+    -------
+    list of (str, list of str)
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> recorded_warnings_of(pathlib.Path(tempfile.mkdtemp()))
+    []
+    """
+    import xarray as xr
+
+    from ..exceptions import ATTR
+
+    out = []
+    for path in sorted(Path(folder).glob("*.nc")):
+        try:
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                text = str(ds.attrs.get(ATTR, ""))
+        except Exception:  # an unreadable file is the business of whoever reads it; not of the listing
+            continue
+        lines = [x for x in text.split("\n") if x]
+        if lines:
+            out.append((path.name, lines))
+    return out
+
+
 def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | None = None) -> Path:
     """Write the HTML report of a run folder (default ``<folder>/report.html``)."""
     folder = Path(folder)
@@ -156,6 +195,8 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
             sections[name] = report.section(name)
         return sections[name]
 
+    if any(i.get("section") == "Summary" for i in index["items"]):
+        section("Summary")  # the plain-words verdicts come first, whenever they were recorded
     has_alignment = any(i.get("section") == "Alignment" for i in index["items"])
     items = list(index["items"])
     if not has_alignment:
@@ -168,7 +209,10 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
         s = section(item["section"])
         kind = item["kind"]
         if kind == "text":
-            s.text(item["text"])
+            link = item.get("link")
+            if link:
+                link = (link[0], os.path.relpath((folder / link[1]).resolve(), output.parent.resolve()))
+            s.text(item["text"], link=link)
         elif kind == "provenance":
             s.provenance(item["text"])
         elif kind == "figure":
@@ -183,4 +227,9 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
             s.figure(item["object"], item["caption"])
         elif kind == "_table":
             s.table(item["object"], item["caption"])
+    warned = recorded_warnings_of(folder)
+    if warned:  # every fallback taken while making the run's datasets, in the provenance
+        s = section("Provenance: warnings")
+        for name, lines in warned:
+            s.provenance(f"{name}: " + "; ".join(lines))
     return report.write(output)
