@@ -127,13 +127,58 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 # -- 3. alignment --------------------------------------------------------------------------------
 
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
-          weights="auto", **kwargs) -> xr.Dataset:
-    """All sequences on one common time base (graph-based weighted derivative DTW by default)."""
+          weights="auto", features: str = "auto", audio_balance: float = 0.75, smoothing: int = 9,
+          **kwargs) -> xr.Dataset:
+    """All sequences on one common time base.
+
+    The defaults (:data:`dynmodel.alignment.common.PIPELINE_DEFAULTS`) are those chosen by
+    leave-one-clip-out selection on real speech (``benchmarks/bench_word_timing.py``):
+    graph-based weighted derivative DTW with automatic weights, squared Euclidean metric,
+    ``symmetric1`` steps, on the face trajectories together with MFCCs of each clip's own audio
+    (balance 0.75 on the audio), both smoothed over 9 frames (Savitzky-Golay). Without readable
+    audio the face alone is used, with an ``AudioUnavailableWarning``.
+
+    Parameters
+    ----------
+    trajectories : xarray.Dataset
+        A ``trajectories`` dataset (``dm.project``).
+    method : {"gwddtw", "wddtw", "ddtw", "dtw", "linear"}
+        See :mod:`dynmodel.alignment.common`.
+    reference : str, optional
+        The reference sequence (default: the medoid of the graph).
+    weights : "auto" or (w0, w1, w2)
+        Derivative weights of ``"wddtw"``/``"gwddtw"``.
+    features : {"auto", "audio+face", "face", "audio"}
+        What the alignment compares (:func:`dynmodel.alignment.common.alignment_features`).
+    audio_balance : float
+        Share of the audio in the cost for audio+face.
+    smoothing : int
+        Savitzky-Golay window in frames applied to the features (0: none).
+    **kwargs
+        ``metric``, ``step_pattern``, ``smooth``, ``normalized``, ``graph``, ``audio``, ``window``,
+        ... as :func:`dynmodel.alignment.common.align_to_common_time_base` takes.
+
+    Returns
+    -------
+    xarray.Dataset
+        An ``aligned`` dataset; its attrs say the features, metric, step pattern and weights used.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> fam = synthetic_family(n_sequences=3, n_frames=30, seed=0)
+    >>> aligned = dm.align(fam.trajectories, features="face")
+    >>> aligned.attrs["step_pattern"], aligned.attrs["metric"]
+    ('symmetric1', 'sqeuclidean')
+    """
     from .alignment.common import align_to_common_time_base
 
     if method in ("dtw", "ddtw", "linear"):
         weights = None
-    return align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+    return align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights,
+                                     features=features, audio_balance=audio_balance, smoothing=smoothing,
+                                     **kwargs)
 
 
 def transfer_timing(data: xr.Dataset, content: str, timing: str, trajectories: xr.Dataset | None = None,

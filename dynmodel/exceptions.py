@@ -39,6 +39,7 @@ __all__ = [
     "IgnoredOptionWarning",
     "ModelSimplifiedWarning",
     "QualityWarning",
+    "AudioUnavailableWarning",
     "NotFittedError",
     "warn",
     "recorded_warnings",
@@ -79,6 +80,10 @@ class ModelSimplifiedWarning(DynmodelWarning):
 
 class QualityWarning(DynmodelWarning):
     """A result is computed but is doubtful (e.g. an alignment that froze many frames)."""
+
+
+class AudioUnavailableWarning(DynmodelWarning):
+    """A clip's audio track could not be read, so a step that uses audio went on without it."""
 
 
 def warn(warning: DynmodelWarning, ds=None, stacklevel: int = 2):

@@ -19,9 +19,17 @@ Methods (``method=``):
 :func:`transfer_timing` puts sequence k's content on sequence m's time base (the paper's "s7
 warped to s2": the result has m's length).
 
+Features (``features=``): the trajectories themselves (``"face"``), MFCCs of each clip's own
+audio track at the video frame rate (``"audio"``, :mod:`dynmodel.alignment.audio`), or both with an
+explicit balance (``"audio+face"``, :func:`dynmodel.alignment.features.combine`); optionally
+Savitzky-Golay smoothed first (``smoothing=`` window in frames). The time maps found on the
+features resample the trajectories given.
+
 Defaults: automatic weights, the squared Euclidean metric, the paper's ``symmetric1`` step
 pattern (eq. 3) and total (not length-normalised) costs as graph edges, monotone-spline time
-maps. On the seeded ground-truth benchmark (``benchmarks/bench_groundtruth.py``) plain DTW is
+maps. :data:`PIPELINE_DEFAULTS` are those of :func:`dynmodel.align`, the CLI and the demo,
+chosen by leave-one-clip-out selection on real speech (``benchmarks/bench_word_timing.py``):
+audio and face features with balance 0.75 on the audio, smoothed over 9 frames. On the seeded ground-truth benchmark (``benchmarks/bench_groundtruth.py``) plain DTW is
 the most accurate when sequences differ only in timing, and the graph with derivative or
 automatic weights when their amplitudes differ too; ``symmetric1`` beat ``symmetric2`` in every
 scenario.
@@ -44,14 +52,26 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_int, check_option, check_range
+from ..exceptions import AudioUnavailableWarning, warn
 from ..io.store import KIND_ATTR
+from . import features as F
 from . import timemap as tm
 from .graph import (ARROW, PEER, AlignmentGraph, alignment_graph, medoid, path_text,
                     sequences_from_dataset, shortest_path, shortest_path_tree, warp_along_path)
 
-__all__ = ["align_to_common_time_base", "transfer_timing", "METHODS"]
+__all__ = ["align_to_common_time_base", "alignment_features", "transfer_timing", "METHODS", "FEATURES",
+           "PIPELINE_DEFAULTS"]
 
 METHODS = ("gwddtw", "wddtw", "ddtw", "dtw", "linear")
+FEATURES = ("face", "audio", "audio+face", "auto")
+#: The defaults of ``dm.align``, ``dynmodel align`` and the demo: the configuration chosen by
+#: leave-one-clip-out selection on the word-timing benchmark (``benchmarks/bench_word_timing.py``,
+#: table in ``benchmarks/README.md``). ``"auto"`` features: audio+face when every sequence's
+#: source has an audio track, the face alone (with an :class:`AudioUnavailableWarning`) otherwise.
+PIPELINE_DEFAULTS = {"method": "gwddtw", "weights": "auto", "metric": "sqeuclidean", "step_pattern": "symmetric1",
+                     "features": "auto", "audio_balance": 0.75, "smoothing": 9}
+_DTW_DEFAULTS = {"metric": "sqeuclidean", "window": None, "window_size": None}
 _FIXED_WEIGHTS = {"dtw": (1.0, 0.0, 0.0), "ddtw": (0.0, 1.0, 0.0)}
 
 
@@ -86,6 +106,88 @@ def _method_text(method, weights, smooth, normalized, dtw_kwargs) -> str:
     return f"{method}({', '.join(parts)})"
 
 
+def alignment_features(trajectories: xr.Dataset, features: str = "face", audio_balance: float = 0.75,
+                       smoothing: int = 0, audio: xr.Dataset | None = None) -> xr.Dataset:
+    """The features an alignment compares: face trajectories, audio MFCCs or both, smoothed.
+
+    Parameters
+    ----------
+    trajectories : xarray.Dataset
+        A ``trajectories`` dataset (its ``source`` coordinate names each clip's media file when
+        audio is used).
+    features : {"face", "audio", "audio+face", "auto"}
+        ``"auto"``: ``"audio+face"`` when every source has an audio track, else ``"face"`` with an
+        :class:`~dynmodel.exceptions.AudioUnavailableWarning` (recorded in the result's attrs).
+    audio_balance : float
+        Share of the audio in the local cost for ``"audio+face"`` (0: face only, 1: audio only).
+    smoothing : int
+        Savitzky-Golay window in frames (0: none), applied to the features.
+    audio : xarray.Dataset, optional
+        Audio features already computed (:func:`dynmodel.alignment.audio.audio_trajectories`).
+
+    Returns
+    -------
+    xarray.Dataset
+        A ``trajectories`` dataset of the features; ``attrs["features"]`` says what they are.
+
+    Examples
+    --------
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> fam = synthetic_family(n_sequences=2, n_frames=30, seed=0)
+    >>> alignment_features(fam.trajectories, "face", smoothing=5).attrs["features"]
+    'face; Savitzky-Golay smoothing (5 frames, order 2)'
+    """
+    check_option("features", features, FEATURES)
+    audio_balance = check_range("audio_balance", audio_balance, low=0.0, high=1.0)
+    smoothing = check_int("smoothing", smoothing, low=0)
+    fallback = None
+    if features in ("audio", "audio+face", "auto") and audio is None:
+        from ..io.media import MediaError
+        from .audio import audio_trajectories
+
+        try:
+            audio = audio_trajectories(trajectories)
+        except (MediaError, ValueError, OSError) as err:
+            if features != "auto":
+                raise ValueError(f"features={features!r} needs each sequence's audio track: {err}") from err
+            fallback = f"no audio for the alignment ({err}); aligned on the face alone"
+    if features == "auto":
+        features = "face" if audio is None else "audio+face"
+    if features == "face":
+        ds = trajectories.copy()
+        ds.attrs["features"] = "face"
+    elif features == "audio":
+        ds = audio.copy()
+        ds.attrs["features"] = f"audio: {audio.attrs.get('features', 'MFCC')}"
+    else:
+        face = trajectories.copy()
+        face.attrs["features"] = f"face ({trajectories.attrs.get('space', '?')} space)"
+        ds = F.combine(face, audio, balance=audio_balance)
+    ds = F.smooth_trajectories(ds, window=smoothing) if smoothing > 1 else ds
+    ds.attrs["features_kind"] = features
+    if fallback is not None:
+        ds = warn(AudioUnavailableWarning(fallback), ds)
+    return ds
+
+
+def _check_graph(graph: AlignmentGraph, names, weights, normalized, dtw_kwargs, features_text) -> None:
+    """Refuse a graph built with other settings than those asked for (the attrs must not lie)."""
+    if list(graph.names) != names:
+        raise ValueError(f"'graph' has sequences {graph.names}, the dataset has {names}.")
+    asked = {"weights": weights if isinstance(weights, str) else tuple(float(v) for v in weights),
+             "normalized": bool(normalized), "features": features_text,
+             **{k: dtw_kwargs.get(k, _DTW_DEFAULTS.get(k)) for k in sorted(set(dtw_kwargs) | set(_DTW_DEFAULTS))}}
+    built = {"normalized": bool(graph.normalized),
+             **{k: graph.parameters.get(k, _DTW_DEFAULTS.get(k)) for k in asked if k != "normalized"}}
+    if built.get("features") is None:
+        built["features"] = features_text  # a graph built outside align() records no features
+    differ = {k: (built[k], asked[k]) for k in asked if built[k] != asked[k]}
+    if differ:
+        text = "; ".join(f"{k}: graph {b!r}, asked {a!r}" for k, (b, a) in differ.items())
+        raise ValueError(f"'graph' was built with other settings than this alignment ({text}); build it "
+                         f"with the same settings or leave 'graph' out.")
+
+
 def _linear_cost(ref: np.ndarray, x: np.ndarray, h: np.ndarray) -> float:
     return float(((tm.resample(x, h) - ref) ** 2).sum())
 
@@ -99,6 +201,10 @@ def align_to_common_time_base(
     normalized: bool = False,
     graph: AlignmentGraph | None = None,
     step_pattern: str = "symmetric1",
+    features: str = "face",
+    audio_balance: float = 0.75,
+    smoothing: int = 0,
+    audio: xr.Dataset | None = None,
     **dtw_kwargs,
 ) -> xr.Dataset:
     """Put every sequence of a trajectories dataset on the time base of one reference.
@@ -122,12 +228,23 @@ def align_to_common_time_base(
     normalized : bool
         Graph edges (and reported costs) are length-normalised costs instead of total costs.
     graph : AlignmentGraph, optional
-        A graph already computed with the same weights and DTW parameters (saves the pairwise
-        alignments; its sequences must be those of ``trajectories``).
+        A graph already computed with the same weights, DTW parameters and features (saves the
+        pairwise alignments; its sequences must be those of ``trajectories``). A graph built with
+        other settings is refused.
     step_pattern : {"symmetric1", "symmetric2", "symmetricP1"}
         DTW step pattern. Default ``"symmetric1"``, the paper's eq. 3: on the ground-truth
         benchmark (``benchmarks/bench_groundtruth.py``) it erred less and froze fewer frames
         than ``"symmetric2"`` whenever the sequences' amplitudes differed.
+    features : {"face", "audio", "audio+face", "auto"}
+        What is compared (see :func:`alignment_features`); the time maps found on the features
+        resample ``trajectories``. Default ``"face"`` here; :data:`PIPELINE_DEFAULTS` for
+        :func:`dynmodel.align`.
+    audio_balance : float
+        Share of the audio in the cost for ``"audio+face"``.
+    smoothing : int
+        Savitzky-Golay window (frames) applied to the features; 0: none.
+    audio : xarray.Dataset, optional
+        Audio features already computed.
     **dtw_kwargs
         Passed to :func:`dynmodel.alignment.dtw.dtw` (``metric``, ``window``, ``window_size``,
         ``weights_method``, ``seed``).
@@ -138,13 +255,20 @@ def align_to_common_time_base(
         Of kind ``aligned``: ``trajectory(sequence, ref_frame, mode)``,
         ``time_map(sequence, ref_frame)`` (source frame at each reference frame),
         ``raw_time_map`` (the composed many-to-one correspondences), ``path`` (text),
-        ``cost``, ``frozen_fraction``, ``n_frames``, and ``edge_cost(sequence, peer)`` for the
-        DTW methods (NaN for pairs not aligned); provenance in ``attrs``.
+        ``cost``, ``frozen_fraction`` (of the raw path) and ``map_frozen_fraction`` (of the
+        smoothed time map), ``n_frames``, and ``edge_cost(sequence, peer)`` for the DTW methods
+        (NaN for pairs not aligned); provenance in ``attrs`` (features, metric, step pattern,
+        weights and smoothing as used).
     """
     w = _check_method(method, weights)
     if method != "linear":
         dtw_kwargs["step_pattern"] = step_pattern
-    seqs, filled = sequences_from_dataset(trajectories)
+        feats = alignment_features(trajectories, features, audio_balance, smoothing, audio)
+        features_text = F.describe(feats)
+    else:
+        feats, features_text = trajectories, "none (linear stretching)"
+    values, filled = sequences_from_dataset(trajectories)
+    seqs, _ = sequences_from_dataset(feats)
     names = list(seqs)
     if len(names) < 1:
         raise ValueError("'trajectories' has no sequence.")
@@ -161,7 +285,7 @@ def align_to_common_time_base(
         for name in names:
             h = tm.linear_time_map(n_ref, len(seqs[name]))
             path = [reference] if name == reference else [name, reference]
-            results[name] = (path, h, h, _linear_cost(seqs[reference], seqs[name], h))
+            results[name] = (path, h, h, _linear_cost(values[reference], values[name], h))
         edge_cost = None
     else:
         if graph is None:
@@ -171,8 +295,10 @@ def align_to_common_time_base(
                 pairs = [(name, str(reference)) for name in names if name != reference]
             graph = (alignment_graph(seqs, weights=w, normalized=normalized, pairs=pairs, **dtw_kwargs)
                      if len(names) > 1 else None)
-        elif list(graph.names) != names:
-            raise ValueError(f"'graph' has sequences {graph.names}, the dataset has {names}.")
+            if graph is not None:
+                graph.parameters["features"] = features_text
+        else:
+            _check_graph(graph, names, w, normalized, dtw_kwargs, features_text)
         if reference is None:
             reference = medoid(graph) if graph is not None else names[0]
         reference = str(reference)
@@ -191,7 +317,7 @@ def align_to_common_time_base(
             results[name] = (warp.path, warp.time_map, warp.raw_time_map, warp.cost)
         edge_cost = graph.to_dataarray() if graph is not None else None
 
-    traj = np.stack([tm.resample(seqs[n], results[n][1]) for n in names])
+    traj = np.stack([tm.resample(values[n], results[n][1]) for n in names])
     maps = np.stack([results[n][1] for n in names])
     raw = np.stack([results[n][2] for n in names])
     src = trajectories
@@ -210,6 +336,7 @@ def align_to_common_time_base(
         "path": ((D.SEQUENCE,), [path_text(results[n][0]) for n in names]),
         "cost": ((D.SEQUENCE,), np.array([results[n][3] for n in names], dtype=float)),
         "frozen_fraction": ((D.SEQUENCE,), np.array([tm.frozen_fraction(results[n][2]) for n in names])),
+        "map_frozen_fraction": ((D.SEQUENCE,), np.array([tm.frozen_fraction(results[n][1]) for n in names])),
         D.N_FRAMES: ((D.SEQUENCE,), np.array([len(seqs[n]) for n in names], dtype=np.int64)),
     }
     ds = xr.Dataset(data, coords=coords)
@@ -222,13 +349,29 @@ def align_to_common_time_base(
         "alignment": method,
         "smooth": int(bool(smooth)),
         "normalized_cost": int(bool(normalized)),
+        "features": features_text,
+        "frozen_fraction_raw_path": float(np.mean([tm.frozen_fraction(results[n][2]) for n in names])),
+        "frozen_fraction_time_map": float(np.mean([tm.frozen_fraction(results[n][1]) for n in names])),
         "filled_frames": int(filled),
         "space": str(src.attrs.get("space", "")),
         "trajectories_version": str(src.attrs.get("dynmodel_version", "")),
         "dynmodel_version": __version__,
         KIND_ATTR: "aligned",
     }
+    if method != "linear":
+        used = graph.parameters if graph is not None else {}
+        ds.attrs["metric"] = str(used.get("metric", dtw_kwargs.get("metric", "sqeuclidean")))
+        ds.attrs["step_pattern"] = str(used.get("step_pattern", step_pattern))
+        ds.attrs["weights"] = str(used.get("weights", w))
+        ds.attrs["audio_balance"] = float(audio_balance) if "audio" in feats.attrs.get("features_kind", "") else -1.0
+        ds.attrs["smoothing"] = int(smoothing)
+        for line in str(feats.attrs.get("dynmodel_warnings", "")).split("\n"):
+            if line:
+                prev = ds.attrs.get("dynmodel_warnings", "")
+                ds.attrs["dynmodel_warnings"] = f"{prev}\n{line}" if prev else line
     ds["time_map"].attrs["units"] = "source frames"
+    ds["frozen_fraction"].attrs["description"] = "frozen frames of the raw (many-to-one) warping path"
+    ds["map_frozen_fraction"].attrs["description"] = "frozen frames of the smoothed time map"
     ds["cost"].attrs["description"] = "sum of the edge costs along the path"
     return ds
 
