@@ -13,8 +13,11 @@ does not. (Not to be confused with "WDTW" of aeon/sktime, Jeong et al.'s logisti
 Step patterns (names and conventions of dtw-python; ``C`` accumulated, ``d`` local cost, and
 ``C(0, 0) = d(0, 0)`` in every pattern):
 
-- ``"symmetric1"`` (paper eq. 3): ``C(i,j) = d(i,j) + min(C(i-1,j-1), C(i-1,j), C(i,j-1))``.
-- ``"symmetric2"`` (default): as ``symmetric1`` but the diagonal step counts ``2 d(i,j)``, so
+- ``"symmetric1"`` (paper eq. 3, the default everywhere in dynmodel: ``dtw``, ``pairwise_costs``,
+  the graph and ``dm.align``; on real speech ``symmetric2`` places word boundaries 3-7 times
+  worse, ``benchmarks/bench_word_timing.py``):
+  ``C(i,j) = d(i,j) + min(C(i-1,j-1), C(i-1,j), C(i,j-1))``.
+- ``"symmetric2"`` (dtw-python's default): as ``symmetric1`` but the diagonal step counts ``2 d(i,j)``, so
   the step weights of every path sum to the same ``M + N - 1`` (the cost is a weighted sum of
   local costs whose weights do not depend on the path).
 - ``"symmetricP1"``: Sakoe & Chiba's slope constraint P = 1: a horizontal or vertical move must
@@ -88,7 +91,7 @@ class DTWResult:
     path: np.ndarray | None
     weights: tuple[float, float, float]
     metric: str = "sqeuclidean"
-    step_pattern: str = "symmetric2"
+    step_pattern: str = "symmetric1"
     window: str | None = None
     window_size: int | None = None
     shape: tuple[int, int] = field(default=(0, 0))
@@ -248,7 +251,7 @@ def dtw(
     *,
     weights=(1.0, 0.0, 0.0),
     metric: str = "sqeuclidean",
-    step_pattern: str = "symmetric2",
+    step_pattern: str = "symmetric1",
     window: str | None = None,
     window_size: int | None = None,
     return_path: bool = True,
@@ -270,7 +273,7 @@ def dtw(
         ratios for the Euclidean metric). Default: classic DTW.
     metric : {"sqeuclidean", "euclidean"}
         Distance between two frames of one group (signal, 1st or 2nd derivative).
-    step_pattern : {"symmetric2", "symmetric1", "symmetricP1"}
+    step_pattern : {"symmetric1", "symmetric2", "symmetricP1"}
         See the module docstring.
     window : {None, "sakoechiba", "itakura"}
         Global constraint; ``window_size`` is the half-width of the Sakoe-Chiba band in frames.

@@ -90,7 +90,7 @@ def _run_in_threads(run, work, n_jobs):
 
 
 def pairwise_costs(sequences, *, names=None, pairs=None, weights=(1.0, 0.0, 0.0), metric="sqeuclidean",
-                   step_pattern="symmetric2", window=None, window_size=None,
+                   step_pattern="symmetric1", window=None, window_size=None,
                    weights_method="permutation", seed=0, normalized=False, n_jobs=None) -> np.ndarray:
     """The ``(n, n)`` matrix of DTW costs between all pairs of ``n`` sequences.
 
@@ -147,7 +147,7 @@ def pairwise_costs(sequences, *, names=None, pairs=None, weights=(1.0, 0.0, 0.0)
 
 
 def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeuclidean",
-               step_pattern="symmetric2", window=None, window_size=None, weights_method="permutation",
+               step_pattern="symmetric1", window=None, window_size=None, weights_method="permutation",
                seed=0, normalized=False, n_jobs=None, no_path="raise") -> np.ndarray:
     """The costs of the index ``pairs`` (an ``(n_pairs, 2)`` int64 array) of checked sequences.
 

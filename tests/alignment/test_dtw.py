@@ -267,7 +267,7 @@ def test_itakura_on_every_small_shape(rng):
 
 def test_summary_in_plain_words(rng):
     x, y = rng.normal(size=(30, 2)).cumsum(0), rng.normal(size=(25, 2)).cumsum(0)
-    text = dtw(x, y, weights="auto", window="sakoechiba", window_size=8).summary()
+    text = dtw(x, y, weights="auto", window="sakoechiba", window_size=8, step_pattern="symmetric2").summary()
     assert text.startswith("weighted derivative DTW (wddtw) of 30 and 25 frames")
     assert "sakoechiba, half-width 8 frames" in text and "cost / (M + N)" in text
     assert dtw(x, y, weights=(0, 1, 0)).method == "derivative DTW"

@@ -67,15 +67,15 @@ def test_pairs_and_names(rng):
 
 def test_normalized(rng):
     seqs = family(rng, (20, 30, 25))
-    c = pairwise_costs(seqs)
-    nc = pairwise_costs(seqs, normalized=True)
+    c = pairwise_costs(seqs, step_pattern="symmetric2")
+    nc = pairwise_costs(seqs, normalized=True, step_pattern="symmetric2")
     assert nc[0, 1] == pytest.approx(c[0, 1] / 50)
 
 
 def test_real_mouths_against_dtw_python(mouth_trajectories):
     names = list(mouth_trajectories)
     seqs = [mouth_trajectories[name][: 75 - 4 * k] for k, name in enumerate(names)]  # unequal lengths
-    c = pairwise_costs(seqs, names=names)
+    c = pairwise_costs(seqs, names=names, step_pattern="symmetric2")
     for i in range(4):
         for j in range(i + 1, 4):
             ref = dtw_python.dtw(seqs[i], seqs[j], dist_method="sqeuclidean", step_pattern="symmetric2")
