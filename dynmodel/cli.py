@@ -157,10 +157,16 @@ def cmd_align(args) -> None:
     kwargs = {"step_pattern": args.step_pattern} if args.step_pattern else {}
     if args.window:
         kwargs.update(window=args.window, window_size=args.window_size)
+    if args.metric:
+        kwargs["metric"] = args.metric
     aligned = api.align(traj, method=args.method, reference=args.reference, weights=args.weights,
-                        normalized=args.normalized, **kwargs)
+                        normalized=args.normalized, features=args.features, audio_balance=args.audio_balance,
+                        smoothing=args.smoothing, **kwargs)
     path = api.save(aligned, args.output, kind="aligned")
     _say(f"aligned: {path} — reference {aligned.attrs['reference']}, {aligned.sizes['ref_frame']} frames")
+    _say(f"  features: {aligned.attrs.get('features', '')}")
+    _say(f"  frozen frames: raw path {100 * aligned.attrs['frozen_fraction_raw_path']:.1f} %, "
+         f"time map {100 * aligned.attrs['frozen_fraction_time_map']:.1f} %")
     for name, p, c, f in zip(aligned["sequence"].values, aligned["path"].values, aligned["cost"].values,
                              aligned["frozen_fraction"].values):
         _say(f"  {name:>16}: {p:<40} cost {c:10.4g}  frozen {100 * f:4.1f} %")
@@ -306,6 +312,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "(slope-constrained: limits frozen frames)")
     p.add_argument("--window", choices=["sakoechiba", "itakura"], help="global constraint")
     p.add_argument("--window-size", type=int, help="Sakoe-Chiba band half-width in frames")
+    p.add_argument("--metric", choices=["sqeuclidean", "euclidean"], help="frame distance (default sqeuclidean)")
+    p.add_argument("--features", choices=["auto", "audio+face", "face", "audio"], default="auto",
+                   help="what is compared: auto (default: audio+face when the sources have audio, else face), "
+                        "audio+face, face, audio (MFCCs of each clip's own track)")
+    p.add_argument("--audio-balance", type=float, default=0.75, help="share of the audio for audio+face (default 0.75)")
+    p.add_argument("--smoothing", type=int, default=9,
+                   help="Savitzky-Golay window in frames over the features (default 9; 0: none)")
     p.set_defaults(func=cmd_align)
 
     p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")
