@@ -7,7 +7,8 @@ ship with the package. The demo
 2. fits the face models (a joint shape model, the shared motion space, one appearance model per
    speaker) and projects every frame into the motion space,
 3. puts all eleven sequences on one time base with graph-based weighted derivative DTW and
-   automatic weights,
+   automatic weights, on the face trajectories together with each clip's own speech (MFCCs),
+   the defaults chosen on the clips' word timing (``benchmarks/bench_word_timing.py``),
 4. fits the statistical model of dynamics and judges every speaker's typicality,
 5. makes a small stimulus set — speakers with reduced (0.5), original (1.0) and exaggerated (1.5)
    dynamics, and one speaker with another's timing — with the speech warped in sync, a manifest
@@ -90,10 +91,11 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
     trajectories = api.project(models, landmarks, space="motion")
     api.save(trajectories, out / "trajectories.nc", kind="trajectories")
 
-    step("align all sequences on one time base (graph-based weighted derivative DTW, automatic weights)")
-    aligned = api.align(trajectories, method="gwddtw", weights="auto")
+    step("align all sequences on one time base (graph-based weighted derivative DTW on face and audio)")
+    aligned = api.align(trajectories)
     api.save(aligned, out / "aligned.nc", kind="aligned")
     sections.record_alignment(record, trajectories, aligned)
+    sections.record_word_timing(record, aligned)
 
     step("model the dynamics: mean, PCA of timing and amplitude, leave-one-out typicality")
     dynamics = api.fit_dynamics(aligned)

@@ -59,10 +59,43 @@ def record_alignment(record, trajectories, aligned) -> None:
         "frames": aligned["n_frames"].values,
         "path to the reference": aligned["path"].values.astype(str),
         "alignment cost": aligned["cost"].values,
-        "frozen frames (%)": 100 * aligned["frozen_fraction"].values,
+        "frozen frames, raw path (%)": 100 * aligned["frozen_fraction"].values,
+        **({"frozen frames, time map (%)": 100 * aligned["map_frozen_fraction"].values}
+           if "map_frozen_fraction" in aligned else {}),
     })
     record.table("Alignment", table, f"Paths through the alignment graph to the reference "
                  f"{aligned.attrs.get('reference')} ({aligned.attrs.get('method')}).", name="alignment")
+
+
+def record_word_timing(record, aligned) -> None:
+    """Word boundaries of two bundled GRID clips before and after alignment (GRID clips only).
+
+    The clips are the reference and the clip whose words lie farthest from the reference's on
+    their own frames; the caption gives the mean error over every ordered pair, with linear
+    stretching for comparison.
+    """
+    from .alignment.word_timing import boundary_errors, grid_sentence, word_boundaries
+    from .io.media import read_audio
+    from .report.figures.word_timing import word_timing_figure
+
+    bounds = word_boundaries()
+    names = [str(n) for n in aligned["sequence"].values]
+    sources = [str(s) for s in aligned["source"].values] if "source" in aligned.coords else []
+    if len(names) < 2 or any(n not in bounds for n in names) or len(sources) != len(names):
+        return  # not the bundled GRID clips: no word timing to show
+    ref = str(aligned.attrs["reference"])
+    other = max((n for n in names if n != ref), key=lambda n: np.abs(bounds[n] - bounds[ref]).mean())
+    waves = {n: read_audio(src, rate=16000).samples for n, src in zip(names, sources) if n in (ref, other)}
+    err = float(np.nanmean(boundary_errors(aligned, bounds).values))
+    lin = float(np.nanmean([np.abs(bounds[a] - bounds[b]).mean() for a in names for b in names if a != b]))
+    record.figure("Alignment", word_timing_figure(waves, 16000, bounds, {n: grid_sentence(n) for n in (ref, other)},
+                                                  aligned, (ref, other)),
+                  f"Word boundaries (forced alignment of each clip's own audio) of the reference {ref} and of "
+                  f"{other}, the clip whose words lie farthest from the reference's: over the waveforms (top), "
+                  f"joined boundary by boundary on their own frames (bottom left) and on the common time base "
+                  f"(bottom right). Over all {len(names) * (len(names) - 1)} ordered pairs this alignment "
+                  f"misplaces a word boundary by {err:.2f} frames on average; linear stretching by {lin:.2f}.",
+                  name="word_timing")
 
 
 def record_dynamics(record, dynamics, aligned) -> None:
