@@ -59,7 +59,8 @@ def feature_sets(quick: bool = False) -> dict:
         for b in (0.25, 0.5, 0.75):
             sets[f"shape+audio {b:g}"] = F.combine(shape, audio, balance=b)
         sets["motion+audio 0.5"] = F.combine(motion, audio, balance=0.5)
-    sets["motion+audio 0.75"] = F.combine(motion, audio, balance=0.75)
+    for b in (0.25, 0.75):
+        sets[f"motion+audio {b:g}"] = F.combine(motion, audio, balance=b)
     return sets
 
 
@@ -155,12 +156,17 @@ def main(argv=None) -> None:
         groups[f"space {space}"] = [k for k in candidates if table.loc[k, "space"] == space]
     for label, keep in (("graph (gwddtw) only", "gwddtw"), ("direct (wddtw) only", "wddtw")):
         groups[label] = [k for k in candidates if table.loc[k, "method"] == keep]
+    # the family declared before looking at held-out figures: the README pipeline (motion space) with
+    # audio, the engine's method, metric and step pattern; only balance and smoothing are chosen
+    groups["declared family (motion+audio, gwddtw, sqeuclidean, symmetric1)"] = [
+        k for k in candidates if table.loc[k, "space"].startswith("motion+audio") and table.loc[k, "method"] == "gwddtw"
+        and table.loc[k, "metric"] == "sqeuclidean" and table.loc[k, "step pattern"] == "symmetric1"]
     print("\nheld-out (leave-one-clip-out selection), per group of candidates:")
     for label, cands in groups.items():
         held, chosen = leave_one_clip_out(errors, cands)
         d, lo, hi = bootstrap_difference(held, linear)
         top = pd.Series(chosen).value_counts()
-        print(f"  {label:28s} held-out {held.mean():.2f} frames (linear {linear.mean():.2f}); "
+        print(f"  {label:28s} ({len(cands)} candidates) held-out {held.mean():.2f} frames (linear {linear.mean():.2f}); "
               f"difference {d:+.2f} [{lo:+.2f}, {hi:+.2f}]; chosen: "
               + ", ".join(f"{k} ×{v}" for k, v in top.items()))
 

@@ -134,6 +134,8 @@ def _alignment_items(folder: Path) -> list[dict]:
         "path to the reference": aligned["path"].values.astype(str),
         "alignment cost": aligned["cost"].values,
         "frozen frames (%)": 100 * aligned["frozen_fraction"].values,
+        **({"frozen frames, time map (%)": 100 * aligned["map_frozen_fraction"].values}
+           if "map_frozen_fraction" in aligned else {}),
     })
     items.append(("table", table, f"Every sequence on the time base of {aligned.attrs.get('reference')} "
                                   f"({aligned.attrs.get('method')})."))
