@@ -131,10 +131,34 @@ def bootstrap_difference(a: np.ndarray, b: np.ndarray, n_boot: int = 2000, seed:
     return float(d.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
+def write_markdown(path, table, errors, linear, candidates) -> None:
+    """One row per space x method x metric: best in-sample and held-out over smoothing x step pattern."""
+    lines = ["| space | method | metric | in-sample best (smoothing, steps) | frozen | held-out | vs linear [95 % CI] |",
+             "|---|---|---|---|---:|---:|---|"]
+    lin = np.nanmean(errors["linear"])
+    lines.append(f"| (any) | linear | - | {lin:.2f} | 0.000 | {linear.mean():.2f} | 0 |")
+    d = table.loc["default: dm.align(motion trajectories)"]
+    dd = bootstrap_difference(per_clip(errors["default: dm.align(motion trajectories)"]), linear)
+    lines.append(f"| **motion (README pipeline)** | **dm.align defaults** | sqeuclidean | **{d['mean error']:.2f}** "
+                 f"(9, symmetric1) | {d['frozen (raw path)']:.3f} | see text | {dd[0]:+.2f} [{dd[1]:+.2f}, {dd[2]:+.2f}] |")
+    cand = table.loc[candidates]
+    for (space, method, metric), rows in cand.groupby(["space", "method", "metric"], sort=False):
+        best = rows["mean error"].idxmin()
+        held, _ = leave_one_clip_out(errors, list(rows.index))
+        diff = bootstrap_difference(held, linear)
+        lines.append(f"| {space} | {method} | {metric} | {rows.loc[best, 'mean error']:.2f} "
+                     f"({rows.loc[best, 'smoothing']}, {rows.loc[best, 'step pattern']}) | "
+                     f"{rows.loc[best, 'frozen (raw path)']:.3f} | {held.mean():.2f} | "
+                     f"{diff[0]:+.2f} [{diff[1]:+.2f}, {diff[2]:+.2f}] |")
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer configurations")
     parser.add_argument("--csv", help="write the full table here")
+    parser.add_argument("--markdown", help="write the space x method x metric table (markdown) here")
     args = parser.parse_args(argv)
     sets = feature_sets(args.quick)
     table, errors = evaluate(sets, args.quick)
@@ -161,6 +185,8 @@ def main(argv=None) -> None:
     groups["declared family (motion+audio, gwddtw, sqeuclidean, symmetric1)"] = [
         k for k in candidates if table.loc[k, "space"].startswith("motion+audio") and table.loc[k, "method"] == "gwddtw"
         and table.loc[k, "metric"] == "sqeuclidean" and table.loc[k, "step pattern"] == "symmetric1"]
+    if args.markdown:
+        write_markdown(args.markdown, table, errors, linear, candidates)
     print("\nheld-out (leave-one-clip-out selection), per group of candidates:")
     for label, cands in groups.items():
         held, chosen = leave_one_clip_out(errors, cands)

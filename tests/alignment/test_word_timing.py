@@ -112,3 +112,19 @@ def test_default_without_audio_warns_and_says_so():
     assert out.attrs["features"].startswith("face")
     with pytest.raises(ValueError, match="needs each sequence's audio track"):
         dm.align(fam.trajectories, features="audio+face")
+
+
+@pytest.mark.slow
+def test_forced_alignment_reproduces_the_committed_boundaries(tmp_path):
+    """benchmarks/word_boundaries.py (PocketSphinx, the bench extra) writes the committed CSV again."""
+    pytest.importorskip("pocketsphinx")
+    import importlib.util
+
+    import pandas as pd
+
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "word_boundaries.py"
+    spec = importlib.util.spec_from_file_location("word_boundaries", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["-o", str(tmp_path / "wb.csv")])
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "wb.csv"), word_table())
