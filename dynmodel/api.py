@@ -127,8 +127,8 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 # -- 3. alignment --------------------------------------------------------------------------------
 
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
-          weights="auto", features: str = "auto", audio_balance: float = 0.75, smoothing: int = 9,
-          **kwargs) -> xr.Dataset:
+          weights="auto", features: str | None = None, audio_balance: float | None = None,
+          smoothing: int | None = None, **kwargs) -> xr.Dataset:
     """All sequences on one common time base.
 
     The defaults (:data:`dynmodel.alignment.common.PIPELINE_DEFAULTS`) are those chosen by
@@ -136,7 +136,10 @@ def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | Non
     graph-based weighted derivative DTW with automatic weights, squared Euclidean metric,
     ``symmetric1`` steps, on the face trajectories together with MFCCs of each clip's own audio
     (balance 0.75 on the audio), both smoothed over 9 frames (Savitzky-Golay). Without readable
-    audio the face alone is used, with an ``AudioUnavailableWarning``.
+    audio the face alone is used, with an ``AudioUnavailableWarning``. A ``graph=`` built outside
+    ``align`` (e.g. ``alignment_graph_distributed``) compared the trajectories as given: unless
+    ``features``/``smoothing`` are given, the alignment then uses those (``"face"``, no
+    smoothing), and the attrs say so.
 
     Parameters
     ----------
@@ -148,12 +151,13 @@ def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | Non
         The reference sequence (default: the medoid of the graph).
     weights : "auto" or (w0, w1, w2)
         Derivative weights of ``"wddtw"``/``"gwddtw"``.
-    features : {"auto", "audio+face", "face", "audio"}
-        What the alignment compares (:func:`dynmodel.alignment.common.alignment_features`).
-    audio_balance : float
-        Share of the audio in the cost for audio+face.
-    smoothing : int
-        Savitzky-Golay window in frames applied to the features (0: none).
+    features : {"auto", "audio+face", "face", "audio"}, optional
+        What the alignment compares (:func:`dynmodel.alignment.common.alignment_features`);
+        default ``"auto"``.
+    audio_balance : float, optional
+        Share of the audio in the cost for audio+face (default 0.75).
+    smoothing : int, optional
+        Savitzky-Golay window in frames applied to the features (default 9; 0: none).
     **kwargs
         ``metric``, ``step_pattern``, ``smooth``, ``normalized``, ``graph``, ``audio``, ``window``,
         ... as :func:`dynmodel.alignment.common.align_to_common_time_base` takes.
@@ -172,10 +176,18 @@ def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | Non
     >>> aligned.attrs["step_pattern"], aligned.attrs["metric"]
     ('symmetric1', 'sqeuclidean')
     """
-    from .alignment.common import align_to_common_time_base
+    from .alignment.common import PIPELINE_DEFAULTS, align_to_common_time_base
 
     if method in ("dtw", "ddtw", "linear"):
         weights = None
+    graph = kwargs.get("graph")
+    outside = graph is not None and "features" not in getattr(graph, "parameters", {})
+    if features is None:
+        features = "face" if outside else PIPELINE_DEFAULTS["features"]
+    if smoothing is None:
+        smoothing = 0 if outside else PIPELINE_DEFAULTS["smoothing"]
+    if audio_balance is None:
+        audio_balance = PIPELINE_DEFAULTS["audio_balance"]
     return align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights,
                                      features=features, audio_balance=audio_balance, smoothing=smoothing,
                                      **kwargs)

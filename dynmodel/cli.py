@@ -313,11 +313,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", choices=["sakoechiba", "itakura"], help="global constraint")
     p.add_argument("--window-size", type=int, help="Sakoe-Chiba band half-width in frames")
     p.add_argument("--metric", choices=["sqeuclidean", "euclidean"], help="frame distance (default sqeuclidean)")
-    p.add_argument("--features", choices=["auto", "audio+face", "face", "audio"], default="auto",
+    p.add_argument("--features", choices=["auto", "audio+face", "face", "audio"],
                    help="what is compared: auto (default: audio+face when the sources have audio, else face), "
                         "audio+face, face, audio (MFCCs of each clip's own track)")
-    p.add_argument("--audio-balance", type=float, default=0.75, help="share of the audio for audio+face (default 0.75)")
-    p.add_argument("--smoothing", type=int, default=9,
+    p.add_argument("--audio-balance", type=float, help="share of the audio for audio+face (default 0.75)")
+    p.add_argument("--smoothing", type=int,
                    help="Savitzky-Golay window in frames over the features (default 9; 0: none)")
     p.set_defaults(func=cmd_align)
 

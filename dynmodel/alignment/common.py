@@ -180,7 +180,7 @@ def _check_graph(graph: AlignmentGraph, names, weights, normalized, dtw_kwargs, 
     built = {"normalized": bool(graph.normalized),
              **{k: graph.parameters.get(k, _DTW_DEFAULTS.get(k)) for k in asked if k != "normalized"}}
     if built.get("features") is None:
-        built["features"] = features_text  # a graph built outside align() records no features
+        built["features"] = "face"  # a graph built outside align() compared the trajectories as given
     differ = {k: (built[k], asked[k]) for k in asked if built[k] != asked[k]}
     if differ:
         text = "; ".join(f"{k}: graph {b!r}, asked {a!r}" for k, (b, a) in differ.items())

@@ -128,3 +128,15 @@ def test_forced_alignment_reproduces_the_committed_boundaries(tmp_path):
     spec.loader.exec_module(module)
     module.main(["-o", str(tmp_path / "wb.csv")])
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "wb.csv"), word_table())
+
+
+def test_a_graph_built_outside_align_is_used_with_its_own_settings():
+    from dynmodel.alignment.graph import alignment_graph, sequences_from_dataset
+    from dynmodel.alignment.synthetic import synthetic_family
+
+    fam = synthetic_family(n_sequences=3, n_frames=30, seed=0)
+    g = alignment_graph(sequences_from_dataset(fam.trajectories)[0], weights="auto")
+    out = dm.align(fam.trajectories, graph=g)  # no audio asked for, none claimed
+    assert out.attrs["features"] == "face" and out.attrs["smoothing"] == 0
+    with pytest.raises(ValueError, match="features: graph 'face'"):
+        dm.align(fam.trajectories, graph=g, smoothing=9)
