@@ -14,7 +14,7 @@ Step patterns (names and conventions of dtw-python; ``C`` accumulated, ``d`` loc
 ``C(0, 0) = d(0, 0)`` in every pattern):
 
 - ``"symmetric1"`` (paper eq. 3, the default everywhere in dynmodel: ``dtw``, ``pairwise_costs``,
-  the graph and ``dm.align``; on real speech ``symmetric2`` places word boundaries 3-7 times
+  the graph and ``dm.align``; on real speech ``symmetric2`` places word boundaries 3-5 times
   worse, ``benchmarks/bench_word_timing.py``):
   ``C(i,j) = d(i,j) + min(C(i-1,j-1), C(i-1,j), C(i,j-1))``.
 - ``"symmetric2"`` (dtw-python's default): as ``symmetric1`` but the diagonal step counts ``2 d(i,j)``, so
