@@ -74,6 +74,7 @@ def record_word_timing(record, aligned) -> None:
     their own frames; the caption gives the mean error over every ordered pair, with linear
     stretching for comparison.
     """
+    from .alignment.timemap import linear_time_map
     from .alignment.word_timing import boundary_errors, grid_sentence, word_boundaries
     from .io.media import read_audio
     from .report.figures.word_timing import word_timing_figure
@@ -87,7 +88,11 @@ def record_word_timing(record, aligned) -> None:
     other = max((n for n in names if n != ref), key=lambda n: np.abs(bounds[n] - bounds[ref]).mean())
     waves = {n: read_audio(src, rate=16000).samples for n, src in zip(names, sources) if n in (ref, other)}
     err = float(np.nanmean(boundary_errors(aligned, bounds).values))
-    lin = float(np.nanmean([np.abs(bounds[a] - bounds[b]).mean() for a in names for b in names if a != b]))
+    n_ref = aligned.sizes["ref_frame"]
+    linear = aligned.copy()
+    linear["time_map"] = (("sequence", "ref_frame"),
+                          np.stack([linear_time_map(n_ref, int(n)) for n in aligned["n_frames"].values]))
+    lin = float(np.nanmean(boundary_errors(linear, bounds).values))
     record.figure("Alignment", word_timing_figure(waves, 16000, bounds, {n: grid_sentence(n) for n in (ref, other)},
                                                   aligned, (ref, other)),
                   f"Word boundaries (forced alignment of each clip's own audio) of the reference {ref} and of "
