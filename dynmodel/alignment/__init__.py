@@ -6,7 +6,9 @@ with the automatic weights of eqs. 5-10) over numba kernels, on numpy arrays
 datasets (:func:`align_trajectories`, :func:`pairwise_cost_matrix`); all pairs on a dask
 cluster, with the same results (:func:`pairwise_costs_distributed`,
 :func:`alignment_graph_distributed`, :mod:`.distributed`; dask is imported only when called). The graph-based alignment,
-time maps and the common time base (:mod:`.graph`, :mod:`.timemap`, :mod:`.common`,
+time maps and the common time base (:mod:`.graph`, :mod:`.timemap`, :mod:`.common`, the
+alignment features and audio MFCCs (:mod:`.features`, :mod:`.audio`), word timing of real speech
+(:mod:`.word_timing`),
 :mod:`.synthetic`) are reachable from here too, imported when first used.
 
 Examples
@@ -40,7 +42,7 @@ _ENGINE = [
     "pairwise_costs_distributed",
     "alignment_graph_distributed",
 ]
-_LAZY_MODULES = ("common", "graph", "timemap", "synthetic")
+_LAZY_MODULES = ("common", "graph", "timemap", "synthetic", "features", "audio", "word_timing")
 
 
 def _lazy_names() -> dict[str, str]:

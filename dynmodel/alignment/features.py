@@ -40,7 +40,25 @@ __all__ = ["smooth_trajectories", "select_modes", "standardise", "combine", "des
 
 
 def describe(ds: xr.Dataset) -> str:
-    """What the features of ``ds`` are (``attrs["features"]``, or ``""``)."""
+    """What the features of ``ds`` are.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``trajectories`` dataset.
+
+    Returns
+    -------
+    str
+        ``attrs["features"]``, or ``""`` when no step of this module has touched ``ds``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.datasets import trajectories_dataset
+    >>> describe(trajectories_dataset({"a": np.zeros((4, 6))}, fps=25.0))
+    ''
+    """
     return str(ds.attrs.get("features", ""))
 
 
