@@ -71,7 +71,9 @@ FEATURES = ("face", "audio", "audio+face", "auto")
 #: source has an audio track, the face alone (with an :class:`AudioUnavailableWarning`) otherwise.
 PIPELINE_DEFAULTS = {"method": "gwddtw", "weights": "auto", "metric": "sqeuclidean", "step_pattern": "symmetric1",
                      "features": "auto", "audio_balance": 0.75, "smoothing": 9}
-_DTW_DEFAULTS = {"metric": "sqeuclidean", "window": None, "window_size": None}
+_DTW_DEFAULTS = {"metric": "sqeuclidean", "window": None, "window_size": None, "weights_method": "permutation",
+                 "seed": 0}  # dtw()'s defaults: a graph that records none of these used them
+_EXECUTION_ONLY = {"n_jobs", "return_path", "names"}  # how the pairs are computed, not what
 _FIXED_WEIGHTS = {"dtw": (1.0, 0.0, 0.0), "ddtw": (0.0, 1.0, 0.0)}
 
 
@@ -176,7 +178,8 @@ def _check_graph(graph: AlignmentGraph, names, weights, normalized, dtw_kwargs, 
         raise ValueError(f"'graph' has sequences {graph.names}, the dataset has {names}.")
     asked = {"weights": weights if isinstance(weights, str) else tuple(float(v) for v in weights),
              "normalized": bool(normalized), "features": features_text,
-             **{k: dtw_kwargs.get(k, _DTW_DEFAULTS.get(k)) for k in sorted(set(dtw_kwargs) | set(_DTW_DEFAULTS))}}
+             **{k: dtw_kwargs.get(k, _DTW_DEFAULTS.get(k)) for k in sorted(set(dtw_kwargs) | set(_DTW_DEFAULTS))
+                if k not in _EXECUTION_ONLY}}
     built = {"normalized": bool(graph.normalized),
              **{k: graph.parameters.get(k, _DTW_DEFAULTS.get(k)) for k in asked if k != "normalized"}}
     if built.get("features") is None:
