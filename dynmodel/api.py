@@ -185,9 +185,57 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 # -- 3. alignment --------------------------------------------------------------------------------
 
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
-          weights="auto", **kwargs) -> xr.Dataset:
-    """All sequences on one common time base (graph-based weighted derivative DTW by default)."""
+          weights="auto", features: str | None = None, audio_balance: float | None = None,
+          smoothing: int | None = None, **kwargs) -> xr.Dataset:
+    """All sequences on one common time base.
+
+    The defaults (:data:`dynmodel.alignment.common.PIPELINE_DEFAULTS`) are those chosen by
+    leave-one-clip-out selection on real speech (``benchmarks/bench_word_timing.py``):
+    graph-based weighted derivative DTW with automatic weights, squared Euclidean metric,
+    ``symmetric1`` steps, on the face trajectories together with MFCCs of each clip's own audio
+    (balance 0.75 on the audio), both smoothed over 9 frames (Savitzky-Golay). Without readable
+    audio the face alone is used, with an ``AudioUnavailableWarning``. A ``graph=`` built outside
+    ``align`` (e.g. ``alignment_graph_distributed``) compared the trajectories as given: unless
+    ``features``/``smoothing`` are given, the alignment then uses those (``"face"``, no
+    smoothing), and the attrs say so.
+
+    Parameters
+    ----------
+    trajectories : xarray.Dataset
+        A ``trajectories`` dataset (``dm.project``).
+    method : {"gwddtw", "wddtw", "ddtw", "dtw", "linear"}
+        See :mod:`dynmodel.alignment.common`.
+    reference : str, optional
+        The reference sequence (default: the medoid of the graph).
+    weights : "auto" or (w0, w1, w2)
+        Derivative weights of ``"wddtw"``/``"gwddtw"``.
+    features : {"auto", "audio+face", "face", "audio"}, optional
+        What the alignment compares (:func:`dynmodel.alignment.common.alignment_features`);
+        default ``"auto"``.
+    audio_balance : float, optional
+        Share of the audio in the cost for audio+face (default 0.75).
+    smoothing : int, optional
+        Savitzky-Golay window in frames applied to the features (default 9; 0: none).
+    **kwargs
+        ``metric``, ``step_pattern``, ``smooth``, ``normalized``, ``graph``, ``audio``, ``window``,
+        ... as :func:`dynmodel.alignment.common.align_to_common_time_base` takes.
+
+    Returns
+    -------
+    xarray.Dataset
+        An ``aligned`` dataset; its attrs say the features, metric, step pattern and weights used.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> fam = synthetic_family(n_sequences=3, n_frames=30, seed=0)
+    >>> aligned = dm.align(fam.trajectories, features="face")
+    >>> aligned.attrs["step_pattern"], aligned.attrs["metric"]
+    ('symmetric1', 'sqeuclidean')
+    """
     from . import _dims as D
+    from .alignment.common import PIPELINE_DEFAULTS, align_to_common_time_base
     from .datasets import resample_to_rate
     from .exceptions import ATTR, IgnoredOptionWarning, warn
 
@@ -203,11 +251,19 @@ def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | Non
         notes.append(IgnoredOptionWarning(f"'window_size' {kwargs['window_size']!r} has no effect without 'window' "
                                           "(e.g. window='sakoechiba'); give both or neither"))
         kwargs.pop("window_size")
-    from .alignment.common import align_to_common_time_base
-
     if method in ("dtw", "ddtw", "linear"):
         weights = None
-    aligned = align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights, **kwargs)
+    graph = kwargs.get("graph")
+    outside = graph is not None and "features" not in getattr(graph, "parameters", {})
+    if features is None:
+        features = "face" if outside else PIPELINE_DEFAULTS["features"]
+    if smoothing is None:
+        smoothing = 0 if outside else PIPELINE_DEFAULTS["smoothing"]
+    if audio_balance is None:
+        audio_balance = PIPELINE_DEFAULTS["audio_balance"]
+    aligned = align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights,
+                                        features=features, audio_balance=audio_balance, smoothing=smoothing,
+                                        **kwargs)
     earlier = [x for x in trajectories.attrs.get(ATTR, "").split("\n") if x]
     if earlier:  # warnings of the inputs (e.g. the resampling) stay with the result
         mine = [x for x in aligned.attrs.get(ATTR, "").split("\n") if x]
