@@ -130,7 +130,7 @@ def contact_sheet_html(frames: np.ndarray, landmarks, registration: xr.Dataset, 
     residual = np.asarray(registration["residual"].values, dtype=float)
     fold = np.asarray(registration["fold"].values, bool) if "fold" in registration else np.zeros(len(flagged), bool)
     times = (registration["time"].values if "time" in registration.coords
-             else np.arange(len(flagged)) / float(registration.attrs.get("fps", 25.0)))
+             else np.arange(len(flagged)) / float(registration.attrs["fps"]))  # written by registration
     h, w = frames.shape[1:3]
     pts = lms[np.isfinite(lms).all(axis=(1, 2))].reshape(-1, 2)
     if pts.size:

@@ -24,6 +24,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from ... import _dims as D
+from ...datasets import frame_rate
 
 __all__ = ["word_timing_figure", "waveforms_figure"]
 
@@ -89,7 +90,7 @@ def word_timing_figure(waveforms: dict, rate: int, boundaries: dict, words: dict
         clips does) and on the common time base (after alignment).
     """
     a, b = clips
-    fps = float(aligned.attrs.get("fps", 25.0))
+    fps = frame_rate(aligned)
     fig = Figure(figsize=(10, 6.2), layout="constrained")
     grid = fig.add_gridspec(3, 2)
     ax_a, ax_b = fig.add_subplot(grid[0, :]), fig.add_subplot(grid[1, :])
