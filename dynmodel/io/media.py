@@ -23,7 +23,7 @@ Examples
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
@@ -83,6 +83,8 @@ class Audio:
 
     samples: np.ndarray
     rate: int
+    #: how the audio was made (e.g. the warp's window and search, see ``warp_audio``)
+    attrs: dict = field(default_factory=dict)
 
     @property
     def duration(self) -> float:

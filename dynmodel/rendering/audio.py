@@ -49,10 +49,20 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from scipy import signal
 
+from .._validation import check_option, check_range, check_type
 from ..io.media import Audio
+from .pitch import lowest_f0 as lowest_f0_of
 
-__all__ = ["warp_audio", "sample_time_map", "time_map_duration"]
+__all__ = ["warp_audio", "voice_parameters", "sample_time_map", "time_map_duration"]
+
+#: pitch periods per WSOLA window at the lowest f0 of the voice
+PERIODS_PER_WINDOW = 2.0
+#: shortest window, seconds (two periods of a 60 Hz voice would be 33 ms)
+MIN_WINDOW = 0.032
+#: rate of the coarse first pass of the search, Hz (the search ends at full rate)
+COARSE_RATE = 5500
 
 
 def _check_time_map(time_map, name: str = "time_map") -> np.ndarray:
@@ -126,24 +136,43 @@ def sample_time_map(time_map, fps: float, rate: int, n_out: int | None = None) -
 
 
 @numba.njit(cache=True)
-def _wsola_positions(mono, centres, n_win, hop, tol):  # pragma: no cover - compiled
-    """Chosen start (in the padded source) of every analysis window."""
+def _dot(a, i0, b, j0, n):  # pragma: no cover - compiled
+    c = 0.0
+    for i in range(n):
+        c += a[i0 + i] * b[j0 + i]
+    return c
+
+
+@numba.njit(cache=True)
+def _wsola_positions(mono, coarse, q, centres, n_win, hop, tol):  # pragma: no cover - compiled
+    """Chosen start (in the padded source) of every analysis window.
+
+    The shift of each window from its anchor maximises its cross-correlation with the natural
+    continuation of the previous window: first every ``q``-th shift on ``coarse`` (the source
+    low-passed and decimated by ``q``), then every shift within ``q`` of the best at full rate.
+    """
     n = centres.size
     starts = np.empty(n, dtype=np.int64)
     pad = n_win + tol
     half = n_win // 2
+    n_coarse = n_win // q
     for m in range(n):
         anchor = int(np.floor(centres[m] + 0.5)) - half + pad
         if m == 0:
             starts[m] = anchor
             continue
         natural = starts[m - 1] + hop
+        lo, hi = -tol, tol
+        if q > 1:
+            best_k, best_c = 0, -np.inf
+            for k in range(-(tol // q), tol // q + 1):
+                c = _dot(coarse, natural // q, coarse, (anchor + k * q) // q, n_coarse)
+                if c > best_c:
+                    best_c, best_k = c, k
+            lo, hi = max(-tol, best_k * q - q), min(tol, best_k * q + q)
         best_d, best_c = 0, -np.inf
-        for d in range(-tol, tol + 1):
-            c = 0.0
-            s = anchor + d
-            for i in range(n_win):
-                c += mono[natural + i] * mono[s + i]
+        for d in range(lo, hi + 1):
+            c = _dot(mono, natural, mono, anchor + d, n_win)
             if c > best_c:
                 best_c, best_d = c, d
         starts[m] = anchor + best_d
@@ -168,15 +197,61 @@ def _overlap_add(x, starts, window, hop, n_out):  # pragma: no cover - compiled
     return out
 
 
+def voice_parameters(lowest: float, periods: float = PERIODS_PER_WINDOW) -> tuple[float, float]:
+    """WSOLA window and search tolerance (seconds) for a voice whose f0 goes down to ``lowest``.
+
+    The search spans ``±tolerance`` = one pitch period at ``lowest`` (so a window can always be
+    placed in phase with the waveform it continues), and the window holds ``periods`` periods.
+
+    Parameters
+    ----------
+    lowest : float
+        The lowest f0 expected, Hz (see :func:`dynmodel.rendering.pitch.lowest_f0`).
+    periods : float
+        Pitch periods per window (at least 2).
+
+    Returns
+    -------
+    window, tolerance : float
+        Seconds.
+
+    Examples
+    --------
+    >>> [round(v, 4) for v in voice_parameters(60.0)]      # a very low male voice
+    [0.0333, 0.0083]
+    >>> [round(v, 4) for v in voice_parameters(200.0)]     # a female voice
+    [0.032, 0.0025]
+    """
+    lowest = check_range("lowest", lowest, low=20.0, high=2000.0)
+    periods = check_range("periods", periods, low=2.0, high=20.0)
+    period = 1.0 / lowest
+    return max(MIN_WINDOW, periods * period), 0.5 * period
+
+
 def warp_audio(
     audio: Audio,
     time_map,
     fps: float,
-    window: float = 0.032,
-    tolerance: float = 0.005,
+    window: float | None = None,
+    tolerance: float | None = None,
     overlap: int = 4,
+    lowest_f0: float | None = None,
 ) -> Audio:
     """Time-scale the speech of a sequence by its video time map, keeping the pitch (WSOLA).
+
+    The window and the search follow the voice: unless given, the lowest f0 of the recording is
+    estimated (:func:`dynmodel.rendering.pitch.lowest_f0`: YIN, 0.9 x its 5th percentile, never
+    below 60 Hz) and :func:`voice_parameters` gives a search of ± half a pitch period at that f0
+    (the shifts tried cover one whole period) and a window of two periods (at least 32 ms;
+    measured: four periods keep the pitch no better and smear clicks at stretches of 2 and more).
+    Fixed settings fail one voice or another: the former defaults (32 ms, ± 5 ms) cannot reach a
+    whole period of a voice below 100 Hz, so where a low voice is stretched by 1.6 or more the
+    windows join out of phase and its pitch breaks (``tests/rendering/test_audio.py``); a search
+    wide enough for the lowest voice costs a high voice sync for nothing.
+
+    A sound comes out at most ``tolerance`` (≤ 8.3 ms) from its mapped time. What was used is
+    recorded in the result's ``attrs`` (``wsola_window_s``, ``wsola_tolerance_s``,
+    ``wsola_overlap``, ``lowest_f0_hz`` and how it was found, ``lowest_f0_from``).
 
     Parameters
     ----------
@@ -188,42 +263,57 @@ def warp_audio(
         increasing, NaN padding at the end allowed.
     fps : float
         Frame rate of the source and the output video.
-    window : float
-        WSOLA window length in seconds (32 ms: three periods of a low voice).
-    tolerance : float
-        Largest shift in seconds of a window from its anchor. It trades pitch against sync: the
-        search must span a pitch period for a window to continue the waveform (5 ms each way
-        covers voices down to 100 Hz), and a sound can come out up to about this much plus a
-        fraction of the hop away from its mapped time. Measured on the GRID voices and on clicks
-        (``tests/rendering/test_audio.py``): with the defaults, the median F0 of speech moves by about
-        1 % (at most 4.4 %, low male voices) and clicks land within 8.2 ms at rates from 1/1.5 to
-        1.5 (12.6 ms at 2); ``window=0.024, tolerance=0.004`` keeps clicks within 9 ms up to a rate
-        of 2 but shifts low voices' F0 by 4-8 %.
+    window : float, optional
+        WSOLA window length in seconds (default: from the voice, see above).
+    tolerance : float, optional
+        Largest shift in seconds of a window from its anchor (default: from the voice). It trades
+        pitch against sync: the search must span a pitch period for a window to continue the
+        waveform, and a sound can come out up to this much away from its mapped time.
     overlap : int
         Windows overlapping each output sample (4: a hop of a quarter window). More overlap
         keeps short events (plosives, clicks) that a speed-up would otherwise drop.
+    lowest_f0 : float, optional
+        The lowest f0 of the voice in Hz, if known (default: estimated from ``audio``).
 
     Returns
     -------
     dynmodel.io.media.Audio
-        The warped audio, lasting exactly ``n_frames / fps`` seconds, at the source's rate.
-        Source samples beyond the recording's end are silence.
+        The warped audio, lasting exactly ``n_frames / fps`` seconds, at the source's rate, with
+        the settings in ``attrs``. Source samples beyond the recording's end are silence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.io.media import Audio
+    >>> t = np.arange(16000) / 16000
+    >>> voice = Audio((0.3 * np.sign(np.sin(2 * np.pi * 80 * t))).astype(np.float32), 16000)
+    >>> out = warp_audio(voice, np.arange(40) / 1.6, fps=25.0)     # 1.6x slower
+    >>> out.duration, out.attrs["lowest_f0_from"], round(out.attrs["wsola_tolerance_s"], 4)
+    (1.6, 'estimated', 0.0069)
     """
-    if not isinstance(audio, Audio):
-        raise TypeError(f"'audio' must be a dynmodel.io.media.Audio, got {type(audio).__name__}.")
+    check_type("audio", audio, Audio, "dynmodel.io.media.Audio")
     samples = np.asarray(audio.samples, dtype=np.float64)
     if samples.ndim not in (1, 2) or samples.shape[0] == 0:
         raise ValueError(f"Invalid value for 'audio': expected (sample,) or (sample, channel) with "
                          f"samples, got shape {samples.shape}.")
     if not np.isfinite(samples).all():
         raise ValueError("Invalid value for 'audio': the samples contain NaN or infinite values.")
-    if not 0 < window < 1:
-        raise ValueError(f"Invalid value for 'window': allowed is 0 < window < 1 s, got {window!r}.")
-    if overlap not in (2, 4, 8):
-        raise ValueError(f"Invalid value for 'overlap': allowed are 2, 4, 8, got {overlap!r}.")
-    if not 0 <= tolerance < window / 2:
-        raise ValueError(f"Invalid value for 'tolerance': allowed is 0 <= tolerance < window/2 "
-                         f"({window / 2:g} s), got {tolerance!r}.")
+    fps = check_range("fps", fps, low=0.0, low_inclusive=False)
+    check_option("overlap", overlap, (2, 4, 8))
+    if lowest_f0 is None:
+        if window is None or tolerance is None:
+            lowest, source = lowest_f0_of(audio), "estimated"
+        else:
+            lowest, source = float("nan"), "not used"
+    else:
+        lowest, source = check_range("lowest_f0", lowest_f0, low=20.0, high=2000.0), "given"
+    if window is None or tolerance is None:
+        auto_window, auto_tolerance = voice_parameters(lowest)
+        window = auto_window if window is None else window
+        tolerance = auto_tolerance if tolerance is None else tolerance
+    window = check_range("window", window, low=0.0, high=1.0, low_inclusive=False,
+                         high_inclusive=False)
+    tolerance = check_range("tolerance", tolerance, low=0.0, high=window / 2, high_inclusive=False)
     rate = int(audio.rate)
     tm = _check_time_map(time_map)
     n_out = int(round(tm.size / fps * rate))
@@ -239,7 +329,10 @@ def warp_audio(
     extra = int(max(0.0, centres.max() - channels.shape[0])) + n_win + tol + hop + 1
     padded = np.pad(channels, ((pad, pad + extra), (0, 0)))
     mono = np.ascontiguousarray(padded.mean(axis=1))
-    starts = _wsola_positions(mono, centres, n_win, hop, tol)
+    q = max(1, int(rate // COARSE_RATE))
+    coarse = signal.resample_poly(mono, 1, q) if q > 1 else mono
+    coarse = np.ascontiguousarray(np.pad(coarse, (0, n_win // q + 2)))
+    starts = _wsola_positions(mono, coarse, q, centres, n_win, hop, tol)
     win = np.hanning(n_win + 1)[:-1]  # periodic Hann: constant overlap-add at 1/2, 1/4, 1/8 hops
     out = np.stack(
         [_overlap_add(np.ascontiguousarray(padded[:, c]), starts, win, hop, n_out)
@@ -247,4 +340,6 @@ def warp_audio(
         axis=1,
     )
     out = out[:, 0] if samples.ndim == 1 else out
-    return Audio(samples=out.astype(np.float32), rate=rate)
+    attrs = {"warp_method": "WSOLA", "wsola_window_s": n_win / rate, "wsola_tolerance_s": tol / rate,
+             "wsola_overlap": int(overlap), "lowest_f0_hz": lowest, "lowest_f0_from": source}
+    return Audio(samples=out.astype(np.float32), rate=rate, attrs=attrs)
