@@ -73,7 +73,8 @@ def _pyin(x: np.ndarray, rate: int):
     return f0, voiced
 
 
-def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float) -> dict:
+def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
+                    source_pitch=None) -> dict:
     """Median f0 change (fraction) and share of frames within 50 cents, frames voiced in both.
 
     Every 10 ms output frame is compared with the original's pyin f0 at the source time the map
@@ -83,7 +84,7 @@ def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float) -> dic
     y = np.asarray(warped.samples, float)
     x = x.mean(axis=1) if x.ndim == 2 else x
     y = y.mean(axis=1) if y.ndim == 2 else y
-    f_src, v_src = _pyin(x, original.rate)
+    f_src, v_src = _pyin(x, original.rate) if source_pitch is None else source_pitch
     f_out, v_out = _pyin(y, warped.rate)
     t_out = np.arange(f_out.size) * HOP / PYIN_RATE
     n_out = y.size
@@ -137,7 +138,7 @@ def click_errors(warped: Audio, time_map, fps: float, frames) -> np.ndarray:
     """Seconds between each click found in ``warped`` and its mapped time (raises if a click is
     lost or a spurious one appears)."""
     want = expected_times(time_map, frames) / fps
-    got = detect_clicks(warped, threshold=0.35, min_separation=0.05)
+    got = detect_clicks(warped, threshold=0.25, min_separation=0.05)
     if got.size != want.size:
         raise AssertionError(f"found {got.size} clicks, expected {want.size}: {got} vs {want}")
     return np.abs(got - want)

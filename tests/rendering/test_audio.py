@@ -9,8 +9,10 @@ from hypothesis import strategies as st
 
 from dynmodel.io.media import Audio
 from dynmodel.rendering.audio import sample_time_map, warp_audio
+from dynmodel.rendering.pitch import estimate_f0
 from dynmodel.rendering.sync import detect_clicks
 
+from .audio_quality import STRETCHES, map_from_stretch
 from .conftest import FPS, RATE, slow_middle, tone
 
 CLICK_FRAMES = np.array([4.0, 15.0, 27.5, 40.0, 52.0, 63.0, 71.0])
@@ -28,7 +30,6 @@ def clicks_on_noise(rng, n_frames=75, rate=RATE, burst=0.0):
         s = int(round(f / FPS * rate))
         x[s : s + length] += 0.9 * np.exp(-np.arange(length) / (length / 4)) * np.sign(
             rng.standard_normal(length))
-    return Audio(x.astype(np.float32), rate)
     return Audio(x.astype(np.float32), rate)
 
 
@@ -107,7 +108,7 @@ def test_steady_tone_stretched_by_1p5_keeps_its_pitch(freq):
     out = warp_audio(x, tm, FPS)
     assert out.duration == pytest.approx(len(tm) / FPS)
     f = dominant_frequency(out.samples[800:-800].astype(float), RATE)
-    assert abs(f / freq - 1) < 0.02
+    assert abs(f / freq - 1) < 0.002  # the issue's bound; README: within 0.13 %
     # the measurement can fail: plain resampling to the same length lowers the pitch by 1.5
     naive = np.interp(np.arange(out.samples.size) / 1.5, np.arange(x.samples.size), x.samples)
     assert abs(dominant_frequency(naive[800:-800], RATE) / freq - 1) > 0.3
@@ -169,3 +170,80 @@ def test_bad_audio_is_refused():
         warp_audio(Audio(np.full(1000, np.nan, np.float32), RATE), np.arange(3.0), FPS)
     with pytest.raises(ValueError, match="'tolerance'"):
         warp_audio(Audio(tone(1.0), RATE), np.arange(3.0), FPS, tolerance=0.05)
+
+
+# --- low voices: the window and search follow the voice (issue #13) ---------------------------
+
+OLD_DEFAULTS = dict(window=0.032, tolerance=0.005, overlap=4)
+
+
+def pulse_voice(f0_low, f0_high, seconds=3.0, rate=RATE):
+    """A glottal pulse train through three formants, f0 rising from ``f0_low`` to ``f0_high``
+    and back (raised cosine): a voice whose true f0 is known at every instant."""
+    from scipy import signal
+
+    n = int(seconds * rate)
+    t = np.arange(n) / rate
+    f0 = f0_low + (f0_high - f0_low) * 0.5 * (1 - np.cos(2 * np.pi * t / seconds))
+    pulses = np.zeros(n)
+    pulses[np.flatnonzero(np.diff(np.floor(np.cumsum(f0) / rate)) > 0)] = 1.0
+    y = pulses
+    for centre, bandwidth in [(500, 80), (1500, 120), (2500, 200)]:
+        r, theta = np.exp(-np.pi * bandwidth / rate), 2 * np.pi * centre / rate
+        y = signal.lfilter([1 - r], [1, -2 * r * np.cos(theta), r * r], y)
+    return Audio((0.3 * y / np.abs(y).max()).astype(np.float32), rate), lambda s: np.interp(s, t, f0)
+
+
+def true_pitch_agreement(out, true_f0, time_map):
+    """Median f0 change and share of frames within 50 cents: YIN on the output against the
+    voice's true f0 at the source time the map gives for each frame."""
+    times, f0 = estimate_f0(out)
+    src = sample_time_map(time_map, FPS, out.rate, out.samples.shape[0])
+    # a YIN frame's f0 is that of its integration window (one 50 Hz period after its start)
+    centre = np.clip(((times + 0.01) * out.rate).astype(int), 0, src.size - 1)
+    want = true_f0(src[centre] / out.rate)
+    ok = np.isfinite(f0)
+    cents = 1200 * np.log2(f0[ok] / want[ok])
+    return np.median(f0[ok]) / np.median(want[ok]) - 1, np.mean(np.abs(cents) < 50), ok.mean()
+
+
+STRETCHED = ["slow middle x2.5", "sweep 0.5 to 2.5", "issue 13 (x1.3, 0.93-2.2)"]
+
+
+@pytest.mark.parametrize("name", STRETCHED)
+def test_a_low_voice_keeps_its_pitch_where_stretched_by_up_to_2p5(name):
+    """62-75 Hz: periods of 13-16 ms, beyond the former ± 5 ms search."""
+    voice, true_f0 = pulse_voice(62.0, 75.0)
+    tm = map_from_stretch(75, STRETCHES[name])
+    out = warp_audio(voice, tm, FPS)
+    change, within, voiced = true_pitch_agreement(out, true_f0, tm)
+    assert voiced > 0.9
+    assert abs(change) < 0.02 and within >= 0.80
+    # the former defaults break it: windows joined out of phase
+    _, within_old, _ = true_pitch_agreement(warp_audio(voice, tm, FPS, **OLD_DEFAULTS), true_f0, tm)
+    assert within_old < 0.80
+
+
+def test_settings_follow_the_voice_and_are_recorded():
+    low, _ = pulse_voice(62.0, 75.0, seconds=1.0)
+    high, _ = pulse_voice(180.0, 240.0, seconds=1.0)
+    tm = np.arange(30) / 1.2
+    a, b = warp_audio(low, tm, FPS), warp_audio(high, tm, FPS)
+    assert a.attrs["lowest_f0_from"] == "estimated" and a.attrs["lowest_f0_hz"] == 60.0  # floor
+    assert a.attrs["wsola_tolerance_s"] == pytest.approx(1 / 120, abs=1 / RATE)  # half a period
+    assert a.attrs["wsola_window_s"] >= 2 / 60 - 4 / RATE  # two periods
+    assert 150 < b.attrs["lowest_f0_hz"] < 185
+    assert b.attrs["wsola_tolerance_s"] < 0.0035 and b.attrs["wsola_window_s"] == pytest.approx(0.032)
+    given = warp_audio(high, tm, FPS, lowest_f0=100.0)
+    assert given.attrs["lowest_f0_from"] == "given" and given.attrs["wsola_tolerance_s"] == 0.005
+    fixed = warp_audio(high, tm, FPS, **OLD_DEFAULTS)
+    assert fixed.attrs["lowest_f0_from"] == "not used" and fixed.attrs["wsola_overlap"] == 4
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ValueError, match="'overlap'"):
+        warp_audio(Audio(tone(1.0), RATE), np.arange(3.0), FPS, overlap=3)
+    with pytest.raises(ValueError, match="'lowest_f0'"):
+        warp_audio(Audio(tone(1.0), RATE), np.arange(3.0), FPS, lowest_f0=5.0)
+    with pytest.raises(ValueError, match="'fps'"):
+        warp_audio(Audio(tone(1.0), RATE), np.arange(3.0), 0.0)
