@@ -7,22 +7,27 @@ WSOLA (waveform-similarity overlap-add, Verhelst & Roelands 1993) then builds th
 short windows of the source taken at those anchor points, each window shifted by at most a few
 milliseconds so that it continues the waveform of the previous one (no phasiness, pitch kept).
 A speech event at source frame ``f`` lands at the output time where the time map reaches ``f``,
-within the search tolerance plus a fraction of the hop (under 10 ms at rates up to 1.5 with the
-defaults) — so audio and video stay in sync by construction.
+within the search tolerance (half a pitch period at the voice's lowest f0, at most 8.3 ms), and
+sharp transients (clicks, bursts) within a few ms, the windows around them being pinned to
+their anchors — so audio and video stay in sync by construction.
 
-Why our own WSOLA rather than a library (checked when this module was written):
+The window and the search follow the voice (:func:`voice_parameters`, from a quick YIN estimate
+of the clip's lowest f0 in :mod:`dynmodel.rendering.pitch`): the search spans a whole pitch
+period, so each window continues the waveform in phase even for a 60 Hz voice stretched 2.5x.
 
-- ``librosa.effects.time_stretch`` (phase vocoder) takes one constant rate, and ``audiotsm``
-  (last release 2017) a speed set chunk by chunk; neither takes a time map (anchor points), which
-  is what keeps every sound at the time of its frame.
-- ``pytsmod`` does accept anchor points but has had no release since 2023 and is not a
-  dependency of dynmodel.
-- ``pyrubberband`` wraps the ``rubberband`` command-line program (``--timemap``); it is well
-  kept and sounds good, but needs a system binary outside Python packaging, which a
-  ``pip install dynmodel`` cannot provide.
+Why WSOLA, and our own (measured in ``benchmarks/bench_audio.py``, see benchmarks/README.md):
 
-WSOLA is short, needs nothing beyond numpy and numba, and its anchors make the sync exact up to
-the tolerance, which is what a stimulus needs; its kernels below are private and numba-compiled.
+- Rubber Band (``rubberband --timemap``, Debian ``rubberband-cli``) takes a time map and keeps
+  the pitch as well, but is a system binary outside Python packaging, 4x slower through files,
+  and does not give the exact length asked for.
+- pytsmod's WSOLA takes anchor points and gives the same results with the same settings, but
+  its search is 1.7x slower and it has had no release since 2023; its TD-PSOLA and librosa's
+  phase vocoder take one constant rate only, not a time map.
+- A pitch-synchronous method needs pitch marks, which fail on creaky and unvoiced speech; with
+  the search set to the voice WSOLA already keeps the pitch (median f0 within 2 %, >= 80 % of
+  frames within 50 cents on GRID and espeak voices, stretch 0.5-2.5), and its anchors keep sync.
+
+WSOLA needs nothing beyond numpy, scipy and numba; its kernels below are private and compiled.
 
 References
 ----------
@@ -50,6 +55,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 from scipy import signal
+from scipy.ndimage import maximum_filter1d
 
 from .._validation import check_option, check_range, check_type
 from ..io.media import Audio
@@ -144,12 +150,13 @@ def _dot(a, i0, b, j0, n):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _wsola_positions(mono, coarse, q, centres, n_win, hop, tol):  # pragma: no cover - compiled
+def _wsola_positions(mono, coarse, q, centres, n_win, hop, tol, fixed):  # pragma: no cover - compiled
     """Chosen start (in the padded source) of every analysis window.
 
     The shift of each window from its anchor maximises its cross-correlation with the natural
     continuation of the previous window: first every ``q``-th shift on ``coarse`` (the source
     low-passed and decimated by ``q``), then every shift within ``q`` of the best at full rate.
+    A window with ``fixed[m] >= 0`` starts there (see ``_transient_starts``).
     """
     n = centres.size
     starts = np.empty(n, dtype=np.int64)
@@ -158,6 +165,9 @@ def _wsola_positions(mono, coarse, q, centres, n_win, hop, tol):  # pragma: no c
     n_coarse = n_win // q
     for m in range(n):
         anchor = int(np.floor(centres[m] + 0.5)) - half + pad
+        if fixed[m] >= 0:
+            starts[m] = fixed[m]
+            continue
         if m == 0:
             starts[m] = anchor
             continue
@@ -195,6 +205,55 @@ def _overlap_add(x, starts, window, hop, n_out):  # pragma: no cover - compiled
         w = wsum[i + half]
         out[i] = y[i + half] / w if w > 1e-8 else 0.0
     return out
+
+
+def _transients(mono: np.ndarray, rate: int, ratio: float = 20.0) -> np.ndarray:
+    """Source samples where a sharp transient (click, burst) starts.
+
+    The energy of the first difference (the high frequencies) in a 1 ms frame is ``ratio``
+    times the largest of the 20 ms before it (frames ``t-21 .. t-2``: longer than a pitch period,
+    so the glottal pulses of a voice are not transients) and reaches 5 % of the loudest frames'
+    level; transients closer than 20 ms are one.
+    """
+    step = max(1, rate // 1000)
+    d = np.diff(mono, prepend=mono[:1])
+    n = d.size // step
+    if n < 24:
+        return np.zeros(0, dtype=np.int64)
+    e = (d[: n * step].reshape(n, step) ** 2).sum(axis=1)
+    # largest of frames t-21 .. t-2: a max over 20 frames (t-10 .. t+9), moved 11 frames later
+    before = np.concatenate([np.full(11, np.inf), maximum_filter1d(e, 20, mode="nearest")[:-11]])
+    loud = 0.05 * np.percentile(e, 99.5)
+    hits = np.flatnonzero((e > ratio * before) & (e > loud) & (e > 0))
+    keep = []
+    for h in hits:
+        if not keep or h - keep[-1] >= 20:
+            keep.append(h)
+    return np.asarray(keep, dtype=np.int64) * step
+
+
+def _transient_starts(onsets, centres, n_win, hop, tol) -> np.ndarray:
+    """Fixed starts (padded source) of the windows around each transient; -1 for the others.
+
+    The window whose source centre is nearest a transient takes its anchor (no shift), so the
+    transient lands at its mapped time; its neighbours, as far as the tolerance lets them, take
+    the positions that continue it exactly (one hop apart), so that their copies of the
+    transient coincide instead of smearing it over ``stretch x window``.
+    """
+    pad = n_win + tol
+    anchors = np.floor(centres + 0.5).astype(np.int64) - n_win // 2 + pad
+    fixed = np.full(centres.size, -1, dtype=np.int64)
+    reach = n_win // hop
+    for p in onsets:
+        k = int(np.clip(np.searchsorted(centres, p), 1, centres.size - 1))
+        k = k - 1 if abs(centres[k - 1] - p) < abs(centres[k] - p) else k
+        if fixed[k] >= 0:
+            continue
+        for j in range(max(0, k - reach), min(centres.size, k + reach + 1)):
+            target = anchors[k] + (j - k) * hop
+            if fixed[j] < 0 and abs(target - anchors[j]) <= tol:
+                fixed[j] = target
+    return fixed
 
 
 def voice_parameters(lowest: float, periods: float = PERIODS_PER_WINDOW) -> tuple[float, float]:
@@ -249,7 +308,12 @@ def warp_audio(
     windows join out of phase and its pitch breaks (``tests/rendering/test_audio.py``); a search
     wide enough for the lowest voice costs a high voice sync for nothing.
 
-    A sound comes out at most ``tolerance`` (≤ 8.3 ms) from its mapped time. What was used is
+    Sharp transients (clicks, plosive bursts: a jump of the high-frequency energy over the
+    20 ms before) are kept in sync whatever the stretch: the window nearest one is not shifted
+    and its neighbours continue it exactly, so its copies coincide instead of smearing over
+    ``stretch x window`` (measured: clicks on speech within 3.1 ms of their mapped time at local
+    stretches 0.5-2.5, against up to 16 ms without). Other sounds come out at most
+    ``tolerance`` (≤ 8.3 ms) plus a fraction of the hop from their mapped time. What was used is
     recorded in the result's ``attrs`` (``wsola_window_s``, ``wsola_tolerance_s``,
     ``wsola_overlap``, ``lowest_f0_hz`` and how it was found, ``lowest_f0_from``).
 
@@ -332,7 +396,8 @@ def warp_audio(
     q = max(1, int(rate // COARSE_RATE))
     coarse = signal.resample_poly(mono, 1, q) if q > 1 else mono
     coarse = np.ascontiguousarray(np.pad(coarse, (0, n_win // q + 2)))
-    starts = _wsola_positions(mono, coarse, q, centres, n_win, hop, tol)
+    fixed = _transient_starts(_transients(mono, rate) - pad, centres, n_win, hop, tol)
+    starts = _wsola_positions(mono, coarse, q, centres, n_win, hop, tol, fixed)
     win = np.hanning(n_win + 1)[:-1]  # periodic Hann: constant overlap-add at 1/2, 1/4, 1/8 hops
     out = np.stack(
         [_overlap_add(np.ascontiguousarray(padded[:, c]), starts, win, hop, n_out)

@@ -73,10 +73,9 @@ def test_clicks_land_at_mapped_times_within_10_ms(rng, name, time_map, burst):
 @pytest.mark.parametrize("burst", [0.0, 0.004])
 @pytest.mark.parametrize("name, time_map", EXTREME)
 def test_clicks_at_twice_or_half_the_speed(rng, name, time_map, burst):
-    """At rates of 2 the default search (tuned for pitch) costs a few ms more; the sync-first
-    settings keep 10 ms (see the trade-off in warp_audio's docstring)."""
-    np.testing.assert_array_less(click_errors(time_map, rng, burst), 0.014)
-    np.testing.assert_array_less(click_errors(time_map, rng, burst, window=0.024, tolerance=0.004), 0.010)
+    """The window nearest a transient is not shifted and its neighbours continue it, so a click
+    lands at its mapped time at rates of 2 too (the former fixed settings: 12.6 ms)."""
+    np.testing.assert_array_less(click_errors(time_map, rng, burst), 0.010)
 
 
 @settings(max_examples=15, deadline=None)
