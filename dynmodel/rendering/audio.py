@@ -236,23 +236,23 @@ def _transient_starts(onsets, centres, n_win, hop, tol) -> np.ndarray:
     """Fixed starts (padded source) of the windows around each transient; -1 for the others.
 
     The window whose source centre is nearest a transient takes its anchor (no shift), so the
-    transient lands at its mapped time; its neighbours, as far as the tolerance lets them, take
-    the positions that continue it exactly (one hop apart), so that their copies of the
-    transient coincide instead of smearing it over ``stretch x window``.
+    transient lands at its mapped time; the windows that overlap it (half the overlap on each
+    side) take the positions that continue it exactly (one hop apart, the source played at rate
+    1 for about a window), so that their copies of the transient coincide instead of smearing
+    it over ``stretch x window`` — whatever the search tolerance, which may be smaller.
     """
     pad = n_win + tol
     anchors = np.floor(centres + 0.5).astype(np.int64) - n_win // 2 + pad
     fixed = np.full(centres.size, -1, dtype=np.int64)
-    reach = n_win // hop
+    reach = max(1, (n_win // hop) // 2)
     for p in onsets:
         k = int(np.clip(np.searchsorted(centres, p), 1, centres.size - 1))
         k = k - 1 if abs(centres[k - 1] - p) < abs(centres[k] - p) else k
         if fixed[k] >= 0:
             continue
         for j in range(max(0, k - reach), min(centres.size, k + reach + 1)):
-            target = anchors[k] + (j - k) * hop
-            if fixed[j] < 0 and abs(target - anchors[j]) <= tol:
-                fixed[j] = target
+            if fixed[j] < 0:
+                fixed[j] = anchors[k] + (j - k) * hop
     return fixed
 
 
