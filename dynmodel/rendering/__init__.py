@@ -3,13 +3,15 @@
 - :mod:`~dynmodel.rendering.retime`: the real frames at fractional source times (optical flow).
 - :mod:`~dynmodel.rendering.synthesis`: every frame from its model parameters (face models).
 - :mod:`~dynmodel.rendering.audio`: the speech time-scaled by the same time map, pitch kept (WSOLA).
+- :mod:`~dynmodel.rendering.pitch`: a quick f0 estimate (YIN) that sets the audio warp to the voice.
 - :mod:`~dynmodel.rendering.sequence`: one sequence of a ``manipulated`` dataset to MP4 + WAV.
 - :mod:`~dynmodel.rendering.stimuli`: a plan to a folder of stimuli, a manifest and
   counterbalanced presentation orders (PsychoPy conditions files).
 - :mod:`~dynmodel.rendering.sync`: the measurements that show sync (clicks, mouth vs speech lag).
 """
 
-from .audio import sample_time_map, warp_audio
+from .audio import sample_time_map, voice_parameters, warp_audio
+from .pitch import estimate_f0, lowest_f0
 from .retime import FrameInterpolator, retime_frames
 from .sequence import RenderedSequence, choose_mode, manipulated_dataset, render_dataset, render_sequence
 from .stimuli import (
@@ -41,6 +43,8 @@ __all__ = [
     "choose_mode",
     "detect_clicks",
     "envelope_lag",
+    "estimate_f0",
+    "lowest_f0",
     "manipulated_dataset",
     "motion_synthesiser",
     "mouth_opening",
@@ -50,5 +54,6 @@ __all__ = [
     "sample_time_map",
     "speech_envelope",
     "synthesise_frames",
+    "voice_parameters",
     "warp_audio",
 ]
