@@ -67,6 +67,9 @@ __all__ = ["warp_audio", "voice_parameters", "sample_time_map", "time_map_durati
 PERIODS_PER_WINDOW = 2.0
 #: shortest window, seconds (two periods of a 60 Hz voice would be 33 ms)
 MIN_WINDOW = 0.032
+#: smallest search tolerance, seconds: a search spanning just one period of a high voice can
+#: miss the in-phase position at its ends (a 440 Hz tone stretched 1.5x: 0.195 % off, 0.06 % at 4 ms)
+MIN_TOLERANCE = 0.004
 #: rate of the coarse first pass of the search, Hz (the search ends at full rate)
 COARSE_RATE = 5500
 
@@ -150,12 +153,22 @@ def _dot(a, i0, b, j0, n):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _refine(mono, natural, anchor, n_win, lo, hi):  # pragma: no cover - compiled
+    best_d, best_c = 0, -np.inf
+    for d in range(lo, hi + 1):
+        c = _dot(mono, natural, mono, anchor + d, n_win)
+        if c > best_c:
+            best_c, best_d = c, d
+    return best_d
+
+
+@numba.njit(cache=True)
 def _wsola_positions(mono, coarse, q, centres, n_win, hop, tol, fixed):  # pragma: no cover - compiled
     """Chosen start (in the padded source) of every analysis window.
 
     The shift of each window from its anchor maximises its cross-correlation with the natural
     continuation of the previous window: first every ``q``-th shift on ``coarse`` (the source
-    low-passed and decimated by ``q``), then every shift within ``q`` of the best at full rate.
+    low-passed and decimated by ``q``), then every shift within ``q`` of the two best at full rate.
     A window with ``fixed[m] >= 0`` starts there (see ``_transient_starts``).
     """
     n = centres.size
@@ -172,19 +185,34 @@ def _wsola_positions(mono, coarse, q, centres, n_win, hop, tol, fixed):  # pragm
             starts[m] = anchor
             continue
         natural = starts[m - 1] + hop
-        lo, hi = -tol, tol
-        if q > 1:
-            best_k, best_c = 0, -np.inf
-            for k in range(-(tol // q), tol // q + 1):
-                c = _dot(coarse, natural // q, coarse, (anchor + k * q) // q, n_coarse)
-                if c > best_c:
-                    best_c, best_k = c, k
-            lo, hi = max(-tol, best_k * q - q), min(tol, best_k * q + q)
+        if q == 1:
+            starts[m] = anchor + _refine(mono, natural, anchor, n_win, -tol, tol)
+            continue
+        # candidates a multiple of q from the natural continuation, so that both sit at the
+        # same phase of the decimation grid; the two best coarse peaks are refined at full rate
+        # (the best coarse one may be a peak cut by the tolerance)
+        first = -((natural - anchor + tol) // q)  # ceil((anchor - tol - natural) / q)
+        last = (anchor + tol - natural) // q
+        if last < first:
+            starts[m] = anchor + _refine(mono, natural, anchor, n_win, -tol, tol)
+            continue
+        k1, c1, k2, c2 = first, -np.inf, first, -np.inf
+        for k in range(first, last + 1):
+            c = _dot(coarse, natural // q, coarse, natural // q + k, n_coarse)
+            if c > c1:
+                if abs(k - k1) > 1:
+                    k2, c2 = k1, c1
+                k1, c1 = k, c
+            elif c > c2 and abs(k - k1) > 1:
+                k2, c2 = k, c
         best_d, best_c = 0, -np.inf
-        for d in range(lo, hi + 1):
-            c = _dot(mono, natural, mono, anchor + d, n_win)
-            if c > best_c:
-                best_c, best_d = c, d
+        for k in (k1, k2):
+            d = natural + k * q - anchor
+            lo, hi = max(-tol, d - q), min(tol, d + q)
+            for e in range(lo, hi + 1):
+                c = _dot(mono, natural, mono, anchor + e, n_win)
+                if c > best_c:
+                    best_c, best_d = c, e
         starts[m] = anchor + best_d
     return starts
 
@@ -260,7 +288,8 @@ def voice_parameters(lowest: float, periods: float = PERIODS_PER_WINDOW) -> tupl
     """WSOLA window and search tolerance (seconds) for a voice whose f0 goes down to ``lowest``.
 
     The search spans ``±tolerance`` = one pitch period at ``lowest`` (so a window can always be
-    placed in phase with the waveform it continues), and the window holds ``periods`` periods.
+    placed in phase with the waveform it continues), at least ± 4 ms, and the window holds
+    ``periods`` periods, at least 32 ms.
 
     Parameters
     ----------
@@ -279,12 +308,12 @@ def voice_parameters(lowest: float, periods: float = PERIODS_PER_WINDOW) -> tupl
     >>> [round(v, 4) for v in voice_parameters(60.0)]      # a very low male voice
     [0.0333, 0.0083]
     >>> [round(v, 4) for v in voice_parameters(200.0)]     # a female voice
-    [0.032, 0.0025]
+    [0.032, 0.004]
     """
     lowest = check_range("lowest", lowest, low=20.0, high=2000.0)
     periods = check_range("periods", periods, low=2.0, high=20.0)
     period = 1.0 / lowest
-    return max(MIN_WINDOW, periods * period), 0.5 * period
+    return max(MIN_WINDOW, periods * period), max(MIN_TOLERANCE, 0.5 * period)
 
 
 def warp_audio(
@@ -301,7 +330,7 @@ def warp_audio(
     The window and the search follow the voice: unless given, the lowest f0 of the recording is
     estimated (:func:`dynmodel.rendering.pitch.lowest_f0`: YIN, 0.9 x its 5th percentile, never
     below 60 Hz) and :func:`voice_parameters` gives a search of ± half a pitch period at that f0
-    (the shifts tried cover one whole period) and a window of two periods (at least 32 ms;
+    (the shifts tried cover one whole period; at least ± 4 ms) and a window of two periods (at least 32 ms;
     measured: four periods keep the pitch no better and smear clicks at stretches of 2 and more).
     Fixed settings fail one voice or another: the former defaults (32 ms, ± 5 ms) cannot reach a
     whole period of a voice below 100 Hz, so where a low voice is stretched by 1.6 or more the

@@ -232,7 +232,7 @@ def test_settings_follow_the_voice_and_are_recorded():
     assert a.attrs["wsola_tolerance_s"] == pytest.approx(1 / 120, abs=1 / RATE)  # half a period
     assert a.attrs["wsola_window_s"] >= 2 / 60 - 4 / RATE  # two periods
     assert 150 < b.attrs["lowest_f0_hz"] < 185
-    assert b.attrs["wsola_tolerance_s"] < 0.0035 and b.attrs["wsola_window_s"] == pytest.approx(0.032)
+    assert b.attrs["wsola_tolerance_s"] == 0.004 and b.attrs["wsola_window_s"] == pytest.approx(0.032)
     given = warp_audio(high, tm, FPS, lowest_f0=100.0)
     assert given.attrs["lowest_f0_from"] == "given" and given.attrs["wsola_tolerance_s"] == 0.005
     fixed = warp_audio(high, tm, FPS, **OLD_DEFAULTS)
