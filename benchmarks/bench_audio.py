@@ -7,7 +7,8 @@ carried through the map; share of frames voiced in both within 50 cents (>= 80 %
 
 Methods:
 - ``dynmodel``: :func:`dynmodel.rendering.warp_audio`, window and search from the voice.
-- ``dynmodel-old``: the former fixed defaults (32 ms window, 5 ms tolerance, overlap 4).
+- ``dynmodel-fixed``: the former fixed defaults (32 ms window, 5 ms tolerance, overlap 4), in
+  today's code (so with the transient handling, which the former code did not have).
 - ``pytsmod-wsola``: pytsmod 0.3 WSOLA, the same anchor points (one per output window),
   window, hop and tolerance as ``dynmodel``.
 - ``rubberband``: the Rubber Band command-line program (Debian ``rubberband-cli``) with
@@ -118,7 +119,7 @@ def fit_length(out: Audio, n: int) -> Audio:
 def methods(has_rubberband):
     m = {
         "dynmodel": lambda a, tm, p: warp_audio(a, tm, FPS),
-        "dynmodel-old": lambda a, tm, p: warp_audio(a, tm, FPS, window=0.032, tolerance=0.005,
+        "dynmodel-fixed": lambda a, tm, p: warp_audio(a, tm, FPS, window=0.032, tolerance=0.005,
                                                     overlap=4),
         "pytsmod-wsola": lambda a, tm, p: run_pytsmod_wsola(a, tm, p),
     }
@@ -179,7 +180,7 @@ def speed(args, has_rubberband):
     seconds_out = len(tm) / FPS
     params = warp_audio(audio, tm, FPS).attrs  # also compiles the kernels
     run = methods(has_rubberband)
-    run.pop("dynmodel-old")
+    run.pop("dynmodel-fixed")
     run["pytsmod-wsola"](audio, tm, params)
     best = {k: np.inf for k in run}
     for _ in range(args.repeat):  # interleaved: each round runs every method once
