@@ -2,10 +2,11 @@
 
 :func:`estimate_f0` follows de Cheveigné & Kawahara (2002): the cumulative-mean-normalised
 difference function of 10 ms frames, the first dip below a threshold, refined by a parabola. It
-runs on the signal resampled to 8 kHz, all frames at once with FFTs (about 5 ms per second of
-speech), which is all :func:`dynmodel.rendering.audio.warp_audio` needs: the lowest f0 the voice
-reaches (:func:`lowest_f0`). It is checked against librosa's pyin in
-``tests/rendering/test_pitch.py`` (median within 1 %, on GRID and espeak voices).
+runs on the signal resampled to 8 kHz, all frames at once with FFTs (about 9 ms per second of
+44.1 kHz speech, measured under load), which is all :func:`dynmodel.rendering.audio.warp_audio`
+needs: the lowest f0 the voice reaches (:func:`lowest_f0`). It is checked against the true f0 of
+pulse voices and against librosa's pyin in ``tests/rendering/test_pitch.py`` (median within
+4 % on GRID and espeak voices: the two call different frames voiced at the edges of voicing).
 
 References
 ----------
