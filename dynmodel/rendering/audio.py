@@ -330,21 +330,21 @@ def warp_audio(
     The window and the search follow the voice: unless given, the lowest f0 of the recording is
     estimated (:func:`dynmodel.rendering.pitch.lowest_f0`: YIN, 0.9 x its 5th percentile, never
     below 60 Hz) and :func:`voice_parameters` gives a search of ± half a pitch period at that f0
-    (the shifts tried cover one whole period; at least ± 4 ms) and a window of two periods (at least 32 ms;
-    measured: four periods keep the pitch no better and smear clicks at stretches of 2 and more).
-    Fixed settings fail one voice or another: the former defaults (32 ms, ± 5 ms) cannot reach a
-    whole period of a voice below 100 Hz, so where a low voice is stretched by 1.6 or more the
-    windows join out of phase and its pitch breaks (``tests/rendering/test_audio.py``); a search
-    wide enough for the lowest voice costs a high voice sync for nothing.
+    (the shifts tried cover one whole period; at least ± 4 ms) and a window of two periods (at
+    least 32 ms; four periods kept the pitch no better and smeared clicks at stretches of 2).
+    The former fixed defaults (32 ms, ± 5 ms) cannot reach a whole period of a voice below
+    100 Hz: a 62-75 Hz voice stretched by up to 2.5 kept 49-67 % of its frames within 50 cents
+    with them, 100 % with these (``tests/rendering/test_audio.py``).
 
     Sharp transients (clicks, plosive bursts: a jump of the high-frequency energy over the
     20 ms before) are kept in sync whatever the stretch: the window nearest one is not shifted
-    and its neighbours continue it exactly, so its copies coincide instead of smearing over
-    ``stretch x window`` (measured: clicks on speech within 3.1 ms of their mapped time at local
-    stretches 0.5-2.5, against up to 16 ms without). Other sounds come out at most
-    ``tolerance`` (≤ 8.3 ms) plus a fraction of the hop from their mapped time. What was used is
-    recorded in the result's ``attrs`` (``wsola_window_s``, ``wsola_tolerance_s``,
-    ``wsola_overlap``, ``lowest_f0_hz`` and how it was found, ``lowest_f0_from``).
+    and the windows overlapping it continue it exactly, so its copies coincide instead of
+    smearing over ``stretch x window`` (clicks on speech within 3.8 ms of their mapped time at
+    local stretches 0.5-2.5, ``benchmarks/bench_audio.py``; up to 16 ms without). Other sounds
+    come out at most ``tolerance`` (≤ 8.3 ms) plus a fraction of the hop from their mapped time.
+    What was used is recorded in the result's ``attrs`` (``wsola_window_s``,
+    ``wsola_tolerance_s``, ``wsola_overlap``, ``lowest_f0_hz`` and how it was found,
+    ``lowest_f0_from``).
 
     Parameters
     ----------
