@@ -322,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("aligned", help="aligned dataset, from 'dynmodel align'")
     p.add_argument("--sequence", required=True, help="whose face and voice the stimulus shows")
     p.add_argument("--dynamics", help="dynamics model (.nc) for --exaggerate and --mean")
-    p.add_argument("--trajectories", help="original trajectories (exact source values; optional)")
+    p.add_argument("--trajectories", help="original trajectories (default: those dm.align stored in the aligned dataset)")
     what = p.add_mutually_exclusive_group()
     what.add_argument("--exaggerate", type=float, metavar="ALPHA", help="mean + ALPHA·(x − mean): >1 exaggerates, <1 reduces")
     what.add_argument("--mean", action="store_true", help="the group's mean dynamics on this face")

@@ -164,3 +164,30 @@ def test_landmarks_with_the_mediapipe_tracker(tmp_path):
         "--max-frames", 5, "-o", tmp_path / "mp.nc")
     ds = store.open_dataset(tmp_path / "mp.nc", kind="landmarks")
     assert ds.attrs["scheme"] == "mediapipe478" and ds.sizes["frame"] == 5 and bool(ds["valid"].all())
+
+
+def test_manipulate_alpha_one_is_the_identity_without_trajectories(tmp_path):
+    """The README's CLI path (no --trajectories) gives the Python path's result; α = 1 changes nothing."""
+    import dynmodel as dm
+    from dynmodel.dynamics.simulate import simulate_aligned
+
+    _, trajectories = simulate_aligned(n_sequences=6, seed=3, n_frames=40)
+    dm.save(trajectories, tmp_path / "trajectories.nc", kind="trajectories")
+    run("align", tmp_path / "trajectories.nc", "-o", tmp_path / "aligned.nc")
+    run("dynamics", tmp_path / "aligned.nc", "-o", tmp_path / "dynamics.nc", "--n-bootstrap", 99)
+    for alpha in (1.0, 1.5):
+        run("manipulate", tmp_path / "aligned.nc", "--dynamics", tmp_path / "dynamics.nc", "--sequence", "s2",
+            "--exaggerate", alpha, "-o", tmp_path / f"alpha{alpha:g}.nc")
+    same = dm.load(tmp_path / "alpha1.nc", kind="manipulated")
+    n = int(trajectories.n_frames.sel(sequence="s2"))
+    assert int(same.n_frames[0]) == n
+    np.testing.assert_array_equal(same.time_map.values[0, :n], np.arange(n, dtype=float))
+    np.testing.assert_allclose(same.trajectory.values[0, :n], trajectories.trajectory.sel(sequence="s2").values[:n],
+                               atol=1e-12)
+    # α = 1.5 through the CLI is the README's Python path with the original trajectories given
+    aligned = dm.load(tmp_path / "aligned.nc", kind="aligned")
+    model = dm.load_dynamics(tmp_path / "dynamics.nc")
+    python = dm.exaggerate(model, aligned, "s2", alpha=1.5, trajectories=trajectories)
+    cli = dm.load(tmp_path / "alpha1.5.nc", kind="manipulated")
+    np.testing.assert_allclose(cli.trajectory.values, python.trajectory.values, atol=1e-9)
+    np.testing.assert_allclose(cli.time_map.values, python.time_map.values, atol=1e-9)

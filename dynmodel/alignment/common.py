@@ -138,8 +138,10 @@ def align_to_common_time_base(
         Of kind ``aligned``: ``trajectory(sequence, ref_frame, mode)``,
         ``time_map(sequence, ref_frame)`` (source frame at each reference frame),
         ``raw_time_map`` (the composed many-to-one correspondences), ``path`` (text),
-        ``cost``, ``frozen_fraction``, ``n_frames``, and ``edge_cost(sequence, peer)`` for the
-        DTW methods (NaN for pairs not aligned); provenance in ``attrs``.
+        ``cost``, ``frozen_fraction``, ``n_frames``, ``source_trajectory(sequence, frame, mode)``
+        (the sequences as aligned, NaN-padded: manipulations and typicality's leave-one-out
+        re-alignment read them), and ``edge_cost(sequence, peer)`` for the DTW methods (NaN for
+        pairs not aligned); provenance in ``attrs``.
     """
     w = _check_method(method, weights)
     if method != "linear":
@@ -212,6 +214,12 @@ def align_to_common_time_base(
         "frozen_fraction": ((D.SEQUENCE,), np.array([tm.frozen_fraction(results[n][2]) for n in names])),
         D.N_FRAMES: ((D.SEQUENCE,), np.array([len(seqs[n]) for n in names], dtype=np.int64)),
     }
+    # the source trajectories travel with the alignment (gaps filled as aligned): a manipulation
+    # or a leave-one-out re-alignment never needs the trajectories dataset passed again
+    source = np.full((len(names), max(len(seqs[n]) for n in names), traj.shape[2]), np.nan)
+    for i, n in enumerate(names):
+        source[i, : len(seqs[n])] = seqs[n]
+    data["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), source)
     ds = xr.Dataset(data, coords=coords)
     if edge_cost is not None:
         ds["edge_cost"] = edge_cost.assign_coords({PEER: names})

@@ -44,7 +44,7 @@ from ..alignment.timemap import resample
 from ..schema import validate
 from .model import PARTS, DynamicsModel, _check_part, _log_rate
 
-__all__ = ["exaggerate", "mean_dynamics", "transfer_timing", "manipulated_dynamics"]
+__all__ = ["exaggerate", "mean_dynamics", "transfer_timing", "manipulated_dynamics", "source_trajectories"]
 
 
 def _check_model(model):
@@ -130,6 +130,45 @@ def _retime(content_map, target_map, content_leads, target_leads, identity=False
         return t + H[0], np.interp(t, H - H[0], r)
     ref = np.interp(t, G, r)
     return np.interp(ref, r, H), ref
+
+
+def source_trajectories(aligned, trajectories=None):
+    """The sequences' own trajectories for a manipulation: given, or carried by ``aligned``.
+
+    ``dm.align`` stores every sequence's own trajectory in the aligned dataset
+    (``source_trajectory``), so every path (Python, CLI, stimulus plans) manipulates the same
+    frames. Without either the call refuses: manipulating a resampled trajectory instead of the
+    sequence's own frames loses detail between reference frames (a mouth peak can vanish).
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+        An ``aligned`` dataset.
+    trajectories : xarray.Dataset, optional
+        The ``trajectories`` dataset that was aligned; when given it is used as it is.
+
+    Returns
+    -------
+    xarray.Dataset
+        With ``trajectory(sequence, frame, mode)`` and ``n_frames``.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, trajectories = simulate_aligned(n_sequences=4, seed=1)
+    >>> source_trajectories(aligned)["trajectory"].dims
+    ('sequence', 'frame', 'mode')
+    """
+    if trajectories is not None:
+        return trajectories
+    if "source_trajectory" not in aligned:
+        raise ValueError(
+            "'aligned' carries no source trajectories (it was made by an older dynmodel or by hand): "
+            "pass trajectories= (the dataset given to dm.align; CLI: --trajectories FILE), or align "
+            "again with dm.align, which stores them."
+        )
+    return xr.Dataset({"trajectory": aligned["source_trajectory"], D.N_FRAMES: aligned[D.N_FRAMES]},
+                      coords={D.SEQUENCE: aligned[D.SEQUENCE].values, D.MODE: aligned[D.MODE].values})
 
 
 def _source_trajectory(trajectories, aligned, sequence):
@@ -242,9 +281,10 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
     modes : list of int, optional
         Scale only the deviation along these modes of the model (default: all of it).
     trajectories : xarray.Dataset, optional
-        The original ``trajectories``; when given, the output trajectory is the source's own
-        resampled at the new source times (plus the amplitude change), exact at ``α = 1``.
-        Otherwise it is interpolated from the common time base.
+        The original ``trajectories``. By default the ones ``dm.align`` stored in ``aligned``
+        (:func:`source_trajectories`; the call refuses when there are none). The output
+        trajectory is the source's own resampled at the new source times (plus the amplitude
+        change), exact at ``α = 1``.
     keep_duration : bool
         Rescale the manipulated timing so that the sequence lasts as long as before (only *when*
         things happen changes, not the overall speed): the stimulus keeps its audio length.
@@ -257,6 +297,7 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
     _check_model(model)
     _check_part(part)
     alpha = _check_alpha(alpha)
+    trajectories = source_trajectories(aligned, trajectories)
     rows, names, desc, amp = [], [], [], []
     chosen = _sequences(aligned, sequence)
     for s in chosen:
@@ -303,7 +344,8 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     content, timing : str
         Sequence names in ``aligned``.
     trajectories : xarray.Dataset, optional
-        Original trajectories (exact source values at the new source times).
+        Original trajectories (exact source values at the new source times); by default the
+        ones stored in ``aligned`` (:func:`source_trajectories`; refuses when there are none).
 
     Returns
     -------
@@ -325,6 +367,7 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     validate(aligned, "aligned")
     # the warp h_content ∘ h_timing⁻¹ through the common time base is dynmodel.alignment's
     out = _transfer_on_common_time_base(aligned, content=content, timing=timing)
+    trajectories = source_trajectories(aligned, trajectories)
     if trajectories is not None:
         n = int(out[D.N_FRAMES].values[0])
         tau = out["time_map"].values[0, :n]

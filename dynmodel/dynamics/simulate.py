@@ -139,6 +139,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
             "cost": ((D.SEQUENCE,), np.zeros(n_sequences)),
             "frozen_fraction": ((D.SEQUENCE,), np.zeros(n_sequences)),
             D.N_FRAMES: ((D.SEQUENCE,), trajectories[D.N_FRAMES].values.astype(np.int64)),
+            "source_trajectory": ((D.SEQUENCE, D.FRAME, D.MODE), trajectories["trajectory"].values),
         },
         coords={
             D.SEQUENCE: (D.SEQUENCE, np.array(names)),

@@ -39,10 +39,14 @@ def offset_aligned(n_sequences=5, n_ref=30, seed=0):
         n.append(int(np.floor(h[-1])) + 1 + 3)
     tm = np.array(tm)
     traj = rng.normal(size=(n_sequences, n_ref, 2))
+    source = rng.normal(size=(n_sequences, max(n), 2))  # each sequence's own frames (as dm.align stores them)
+    for k in range(n_sequences):
+        source[k, n[k]:] = np.nan
     return xr.Dataset(
         {"trajectory": ((D.SEQUENCE, D.REF_FRAME, D.MODE), traj), "time_map": ((D.SEQUENCE, D.REF_FRAME), tm),
          "path": ((D.SEQUENCE,), np.array(names)), "cost": ((D.SEQUENCE,), np.zeros(n_sequences)),
-         "frozen_fraction": ((D.SEQUENCE,), np.zeros(n_sequences)), D.N_FRAMES: ((D.SEQUENCE,), np.array(n))},
+         "frozen_fraction": ((D.SEQUENCE,), np.zeros(n_sequences)), D.N_FRAMES: ((D.SEQUENCE,), np.array(n)),
+         "source_trajectory": ((D.SEQUENCE, D.FRAME, D.MODE), source)},
         coords={D.SEQUENCE: names, D.SPEAKER: (D.SEQUENCE, names), D.UTTERANCE: (D.SEQUENCE, names),
                 D.SOURCE: (D.SEQUENCE, names), D.TIME: (D.REF_FRAME, np.arange(n_ref) / 25.0),
                 D.MODE: [1, 2]},

@@ -62,10 +62,16 @@ def test_alpha_zero_gives_the_mean(model, aligned):
     assert len(tau) == int(np.floor(h_mean[-1] + 1e-9)) + 1
     ref = np.interp(np.arange(len(tau)), h_mean, np.arange(len(h_mean)))
     expected = np.stack([np.interp(ref, np.arange(len(h_mean)), model.mean_amplitude_.values[:, m]) for m in range(x.shape[1])], 1)
-    np.testing.assert_allclose(x, expected, atol=1e-10)
     # the source time shown at each output frame is s3's time of the same content
     h3 = aligned["time_map"].sel(sequence="s3").values
     np.testing.assert_allclose(tau, np.interp(ref, np.arange(len(h3)), h3), atol=1e-10)
+    # the trajectory is the mean amplitude plus s3's own detail between reference frames (its
+    # source frames, which the aligned dataset carries, minus their resampling on the time base)
+    own = aligned["source_trajectory"].sel(sequence="s3").values[: int(aligned.n_frames.sel(sequence="s3"))]
+    on_base = aligned["trajectory"].sel(sequence="s3").values
+    detail = np.stack([np.interp(tau, np.arange(len(own)), own[:, m]) - np.interp(ref, np.arange(len(h3)), on_base[:, m])
+                       for m in range(x.shape[1])], 1)
+    np.testing.assert_allclose(x, expected + detail, atol=1e-10)
 
 
 def test_alpha_zero_with_trajectories_is_the_mean_too(model, aligned, trajectories):
