@@ -1,20 +1,29 @@
-"""Calibration of the leave-one-out typicality p-values on simulated populations.
+"""Calibration and power of typicality on simulated populations, through the PUBLIC path.
 
-1. Homogeneous populations (``dynmodel.dynamics.simulate_aligned``, 11 sequences each, many
-   seeds): the typicality p-values should be uniform (Kolmogorov-Smirnov test) and a sequence
-   should be flagged at p <= 0.05 about 5 % of the time (binomial 95 % interval given).
-   The distance's and the residual's own p-values, and the textbook Hotelling-F reference
-   (modes fixed in advance), are measured alongside.
-2. Populations with one planted atypical sequence (timing or amplitude, several sizes): how
-   often it is flagged after the Holm correction, and how often another sequence is.
+Each population is simulated (``dynmodel.dynamics.simulate_aligned``: smooth random time warps,
+amplitude changes and frame noise), its *trajectories* are aligned with ``dm.align`` (defaults:
+``gwddtw``, automatic weights, the medoid as reference) and judged with ``dm.fit_dynamics``
+(defaults: leave-one-out re-alignment, 999 simulated null draws, Holm at 5 %). ``--true-maps``
+uses the simulation's true time maps instead of the DTW (the ideal alignment).
 
-Run:  python benchmarks/calibrate_typicality.py [--simulations 200] [--bootstrap 199] [--out /tmp/dyn]
-Writes a table to stdout and a figure (p-value histograms and QQ plot) to ``--out``.
+1. Homogeneous populations, Gaussian and heavy-tailed (Student t, df = 3, per coefficient) speaker
+   effects: the uniformity of the p-values (Kolmogorov-Smirnov), the rate at 0.05, the
+   family-wise rate (any Holm flag in a population), and whether the *reference's* p-values are
+   distributed like the others' (two-sample KS; their rate at 0.05 and mean).
+2. One planted atypical sequence (timing or amplitude, 3 and 5 SD added to each of its
+   coefficients): how often it is flagged (power) and how often another sequence is.
+
+Every rate has a binomial 95 % interval. The run is sized by ``--populations`` and ``--planted``
+(CPU-heavy: about 2 s per population of 11 and 7 s per population of 30 on a loaded 2-core machine).
+
+Run:  python benchmarks/calibrate_typicality.py --sequences 11 [--populations 150] [--planted 50]
+          [--tails gaussian] [--true-maps] [--out /tmp/dyn]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -22,93 +31,100 @@ import numpy as np
 import pandas as pd
 import scipy.stats as st
 
-from dynmodel.dynamics import DynamicsModel, loo_statistics, simulate_aligned, typicality
-from dynmodel.io.store import atomic_path
+import dynmodel as dm
+from dynmodel.dynamics import simulate_aligned
 
 
-def binomial_interval(k, n):
+def interval(k, n):
     lo, hi = st.binomtest(int(k), int(n)).proportion_ci(0.95)
-    return lo, hi
+    return f"{100 * lo:.1f}-{100 * hi:.1f}"
+
+
+def judged(args, seed, tails, plant=None):
+    aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
+    if not args.true_maps:
+        aligned = dm.align(trajectories)
+    result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails)
+    table = result.typicality.to_dataframe()
+    table["is reference"] = table.index == aligned.attrs["reference"]
+    return table
+
+
+def homogeneous(args, population):
+    tails = None if population == "gaussian" else 3.0
+    tables = [judged(args, seed, tails).assign(seed=seed) for seed in range(args.populations)]
+    all_p = pd.concat(tables)
+    p = all_p["typicality p-value"].values
+    ref = all_p.loc[all_p["is reference"], "typicality p-value"].values
+    others = all_p.loc[~all_p["is reference"], "typicality p-value"].values
+    k05 = int((p <= 0.05).sum())
+    fw = sum(bool(t["atypical at 5 %"].any()) for t in tables)
+    flagged = all_p[all_p["atypical at 5 %"]]
+    return {
+        "population": population, "sequences": args.sequences, "populations": args.populations,
+        "KS p (uniform)": st.kstest(p, "uniform").pvalue,
+        "p <= 0.05 (%)": 100 * k05 / len(p), "p <= 0.05 CI": interval(k05, len(p)),
+        "family-wise (%)": 100 * fw / args.populations, "family-wise CI": interval(fw, args.populations),
+        "reference p <= 0.05 (%)": 100 * (ref <= 0.05).mean(), "reference mean p": ref.mean(),
+        "others mean p": others.mean(), "KS p (reference vs others)": st.ks_2samp(ref, others).pvalue,
+        "p >= 0.9 (%)": 100 * (p >= 0.9).mean(),
+        "flagged: mean frozen frames": flagged["frozen frames"].mean() if len(flagged) else np.nan,
+        "all: mean frozen frames": all_p["frozen frames"].mean(),
+        "rank corr(p, frozen frames)": st.spearmanr(all_p["typicality p-value"], all_p["frozen frames"]).statistic,
+    }, all_p
+
+
+def planted(args, population, part, size):
+    tails = None if population == "gaussian" else 3.0
+    hit = other = 0
+    for i in range(args.planted):
+        seed = 100_000 + i
+        table = judged(args, seed, tails, plant=(0, part, size))
+        flag = table["atypical at 5 %"]
+        hit += bool(flag.iloc[0])
+        other += int(flag.iloc[1:].sum())
+    return {"population": population, "sequences": args.sequences, "planted in": part, "size (SD)": size,
+            "populations": args.planted, "planted flagged (%)": 100 * hit / args.planted,
+            "flagged CI": interval(hit, args.planted),
+            "others flagged (%)": 100 * other / (args.planted * (args.sequences - 1))}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--simulations", type=int, default=200)
-    ap.add_argument("--planted", type=int, default=40, help="simulations per planted case")
-    ap.add_argument("--bootstrap", type=int, default=199)
     ap.add_argument("--sequences", type=int, default=11)
+    ap.add_argument("--populations", type=int, default=150, help="homogeneous populations per distribution")
+    ap.add_argument("--planted", type=int, default=50, help="populations per planted case")
+    ap.add_argument("--bootstrap", type=int, default=999)
+    ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], help="gaussian and/or t3")
+    ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
+    ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option")
+    ap.add_argument("--true-maps", action="store_true", help="use the true time maps instead of dm.align")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
+    if args.null_tails != "gaussian":
+        args.null_tails = float(args.null_tails)
     t0 = time.time()
-    model = DynamicsModel()  # variance=0.95, part="both", timing_weight=0.5
-    tables = []
-    for seed in range(args.simulations):
-        aligned, _ = simulate_aligned(n_sequences=args.sequences, seed=seed)
-        tables.append(loo_statistics(model, aligned, n_bootstrap=args.bootstrap, random_state=seed).assign(seed=seed))
-    null = pd.concat(tables)
-    rows = []
-    for col in ("typicality p-value", "distance p-value", "residual p-value", "distance p-value (Hotelling F, modes fixed)"):
-        p = null[col].values
-        k = int((p <= 0.05).sum())
-        lo, hi = binomial_interval(k, len(p))
-        rows.append({"p-value": col, "n": len(p), "KS p (uniform)": st.kstest(p, "uniform").pvalue,
-                     "flagged at 0.05 (%)": 100 * k / len(p), "95 % interval (%)": f"{100 * lo:.1f}-{100 * hi:.1f}",
-                     "flagged at 0.01 (%)": 100 * (p <= 0.01).mean()})
-    calib = pd.DataFrame(rows).set_index("p-value")
-    # family-wise: any sequence of a population flagged after Holm at 5 %
-    from statsmodels.stats.multitest import multipletests
-    fw = np.mean([multipletests(g["typicality p-value"].values, 0.05, "holm")[0].any() for _, g in null.groupby("seed")])
-    print(f"Homogeneous populations: {args.simulations} x {args.sequences} sequences, {args.bootstrap} bootstrap draws, "
-          f"modes used: median {null['modes used'].median():g}")
-    print(calib.to_string(float_format=lambda v: f"{v:.3g}"))
-    if args.bootstrap + 1 >= args.sequences / 0.05:
-        print(f"populations with any sequence flagged after Holm at 5 %: {100 * fw:.1f} %")
-    else:
-        print(f"(family-wise rate after Holm not shown: with {args.bootstrap} draws the smallest p-value times "
-              f"{args.sequences} exceeds 0.05; see 'other sequences flagged' below, with 999 draws)")
-    power = []
-    for part in ("timing", "amplitude"):
-        for size in (2.0, 4.0, 6.0):
-            hit = other = largest_residual = 0
-            for seed in range(args.planted):
-                aligned, _ = simulate_aligned(n_sequences=args.sequences, seed=10_000 + seed, plant=(0, part, size))
-                res = typicality(model, aligned, n_bootstrap=999, random_state=seed).to_dataframe()
-                flag = res["atypical at 5 %"]
-                hit += bool(flag.iloc[0])
-                other += int(flag.iloc[1:].sum())
-                largest_residual += res["residual"].idxmax() == res.index[0]
-            power.append({"planted in": part, "size (SD per coefficient)": size,
-                          "planted sequence flagged (%)": 100 * hit / args.planted,
-                          "other sequences flagged (%)": 100 * other / (args.planted * (args.sequences - 1)),
-                          "planted has the largest residual (%)": 100 * largest_residual / args.planted})
-    power = pd.DataFrame(power)
-    print(f"\nPlanted atypical sequence ({args.planted} populations each, 999 bootstrap draws, Holm at 5 %):")
-    print(power.to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    calib, power = [], []
+    for population in args.populations_of:
+        row, _ = homogeneous(args, population)
+        calib.append(row)
+        print(json.dumps(row, default=str), flush=True)
+    for population in args.populations_of:
+        for part in ("timing", "amplitude"):
+            for size in args.sizes:
+                if args.planted:
+                    power.append(planted(args, population, part, size))
+                    print(json.dumps(power[-1], default=str), flush=True)
+    path = "true time maps" if args.true_maps else "dm.align (gwddtw, defaults)"
+    print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
+    print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    if power:
+        print(f"\nOne planted atypical sequence ({args.planted} populations per case)")
+        print(pd.DataFrame(power).to_string(index=False, float_format=lambda v: f"{v:.1f}"))
     print(f"\n{time.time() - t0:.0f} s")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for ax, col in zip(axes[:2], ("typicality p-value", "residual p-value")):
-        ax.hist(null[col], bins=20, range=(0, 1), density=True, color="0.6", edgecolor="white")
-        ax.axhline(1, color="k", lw=1)
-        ax.set(title=col, xlabel="p-value", ylabel="density")
-    ax = axes[2]
-    for col, style in (("typicality p-value", "-"), ("distance p-value", "-."), ("residual p-value", ":"),
-                       ("distance p-value (Hotelling F, modes fixed)", "--")):
-        p = np.sort(null[col].values)
-        ax.plot(np.linspace(0, 1, len(p)), p, style, label=col)
-    ax.plot([0, 1], [0, 1], color="0.7", lw=0.8)
-    ax.set(title="QQ against uniform", xlabel="uniform quantile", ylabel="p-value quantile")
-    ax.legend(fontsize=7)
-    fig.suptitle(f"Leave-one-out typicality on {args.simulations} homogeneous simulated populations of {args.sequences}")
-    fig.tight_layout()
-    out = Path(args.out) / "typicality_calibration.png"
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    print("figure:", out)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(calib + power).to_csv(out / f"typicality_calibration_{args.sequences}.csv", index=False)
 
 
 if __name__ == "__main__":

@@ -39,6 +39,8 @@ Examples
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import xarray as xr
 
@@ -231,6 +233,10 @@ def align_to_common_time_base(
         "smooth": int(bool(smooth)),
         "normalized_cost": int(bool(normalized)),
         "filled_frames": int(filled),
+        # the call's arguments, so that an analysis can redo it (typicality's leave-one-out re-alignment)
+        "align_arguments": json.dumps({"method": method, "weights": w if isinstance(w, str) or w is None else list(w),
+                                       "smooth": bool(smooth), "normalized": bool(normalized),
+                                       **({} if method == "linear" else dtw_kwargs)}, default=str),
         "space": str(src.attrs.get("space", "")),
         "trajectories_version": str(src.attrs.get("dynmodel_version", "")),
         "dynmodel_version": __version__,

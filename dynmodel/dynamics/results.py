@@ -27,7 +27,62 @@ from .. import __version__
 from .. import _dims as D
 from .model import DynamicsModel
 
-__all__ = ["Summary", "TypicalityResults", "DynamicsResults", "fit_dynamics"]
+__all__ = ["Summary", "TypicalityResults", "DynamicsResults", "fit_dynamics", "explain_typicality",
+           "FROZEN_CHECK"]
+
+#: a judged sequence whose alignment froze more than this fraction of frames is called out
+FROZEN_CHECK = 0.2
+
+
+def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
+    """What each sequence's typicality result can and cannot tell, in plain words.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A typicality table (:func:`dynmodel.dynamics.typicality.typicality`): the columns
+        "typicality p-value", "corrected p-value", the flag column ``atypical at ... %`` and,
+        when present, "frozen frames" and "alignment path".
+    level : float
+        The level the flags were made at.
+
+    Returns
+    -------
+    pandas.Series
+        One sentence or two per sequence (index: the sequences).
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"typicality p-value": [0.001, 0.4], "corrected p-value": [0.011, 1.0],
+    ...                   "atypical at 5 %": [True, False], "frozen frames": [0.14, 0.02]},
+    ...                  index=["s1", "s2"])
+    >>> print(explain_typicality(t)["s1"])  # doctest: +NORMALIZE_WHITESPACE
+    flagged: this speaker's dynamics are outside what the other 1 predict (p = 0.001; 0.011 after
+    correcting for 2 tests). The alignment of this clip froze 14 % of frames (median 8 %) -- check
+    it: a poor alignment looks like odd timing.
+    >>> print(explain_typicality(t)["s2"].split(";")[0])
+    not flagged: within what the other 1 predict (p = 0.4)
+    """
+    n = len(table)
+    flag_col = f"atypical at {100 * level:g} %"
+    frozen = table["frozen frames"] if "frozen frames" in table else pd.Series(np.nan, index=table.index)
+    typical_frozen = float(np.nanmedian(frozen.values)) if np.isfinite(frozen.values).any() else np.nan
+    out = {}
+    for name, row in table.iterrows():
+        p, pc = float(row["typicality p-value"]), float(row["corrected p-value"])
+        if bool(row[flag_col]):
+            text = (f"flagged: this speaker's dynamics are outside what the other {n - 1} predict "
+                    f"(p = {p:.2g}; {pc:.2g} after correcting for {n} tests).")
+        else:
+            text = (f"not flagged: within what the other {n - 1} predict (p = {p:.2g}); this does not show "
+                    f"the speaker is typical, only that {n - 1} others cannot tell it apart.")
+        f = float(frozen[name])
+        if np.isfinite(f) and (f > FROZEN_CHECK or (bool(row[flag_col]) and f > 1.5 * typical_frozen)):
+            text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
+                     f"{100 * typical_frozen:.0f} %) -- check it: a poor alignment looks like odd timing.")
+        out[name] = text
+    return pd.Series(out, name="in plain words")
+
 
 
 class Summary:
@@ -101,6 +156,8 @@ class TypicalityResults:
     random_state: object
     params: dict
     reference: str = ""
+    realigned: bool = False
+    tails: str = "gaussian"
 
     @property
     def flag_column(self) -> str:
@@ -132,24 +189,40 @@ class TypicalityResults:
         corr = {"holm": "Holm", "bonferroni": "Bonferroni", "fdr_bh": "Benjamini-Hochberg (false discovery rate)",
                 "none": "no"}[self.correction]
         flagged = self.atypical()
+        realigned = (" on a common time base made without it (the alignment redone without it, so the "
+                     "reference is judged like everyone else)") if self.realigned else ""
         return (
-            f"Each sequence is judged by a model fitted without it (leave-one-out): its Mahalanobis "
+            f"Each sequence is judged{realigned} by a model fitted without it (leave-one-out): its Mahalanobis "
             f"distance in {_modes_used(self.table)} modes and its residual (what those modes miss) are "
             f"compared with a simulated null ({self.n_bootstrap} draws per sequence, seed "
             f"{self.random_state}); the typicality p-value combines the two. "
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
-            f"{', '.join(flagged) if flagged else 'none'}."
+            f"{', '.join(flagged) if flagged else 'none'}. A p-value says how surprising a speaker's dynamics "
+            f"would be if all came from one population; it says neither how large nor what kind of "
+            f"difference (see the scores), and a clip the alignment handled badly can look atypical "
+            f"(the frozen-frames column)."
         )
+
+    def explanations(self) -> pd.Series:
+        """Each sequence's result in plain words (:func:`explain_typicality`)."""
+        return explain_typicality(self.table, self.level)
 
     def summary(self) -> Summary:
         s = Summary(f"Typicality of {len(self.table)} sequences")
         s.add_text(self._notes())
-        s.add_table(self.table[_SHOWN + [self.flag_column]], "Leave-one-out typicality")
+        s.add_table(self.table[_shown(self.table) + [self.flag_column]], "Leave-one-out typicality")
+        for name, text in self.explanations().items():
+            if text.startswith("flagged") or "froze" in text:
+                s.add_text(f"{name}: {text}")
         return s
 
 
 _SHOWN = ["distance (Mahalanobis)", "distance p-value", "residual", "residual p-value",
-          "typicality p-value", "corrected p-value"]
+          "typicality p-value", "corrected p-value", "frozen frames", "alignment cost"]
+
+
+def _shown(table):
+    return [c for c in _SHOWN if c in table.columns]
 
 
 def _modes_used(table) -> str:
@@ -213,23 +286,29 @@ class DynamicsResults:
         s.add_table(m.modes_table(), "Modes of dynamics", float_format="{:.1f}")
         if self.typicality is not None:
             s.add_text(self.typicality._notes())
-            s.add_table(self.typicality.table[_SHOWN + [self.typicality.flag_column]], "Leave-one-out typicality")
+            s.add_table(self.typicality.table[_shown(self.typicality.table) + [self.typicality.flag_column]],
+                        "Leave-one-out typicality")
+            for name, text in self.typicality.explanations().items():
+                if text.startswith("flagged") or "froze" in text:
+                    s.add_text(f"{name}: {text}")
         return s
 
 
 def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
-                 correction="holm", n_bootstrap=999, random_state=0, typicality=True) -> DynamicsResults:
+                 correction="holm", n_bootstrap=999, random_state=0, typicality=True, realign="auto",
+                 tails="gaussian", null_scale="data", rate_floor=0.6) -> DynamicsResults:
     """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
 
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
-    (:class:`DynamicsModel`); ``level``, ``correction``, ``n_bootstrap`` and ``random_state``
-    the typicality's (:func:`dynmodel.dynamics.typicality.typicality`).
+    (:class:`DynamicsModel`); ``level``, ``correction``, ``n_bootstrap``, ``random_state``,
+    ``realign``, ``tails``, ``null_scale`` and ``rate_floor`` the typicality's (:func:`dynmodel.dynamics.typicality.typicality`).
     """
     from .typicality import typicality as judge
 
     model = DynamicsModel(n_modes=n_modes, variance=variance, part=part, timing_weight=timing_weight,
                           min_rate=min_rate).fit(aligned)
     typ = judge(model, aligned, level=level, correction=correction, n_bootstrap=n_bootstrap,
-                random_state=random_state) if typicality else None
+                random_state=random_state, realign=realign, tails=tails, null_scale=null_scale,
+                rate_floor=rate_floor) if typicality else None
     return DynamicsResults(model=model, scores=model.transform(aligned), typicality=typ,
                            sequences=[str(s) for s in aligned[D.SEQUENCE].values])

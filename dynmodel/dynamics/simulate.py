@@ -57,7 +57,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                      timing_modes: int = 3, amplitude_modes: int = 3, timing_sd: float = 0.25,
                      speed_sd: float = 0.1, amplitude_sd: float = 0.3, noise: float = 0.02,
                      reference: int = 0, plant: tuple | None = None, fps: float = 25.0,
-                     seed: int = 0) -> tuple[xr.Dataset, xr.Dataset]:
+                     seed: int = 0, tails: float | None = None) -> tuple[xr.Dataset, xr.Dataset]:
     """Simulate a homogeneous population (optionally one planted outlier) on a common time base.
 
     Parameters
@@ -78,6 +78,10 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     fps : float
     seed : int
         Seed of :func:`numpy.random.default_rng`.
+    tails : float, optional
+        Draw the speakers' timing, speed and amplitude coefficients from Student's t with this
+        many degrees of freedom (> 2), scaled to unit variance: a heavy-tailed population (real
+        speakers are not Gaussian). Default: standard normal.
 
     Returns
     -------
@@ -99,10 +103,18 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     a_sd = amplitude_sd / np.arange(1, amplitude_modes + 1)
     names = [f"s{k + 1}" for k in range(n_sequences)]
     warps, contents, frames = [], [], {}
+    if tails is not None and not (isinstance(tails, int | float) and tails > 2):
+        raise ValueError(f"Invalid value for 'tails': allowed are None or a number > 2, got {tails!r}.")
+
+    def coefficients(size):
+        if tails is None:
+            return rng.normal(size=size)
+        return rng.standard_t(tails, size=size) * np.sqrt((tails - 2) / tails)
+
     for k in range(n_sequences):
-        b = rng.normal(size=timing_modes)
-        a = rng.normal(size=amplitude_modes)
-        speed = speed_sd * rng.normal()
+        b = coefficients(timing_modes)
+        a = coefficients(amplitude_modes)
+        speed = speed_sd * float(coefficients(1)[0])
         if plant is not None and plant[0] == k:
             if plant[1] == "timing":
                 b = b + plant[2] * np.sign(b + 1e-12)
@@ -152,6 +164,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         attrs={"fps": float(fps), "reference": names[reference], "space": "synthetic",
                "method": "true time maps (dynmodel.dynamics.simulate)", "seed": int(seed),
                "planted": "" if plant is None else f"{names[plant[0]]} {plant[1]} +{plant[2]:g} SD",
+               "population": "gaussian" if tails is None else f"t (df={tails:g})",
                "dynmodel_version": __version__},
     )
     return aligned, trajectories

@@ -60,6 +60,30 @@ from the same draws (the residual's alone is the least well matched, see the cal
 ``benchmarks/calibrate_typicality.py`` measures all three references on simulated
 populations (uniformity, false-flag rate, power against a planted atypical sequence).
 
+**What the public path adds** (an audit of ``dm.align`` then ``fit_dynamics`` found the
+reference never atypical, flags that followed alignment errors, and 20 % of homogeneous
+populations with a flag):
+
+5. *leave-one-out re-alignment* (``realign``, default when the dataset was made by ``dm.align``):
+   each sequence is put on a common time base made without it (:mod:`dynmodel.dynamics.realign`),
+   so the reference, too, is judged with its alignment errors like everyone else;
+6. *a rate floor* (``rate_floor=0.6``): where a DTW path freezes, the time map's rate collapses
+   and its log dominates the distance; rates below the floor are floored before judging;
+7. *the null checked against the data* (``null_scale="data"``): under homogeneity the
+   sequences' own statistics are draws from the null; when their median lies above the null's,
+   the null is widened by that factor (never narrowed);
+8. *one null for the population*: the simulated population's parameters are the medians, over
+   the leave-one-out sets, of each set's estimates (one far sequence barely moves them), and the
+   ``n + 1`` rows' isotropic unique variation is drawn in ``n + 1`` dimensions with the same
+   inner products (Bartlett), so 30 sequences take seconds rather than minutes;
+9. *heavy tails* (``tails=ν``): the simulated population becomes a multivariate t (each row
+   scaled by ``sqrt((ν - 2)/χ²_ν)``), for populations whose speakers are not Gaussian.
+
+The quality of the alignment that put each sequence on the time base it was judged on (its path,
+cost and frozen-frame fraction) is reported next to every p-value, and
+:func:`dynmodel.dynamics.results.explain_typicality` says in plain words what each can and
+cannot tell.
+
 The p-values of all sequences are then corrected for testing many
 (:func:`statsmodels.stats.multitest.multipletests`, Holm by default) and a sequence is flagged
 "atypical" when its corrected p-value is at most ``level``.
@@ -81,7 +105,10 @@ import pandas as pd
 import scipy.stats as st
 from statsmodels.stats.multitest import multipletests
 
+from threadpoolctl import threadpool_limits
+
 from .. import _dims as D
+from .._validation import check_int, check_option, check_range, check_type
 from .model import DynamicsModel
 
 __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
@@ -106,14 +133,14 @@ def _in_span_stats(coords_train, coords_new, q, level=False):
     (:func:`_residual_level`).
     """
     mu = coords_train.mean(1, keepdims=True)
-    u, s, vt = np.linalg.svd(coords_train - mu, full_matrices=False)
-    lam = s[:, :q] ** 2 / (coords_train.shape[1] - 1)
+    _, s, vt = np.linalg.svd(coords_train - mu, full_matrices=False)
+    lam = s[:, :q] ** 2 / (coords_train.shape[1] - 1)  # (_: the left singular vectors)
     y = coords_new - mu[:, 0]
     z = np.einsum("bjd,bd->bj", vt[:, :q], y)
     d2 = (z ** 2 / lam).sum(1)
     q_in = np.maximum((y ** 2).sum(1) - (z ** 2).sum(1), 0.0)
     if level:
-        return d2, q_in, _residual_level(u * s[:, None, :], q, centred=True)
+        return d2, q_in, _residual_level(_ * s[:, None, :], q, centred=True)
     return d2, q_in
 
 
@@ -201,40 +228,105 @@ def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
     return var_unique, honest[None, None, :] / w[:, None, :]
 
 
-def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model"):
-    """Leave-one-out distance, residual and bootstrap p-values of every sequence.
+def _judged(model, aligned, realign):
+    """Per sequence: (training dataset, its trajectory (R, M), time map (R,), alignment quality)."""
+    names = [str(s) for s in aligned[D.SEQUENCE].values]
+    K = len(names)
+    if realign:
+        from .realign import leave_one_out_alignments
+
+        for name, case in leave_one_out_alignments(aligned).items():
+            yield name, case.others, case.trajectory, case.time_map, {
+                "alignment path": case.path, "alignment cost": case.cost, "frozen frames": case.frozen_fraction}
+        return
+    x, h = model._check_aligned(aligned)
+    cost = aligned["cost"].values if "cost" in aligned else np.full(K, np.nan)
+    frozen = aligned["frozen_fraction"].values if "frozen_fraction" in aligned else np.full(K, np.nan)
+    paths = aligned["path"].values if "path" in aligned else names
+    for k, name in enumerate(names):
+        others = aligned.isel({D.SEQUENCE: [i for i in range(K) if i != k]})
+        yield name, others, x[k], h[k], {"alignment path": str(paths[k]), "alignment cost": float(cost[k]),
+                                         "frozen frames": float(frozen[k])}
+
+
+def _tail_scales(tails, shape, rng):
+    """Per-row scale factors of the simulated population: 1 (Gaussian) or a t's ``sqrt((ν-2)/χ²_ν)``."""
+    if tails == "gaussian":
+        return np.ones(shape)
+    nu = float(tails)
+    return np.sqrt((nu - 2.0) / rng.chisquare(nu, shape))
+
+
+def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
+                   null_scale="data", rate_floor=0.6):
+    """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
     ----------
     model : DynamicsModel
         Hyperparameters to use (fitted or not); it is refitted without each sequence. The
-        number of modes is that of a fit on all sequences, at most ``K - 3``.
+        number of modes is that of a fit on all sequences, at most ``K - 4``.
     aligned : xarray.Dataset
         ``aligned`` dataset with at least 5 sequences.
     n_bootstrap : int
-        Bootstrap draws per sequence (p-values are multiples of ``1/(n_bootstrap + 1)``).
+        Simulated null draws (p-values are multiples of ``1/(n_bootstrap + 1)``).
     random_state : int or numpy.random.Generator
     modes : "model", "all" or int
         Modes in which the distance is measured: as many as the model keeps when fitted on all
         sequences ("model"), every mode the leave-one-out fit can estimate well ("all", ``K - 4``),
-        or a number. Each is capped at ``K - 4`` (with more, the simulated null is far too wide:
-        measured in ``benchmarks/calibrate_typicality.py``).
+        or a number. Each is capped at ``K - 4``.
+    realign : "auto" or bool
+        Judge each sequence on a common time base made without it
+        (:mod:`dynmodel.dynamics.realign`): needs an aligned dataset made by ``dm.align``.
+        ``"auto"``: when the dataset allows it. False: every sequence stays on the given time
+        base (the reference then judges itself on its own frames: not advised).
+    tails : "gaussian" or float
+        Tails of the simulated population: Gaussian, or a scale mixture (multivariate t with
+        that many degrees of freedom, > 2) for heavy-tailed populations.
+    null_scale : {"data", "model"}
+        "data" (default): widen the simulated null when the sequences' own statistics are, in
+        their median, larger than it says (the alignment adds variation the model lacks); never
+        narrowed. "model": the simulated null as it is.
+    rate_floor : float or None
+        Rates (source frames per reference frame) below this are floored before judging, when
+        the model sets no ``min_rate`` of its own: where a DTW path freezes, the time map's rate
+        collapses and its log dominates the distance -- an artefact of the alignment, not timing
+        (without a floor 20 % of homogeneous populations had a Holm flag; 3 % with 0.6:
+        ``benchmarks/calibrate_typicality.py``). None: no floor.
 
     Returns
     -------
     pandas.DataFrame
-        One row per sequence (columns in plain words).
+        One row per sequence (columns in plain words), with the quality of the alignment that
+        put it on the time base it was judged on.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, seed=1)
+    >>> table = loo_statistics(DynamicsModel(n_modes=1), aligned, n_bootstrap=99)
+    >>> bool(table["typicality p-value"].between(0, 1).all())
+    True
     """
-    if not isinstance(model, DynamicsModel):
-        raise TypeError(f"'model' must be a DynamicsModel, got {type(model).__name__}.")
-    if not isinstance(n_bootstrap, int | np.integer) or n_bootstrap < 19:
-        raise ValueError(f"Invalid value for 'n_bootstrap': allowed is an integer >= 19, got {n_bootstrap!r}.")
+    check_type("model", model, DynamicsModel)
+    check_int("n_bootstrap", n_bootstrap, low=19)
+    check_option("realign", realign, ("auto", True, False))
+    check_option("null_scale", null_scale, ("data", "model"))
+    if tails != "gaussian":
+        check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     K = len(names)
     if K < 5:
         raise ValueError(f"typicality needs at least 5 sequences (4 to judge each one), got {K}.")
+    from .realign import can_realign
+
+    if realign == "auto":
+        realign = can_realign(aligned)
     rng = np.random.default_rng(random_state)
-    full = DynamicsModel(**model.get_params()).fit(aligned)
+    params = model.get_params()
+    if params.get("min_rate") is None and rate_floor is not None:
+        params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
+    full = DynamicsModel(**params).fit(aligned)
     if modes == "model":
         q = full.n_modes_
     elif modes == "all":
@@ -244,14 +336,12 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     else:
         raise ValueError(f"Invalid value for 'modes': allowed are 'model', 'all' or an integer >= 1, got {modes!r}.")
     q = int(min(q, K - 4))
-    rows = []
-    for k, name in enumerate(names):
-        others = aligned.isel({D.SEQUENCE: [i for i in range(K) if i != k]})
-        loo = DynamicsModel(**{**model.get_params(), "n_modes": q}).fit(others)
+    rows, nulls = [], []
+    for name, others, x_k, h_k, quality in _judged(model, aligned, realign):
+        loo = DynamicsModel(**{**params, "n_modes": q}).fit(others)
         qk = loo.n_modes_
-        x, h = loo._check_same_base(aligned.isel({D.SEQUENCE: [k]}))
+        f = loo._features(x_k[None], h_k[None])[0]
         xt, ht = loo._check_same_base(others)
-        f = loo._features(x, h)[0]
         train = loo._features(xt, ht)
         n = len(train)
         mu, coords, vt, _ = _span(train)
@@ -260,48 +350,96 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         outside = max(float(y @ y - c @ c), 0.0)
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
-        # (the leave-one-out quantities live in the span of the training rows: computed there)
-        g, hh = _outside_null(coords)
-        # null: n + 1 draws of shared variation (honest variances, in the training span) plus
-        # variation unique to each sequence (the size and effective dimension of what lies
-        # outside the span of the others), the PCA refitted on every draw
-        honest = _honest_variances(coords)[: coords.shape[1]]
-        unique = int(min(max(round(hh), 1), _MAX_UNIQUE)) if g > 0 else 0
-        g_unique = g * hh / unique if unique else 0.0
-        d = coords.shape[1]
-        var_unique, var_shared = _predictive_scales(g_unique, hh, honest, n, n_bootstrap, rng)
-        sim = rng.standard_normal((n_bootstrap, n + 1, d + unique)) * np.sqrt(var_unique)
-        sim[:, :, :d] = rng.standard_normal((n_bootstrap, n + 1, d)) * np.sqrt(var_shared)
-        d2_b, q_b, level_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk, level=True)
-        # the residual relative to the training set's own leave-one-out residuals (a ratio, so
-        # the overall size of the simulated null cancels; computed the same way on every draw)
         level = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
-        level_b = np.maximum(level_b, 1e-300)
-        ratio, ratio_b = residual / level, q_b / level_b
-
-        # the typicality statistic: distance plus relative residual, each in units of its null
-        # median, referred to the same combination on every simulated draw
-        m_d = max(float(np.median(d2_b)), 1e-300)
-        m_q = max(float(np.median(ratio_b)), 1e-300)
-
-        def tail(value, null):
-            return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
-
+        g, hh = _outside_null(coords)
+        nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
         F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
-        rows.append({
-            "sequence": name,
-            "distance (Mahalanobis)": np.sqrt(d2),
-            "residual": residual,
-            "distance p-value": tail(d2, d2_b),
-            "residual p-value": tail(ratio, ratio_b),
-            "typicality p-value": tail(d2 / m_d + ratio / m_q, d2_b / m_d + ratio_b / m_q),
-            "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
-            "modes used": qk,
-        })
-    return pd.DataFrame(rows).set_index("sequence")
+        rows.append({"sequence": name, "distance (Mahalanobis)": np.sqrt(d2), "residual": residual,
+                     "_d2": d2, "_ratio": residual / level,
+                     "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
+                     "modes used": qk, **quality})
+    # one simulated null for all sequences: the population model of every leave-one-out set (the
+    # median of each of its parameters over the sets, so one far sequence barely moves it), n
+    # training sequences plus one new, the PCA refitted on every draw (see the module docstring)
+    d2_b, ratio_b = _simulated_null(nulls, n_bootstrap, rng, tails)
+    m_d = max(float(np.median(d2_b)), 1e-300)
+    m_q = max(float(np.median(ratio_b)), 1e-300)
+    combined_b = d2_b / m_d + ratio_b / m_q
+
+    def tail(value, null):
+        return (1 + int((null >= value).sum())) / (n_bootstrap + 1)
+
+    # the null's scale checked against the data: the sequences' own statistics, judged one by one,
+    # are (under homogeneity) draws from the null. When their median lies above the null's --
+    # the alignment adds variation the Gaussian model of the population does not have -- the null
+    # is widened by that factor (never narrowed: a population that looks more alike than the model
+    # says is not evidence against anyone). The median: one atypical sequence barely moves it.
+    observed = np.array([r["_d2"] / m_d + r["_ratio"] / m_q for r in rows])
+    widen = max(float(np.median(observed) / np.median(combined_b)), 1.0) if null_scale == "data" else 1.0
+    for row in rows:
+        d2, ratio = row.pop("_d2"), row.pop("_ratio")
+        row["distance p-value"] = tail(d2, d2_b)
+        row["residual p-value"] = tail(ratio, ratio_b)
+        row["typicality p-value (model null)"] = tail(d2 / m_d + ratio / m_q, combined_b)
+        row["typicality p-value"] = tail(d2 / m_d + ratio / m_q, combined_b * widen)
+        row["null widened by"] = widen
+    order = ["distance (Mahalanobis)", "residual", "distance p-value", "residual p-value", "typicality p-value",
+             "typicality p-value (model null)", "null widened by",
+             "distance p-value (Hotelling F, modes fixed)", "modes used", "alignment path", "alignment cost",
+             "frozen frames"]
+    table = pd.DataFrame(rows).set_index("sequence")[order]
+    table.attrs["realigned"] = bool(realign)
+    table.attrs["tails"] = str(tails)
+    table.attrs["rate_floor"] = params.get("min_rate")
+    return table
 
 
-def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model"):
+def _isotropic_rows(rng, b, rows, dims):
+    """``rows`` independent N(0, I_dims) rows, in a basis of their own span when ``dims > rows``.
+
+    Every statistic here depends on the rows only through their inner products. For
+    ``dims > rows`` the rows' Gram matrix is Wishart(``dims``), which a lower-triangular
+    ``rows x rows`` matrix reproduces exactly (Bartlett decomposition: ``χ²_{dims-i}`` on the
+    diagonal, standard normal below): the same distribution with ``rows`` columns instead of
+    ``dims`` (up to 200). (Every statistic is invariant to rotations of the columns.)
+    """
+    if dims <= rows:
+        return rng.standard_normal((b, rows, dims))
+    a = np.tril(rng.standard_normal((b, rows, rows)), -1)
+    idx = np.arange(rows)
+    a[:, idx, idx] = np.sqrt(rng.chisquare(dims - idx, (b, rows)))
+    return a
+
+
+def _simulated_null(nulls, n_draws, rng, tails):
+    """Draws of (D², Q/Q̄) for one new sequence against ``n`` simulated training sequences."""
+    sizes = {len(v) for v, *_ in nulls}
+    width = min(sizes)
+    honest = np.median(np.array([v[:width] for v, *_ in nulls]), axis=0)
+    g = float(np.median([g for _, g, _, _, _ in nulls]))
+    hh = float(np.median([h for _, _, h, _, _ in nulls]))
+    n = int(np.median([n for *_, n, _ in nulls]))
+    qk = int(np.median([q for *_, q in nulls]))
+    unique = int(min(max(round(hh), 1), _MAX_UNIQUE)) if g > 0 else 0
+    g_unique = g * hh / unique if unique else 0.0
+    d = len(honest)
+    d2_b, ratio_b = [], []
+    with threadpool_limits(1):  # many small SVDs: one BLAS thread is faster (and spares the machine)
+        for start in range(0, n_draws, 250):  # in blocks: bounded memory for large populations
+            b = min(250, n_draws - start)
+            var_unique, var_shared = _predictive_scales(g_unique, hh, honest, n, b, rng)
+            sim = np.empty((b, n + 1, d + min(unique, n + 1)))
+            sim[:, :, :d] = rng.standard_normal((b, n + 1, d)) * np.sqrt(var_shared)
+            sim[:, :, d:] = _isotropic_rows(rng, b, n + 1, unique) * np.sqrt(var_unique)
+            sim *= _tail_scales(tails, (b, n + 1, 1), rng)
+            d2, q_b, level_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk, level=True)
+            d2_b.append(d2)
+            ratio_b.append(q_b / np.maximum(level_b, 1e-300))
+    return np.concatenate(d2_b), np.concatenate(ratio_b)
+
+
+def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
+               realign="auto", tails="gaussian", null_scale="data", rate_floor=0.6):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters
@@ -317,22 +455,41 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     modes : "model", "all" or int
         Modes of the distance (see :func:`loo_statistics`); by default the model's. A sequence
         atypical in a direction the kept modes miss shows in the residual instead.
+    realign : "auto" or bool
+        Judge each sequence on a time base made without it (default when ``aligned`` was made
+        by ``dm.align``; see :func:`loo_statistics`).
+    tails : "gaussian" or float
+        Tails of the simulated null population (see :func:`loo_statistics`).
+    null_scale : {"data", "model"}
+    rate_floor : float or None
+        See :func:`loo_statistics`.
 
     Returns
     -------
     dynmodel.dynamics.results.TypicalityResults
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=7, seed=2)
+    >>> result = typicality(DynamicsModel(n_modes=2), aligned, n_bootstrap=99)
+    >>> result.atypical()
+    []
     """
     from .results import TypicalityResults
 
-    if not (isinstance(level, float | int) and 0 < level < 1):
-        raise ValueError(f"Invalid value for 'level': allowed is a number in (0, 1), got {level!r}.")
-    if correction not in CORRECTIONS:
-        raise ValueError(f"Invalid value for 'correction': allowed are {list(CORRECTIONS)}, got {correction!r}.")
-    table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes)
+    level = check_range("level", level, low=0, high=1, low_inclusive=False, high_inclusive=False)
+    check_option("correction", correction, CORRECTIONS)
+    table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes,
+                           realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor)
     p = table["typicality p-value"].values
     corrected = p if correction == "none" else multipletests(p, alpha=level, method=correction)[1]
     table["corrected p-value"] = corrected
     table[f"atypical at {100 * level:g} %"] = corrected <= level
+    from .results import explain_typicality
+
+    table["in plain words"] = explain_typicality(table, level)
     return TypicalityResults(table=table, level=float(level), correction=correction,
                              n_bootstrap=int(n_bootstrap), random_state=random_state,
-                             params=model.get_params(), reference=str(aligned.attrs.get("reference", "")))
+                             params=model.get_params(), reference=str(aligned.attrs.get("reference", "")),
+                             realigned=bool(table.attrs.get("realigned", False)), tails=str(tails))

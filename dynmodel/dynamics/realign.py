@@ -1,0 +1,195 @@
+"""Leave-one-out re-alignment: each sequence put on a common time base made without it.
+
+Judging a sequence against a time base it made itself favours it: the reference of an
+alignment has an exact (identity) time map while every other sequence carries the DTW's errors,
+and the others' amplitude is warped to look like it -- so the reference is never atypical
+(an audit found p ≈ 0.999 for it in 87-100 % of homogeneous populations). Here the alignment
+is *redone without the judged sequence*: the others are aligned among themselves exactly as
+``dm.align`` did (same method, weights and DTW options, read from ``attrs["align_arguments"]``;
+reference: the medoid of their graph), and the judged sequence is then aligned to that reference
+along its own cheapest path through the others. Every sequence, the original reference included,
+is judged as a newcomer with its alignment errors, like the others were when the model was made.
+
+The pairwise DTW alignments are computed once (one graph of all sequences); each leave-one-out
+alignment reuses them (only the shortest paths and warps are recomputed), so this costs about one
+``dm.align``.
+
+Examples
+--------
+>>> import dynmodel as dm
+>>> from dynmodel.dynamics.simulate import simulate_aligned
+>>> _, trajectories = simulate_aligned(n_sequences=6, seed=2)
+>>> aligned = dm.align(trajectories)
+>>> cases = leave_one_out_alignments(aligned)
+>>> case = cases[aligned.attrs["reference"]]
+>>> case.others.attrs["reference"] != aligned.attrs["reference"]
+True
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from .. import _dims as D
+from ..alignment import timemap as tm
+from ..alignment.common import _check_method
+from ..alignment.graph import (AlignmentGraph, WarpAlongPath, alignment_graph, medoid, path_text, shortest_path,
+                               shortest_path_tree)
+from .manipulate import source_trajectories
+
+__all__ = ["LeaveOneOut", "leave_one_out_alignments", "can_realign"]
+
+
+@dataclass
+class LeaveOneOut:
+    """One sequence on the common time base of the others (:func:`leave_one_out_alignments`).
+
+    Attributes
+    ----------
+    others : xarray.Dataset
+        The other sequences aligned among themselves (an ``aligned`` dataset).
+    trajectory : ndarray (ref_frame, mode)
+        The judged sequence resampled on the others' time base.
+    time_map : ndarray (ref_frame,)
+        Its time map to the others' reference.
+    path : str
+        The path it was aligned along ("s7 → s4 → s3").
+    cost : float
+        Its alignment cost along that path.
+    frozen_fraction : float
+        Fraction of reference frames its raw (many-to-one) path freezes.
+    """
+
+    others: xr.Dataset
+    trajectory: np.ndarray
+    time_map: np.ndarray
+    path: str
+    cost: float
+    frozen_fraction: float
+
+
+def can_realign(aligned) -> bool:
+    """Whether ``aligned`` carries what re-alignment needs (source trajectories, the call's arguments).
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> can_realign(xr.Dataset())
+    False
+    """
+    args = aligned.attrs.get("align_arguments")
+    return bool(args) and "source_trajectory" in aligned and json.loads(args).get("method") != "linear"
+
+
+def _subgraph(graph, keep):
+    index = {old: new for new, old in enumerate(keep)}
+    results = {}
+    for (i, j), res in graph.results.items():
+        if i in index and j in index:
+            a, b = index[i], index[j]
+            # the DTW result is (seq_i, seq_j) with i < j; keep() is increasing, so the order holds
+            results[(a, b)] = res
+    return AlignmentGraph([graph.names[i] for i in keep], [graph.lengths[i] for i in keep],
+                          graph.cost[np.ix_(keep, keep)], results, graph.normalized, graph.parameters)
+
+
+def leave_one_out_alignments(aligned) -> dict:
+    """Every sequence on a common time base made without it (see the module docstring).
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+        An ``aligned`` dataset made by ``dm.align`` (it carries ``source_trajectory`` and
+        ``attrs["align_arguments"]``), with at least 3 sequences.
+
+    Returns
+    -------
+    dict of str to LeaveOneOut
+        One entry per sequence, in the dataset's order.
+    """
+    if not can_realign(aligned):
+        raise ValueError("'aligned' cannot be re-aligned: it carries no source trajectories or no "
+                         "'align_arguments' (made by an older dynmodel, by hand, or with method='linear'); "
+                         "align again with dm.align, or pass realign=False.")
+    args = json.loads(aligned.attrs["align_arguments"])
+    method = args.pop("method")
+    weights = args.pop("weights")
+    weights = tuple(weights) if isinstance(weights, list) else weights
+    smooth, normalized = bool(args.pop("smooth")), bool(args.pop("normalized"))
+    trajectories = source_trajectories(aligned)
+    names = [str(s) for s in aligned[D.SEQUENCE].values]
+    if len(names) < 3:
+        raise ValueError(f"leave-one-out re-alignment needs at least 3 sequences, got {len(names)}.")
+    lengths = aligned[D.N_FRAMES].values.astype(int)
+    source = trajectories["trajectory"].transpose(D.SEQUENCE, D.FRAME, D.MODE).values
+    seqs = {n: _filled(source[i, : lengths[i]]) for i, n in enumerate(names)}
+    w = _check_method(method, weights if method in ("wddtw", "gwddtw") else "auto")
+    graph = alignment_graph(seqs, weights=w, normalized=normalized, **args)
+    warps = _Warps(graph, smooth)
+    modes = aligned[D.MODE].values
+    out = {}
+    for k, name in enumerate(names):
+        keep = [i for i in range(len(names)) if i != k]
+        sub = _subgraph(graph, keep)
+        # what dm.align does on the others (align_to_common_time_base with this graph), with the
+        # warps shared between the leave-one-out sets (tests check the two agree)
+        reference = medoid(sub)
+        if method == "gwddtw":
+            tree = {n: p for n, (p, _) in shortest_path_tree(sub, reference).items()}
+        else:
+            tree = {n: ([reference] if n == reference else [n, reference]) for n in sub.names}
+        rows = [warps(tree[n]) for n in sub.names]
+        others = xr.Dataset(
+            {"trajectory": ((D.SEQUENCE, D.REF_FRAME, D.MODE), np.stack([tm.resample(seqs[n], r.time_map) for n, r in zip(sub.names, rows)])),
+             "time_map": ((D.SEQUENCE, D.REF_FRAME), np.stack([r.time_map for r in rows])),
+             "cost": ((D.SEQUENCE,), np.array([r.cost for r in rows])),
+             "frozen_fraction": ((D.SEQUENCE,), np.array([r.frozen_fraction for r in rows])),
+             "path": ((D.SEQUENCE,), [path_text(r.path) for r in rows])},
+            coords={D.SEQUENCE: sub.names, D.MODE: modes},
+            attrs={"reference": reference, "fps": float(aligned.attrs.get("fps", 25.0))},
+        )
+        path = shortest_path(graph, name, reference) if method == "gwddtw" else [name, reference]
+        warp = warps(path)
+        out[name] = LeaveOneOut(others=others, trajectory=tm.resample(seqs[name], warp.time_map),
+                                time_map=np.asarray(warp.time_map, dtype=float), path=path_text(path),
+                                cost=float(warp.cost), frozen_fraction=float(warp.frozen_fraction))
+    return out
+
+
+class _Warps:
+    """:func:`~dynmodel.alignment.graph.warp_along_path`, remembering edges and paths already composed."""
+
+    def __init__(self, graph, smooth):
+        self.graph, self.smooth, self.edges, self.paths = graph, smooth, {}, {}
+
+    def edge(self, reference, source):
+        key = (reference, source)
+        if key not in self.edges:
+            self.edges[key] = self.graph.edge(reference, source, smooth=self.smooth)
+        return self.edges[key]
+
+    def __call__(self, path):
+        path = tuple(path)
+        if path not in self.paths:
+            g = self.graph
+            h = np.arange(g.lengths[g.index(path[-1])], dtype=float)
+            raw, cost = h.copy(), 0.0
+            for reference, source in zip(path[::-1][:-1], path[::-1][1:]):
+                edge, edge_raw = self.edge(reference, source)
+                h, raw = tm.compose(h, edge), tm.compose(raw, edge_raw)
+                cost += float(g.cost[g.index(reference), g.index(source)])
+            self.paths[path] = WarpAlongPath(list(path), h, raw, cost, tm.frozen_fraction(raw))
+        return self.paths[path]
+
+
+def _filled(x):
+    bad = ~np.isfinite(x).all(1)
+    if bad.any() and not bad.all():
+        f = np.arange(len(x))
+        x = x.copy()
+        x[bad] = np.stack([np.interp(f[bad], f[~bad], x[~bad, m]) for m in range(x.shape[1])], 1)
+    return x

@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+import scipy.stats as st
+
+import dynmodel as dm
+from dynmodel import _dims as D
+from dynmodel.alignment.common import align_to_common_time_base
+from dynmodel.dynamics import DynamicsModel, simulate_aligned, typicality
+from dynmodel.dynamics.realign import can_realign, leave_one_out_alignments
+from dynmodel.dynamics.typicality import _isotropic_rows
+
+
+@pytest.fixture(scope="module")
+def aligned():
+    _, trajectories = simulate_aligned(n_sequences=7, seed=12)
+    return dm.align(trajectories)
+
+
+def test_leave_one_out_alignment_is_dm_align_without_the_sequence(aligned):
+    """The shared-warp construction equals aligning the others from scratch with dm.align."""
+    cases = leave_one_out_alignments(aligned)
+    names = [str(s) for s in aligned.sequence.values]
+    for left_out in (aligned.attrs["reference"], names[-1]):
+        others = aligned.source_trajectory.sel(sequence=[n for n in names if n != left_out])
+        traj = others.to_dataset(name="trajectory").assign(n_frames=aligned.n_frames.sel(sequence=others.sequence))
+        direct = align_to_common_time_base(traj.assign_attrs(fps=aligned.attrs["fps"]))
+        case = cases[left_out]
+        assert case.others.attrs["reference"] == direct.attrs["reference"]
+        np.testing.assert_allclose(case.others.time_map.values, direct.time_map.values, atol=1e-9)
+        np.testing.assert_allclose(case.others.trajectory.values, direct.trajectory.values, atol=1e-9)
+        # the left-out sequence on the others' time base, along its own cheapest path
+        assert len(case.time_map) == direct.sizes[D.REF_FRAME] and (np.diff(case.time_map) > 0).all()
+    # the reference is judged as a newcomer: aligned to another reference, with its own errors
+    ref_case = cases[aligned.attrs["reference"]]
+    assert ref_case.others.attrs["reference"] != aligned.attrs["reference"] and "→" in ref_case.path
+
+
+def test_typicality_realigns_when_it_can(aligned):
+    assert can_realign(aligned)
+    result = typicality(DynamicsModel(), aligned, n_bootstrap=99)
+    assert result.realigned and "made without it" in result.summary().as_text()
+    table = result.to_dataframe()
+    assert (table["alignment path"].str.contains("→")).all()  # nobody is judged on its own frames
+    assert table["in plain words"].str.match("(not )?flagged").all()
+    # without the stored source trajectories it cannot, and says so
+    with pytest.raises(ValueError, match="cannot be re-aligned"):
+        typicality(DynamicsModel(), aligned.drop_vars("source_trajectory"), n_bootstrap=99, realign=True)
+
+
+def test_bartlett_rows_have_the_inner_products_of_isotropic_rows():
+    rng = np.random.default_rng(0)
+    a = _isotropic_rows(rng, 4000, 5, 40)
+    b = rng.standard_normal((4000, 5, 40))
+    ga, gb = a @ a.transpose(0, 2, 1), b @ b.transpose(0, 2, 1)
+    for i, j in ((0, 0), (4, 4), (0, 3), (2, 4)):
+        assert st.ks_2samp(ga[:, i, j], gb[:, i, j]).pvalue > 1e-3
