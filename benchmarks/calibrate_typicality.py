@@ -44,7 +44,8 @@ def judged(args, seed, tails, plant=None):
     aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
     if not args.true_maps:
         aligned = dm.align(trajectories)
-    result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails)
+    result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
+                             rate_floor=args.rate_floor)
     table = result.typicality.to_dataframe()
     table["is reference"] = table.index == aligned.attrs["reference"]
     return table
@@ -98,6 +99,7 @@ def main(argv=None):
     ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], help="gaussian and/or t3")
     ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
     ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option")
+    ap.add_argument("--rate-floor", type=lambda v: None if v == "none" else float(v), default=0.45)
     ap.add_argument("--true-maps", action="store_true", help="use the true time maps instead of dm.align")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)

@@ -296,7 +296,7 @@ class DynamicsResults:
 
 def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
                  correction="holm", n_bootstrap=999, random_state=0, typicality=True, realign="auto",
-                 tails="gaussian", null_scale="data", rate_floor=0.6) -> DynamicsResults:
+                 tails="gaussian", null_scale="data", rate_floor=0.45) -> DynamicsResults:
     """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
 
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's

@@ -67,7 +67,7 @@ populations with a flag):
 5. *leave-one-out re-alignment* (``realign``, default when the dataset was made by ``dm.align``):
    each sequence is put on a common time base made without it (:mod:`dynmodel.dynamics.realign`),
    so the reference, too, is judged with its alignment errors like everyone else;
-6. *a rate floor* (``rate_floor=0.6``): where a DTW path freezes, the time map's rate collapses
+6. *a rate floor* (``rate_floor=0.45``): where a DTW path freezes, the time map's rate collapses
    and its log dominates the distance; rates below the floor are floored before judging;
 7. *the null checked against the data* (``null_scale="data"``): under homogeneity the
    sequences' own statistics are draws from the null; when their median lies above the null's,
@@ -258,7 +258,7 @@ def _tail_scales(tails, shape, rng):
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
-                   null_scale="data", rate_floor=0.6):
+                   null_scale="data", rate_floor=0.45):
     """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
@@ -291,7 +291,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         Rates (source frames per reference frame) below this are floored before judging, when
         the model sets no ``min_rate`` of its own: where a DTW path freezes, the time map's rate
         collapses and its log dominates the distance -- an artefact of the alignment, not timing
-        (without a floor 20 % of homogeneous populations had a Holm flag; 3 % with 0.6:
+        (pilot, 30 populations of 11: without a floor 20 % had a Holm flag, 10 % with 0.33, 3 % with
+        0.6; but 0.6 also clipped real slow timing: a 5 SD timing outlier was flagged in 67 % of 12
+        populations against 100 % with 0.33 -- 0.45 is the compromise measured in
         ``benchmarks/calibrate_typicality.py``). None: no floor.
 
     Returns
@@ -439,7 +441,7 @@ def _simulated_null(nulls, n_draws, rng, tails):
 
 
 def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
-               realign="auto", tails="gaussian", null_scale="data", rate_floor=0.6):
+               realign="auto", tails="gaussian", null_scale="data", rate_floor=0.45):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters

@@ -56,7 +56,9 @@ def test_planted_timing_outlier_shows_in_the_residual():
     """Planted far (6 SD on every timing coefficient), the outlier leaves the kept joint modes:
     its distance is ordinary but its residual is by far the largest (documented limitation)."""
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 6.0))
-    table = typicality(DynamicsModel(), aligned, n_bootstrap=199, random_state=0).to_dataframe()
+    # (no rate floor: the floor clips the slow stretches of a 6 SD timing outlier, which is the
+    # floor's job, not what this test is about)
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=199, random_state=0, rate_floor=None).to_dataframe()
     assert table["residual"].idxmax() == "s5"
     assert table["residual"]["s5"] > 5 * table["residual"].drop("s5").max()
     # a timing-only model sees it in its distance
