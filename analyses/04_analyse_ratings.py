@@ -1,9 +1,14 @@
 """04 — Analyse the ratings that came back from the perceptual study.
 
 Reads a ratings CSV (one row per trial: participant, speaker, manipulation, level, rating),
-checks it, fits the mixed model
+checks it, fits the mixed model with the maximal random effects the design supports (random
+intercepts and random slopes of the level for participants and for speakers; Barr et al. 2013)
 
-    rating ~ C(level) + (1 | participant) + (1 | speaker)
+    rating ~ C(level) + (1 + level || participant) + (1 + level || speaker)
+
+with t tests (Satterthwaite-type df). If it does not converge, the slopes are dropped one at a
+time with a ModelSimplifiedWarning, and the report says what was dropped. The intercept-only
+model rejects a true null in ~29 % of simulated studies when slopes vary (benchmarks/bench_ratings.py).
 
 and writes a report to reports/generated/04_ratings/ (``--out`` for another folder). Run it on
 the SIMULATED example:
@@ -49,7 +54,9 @@ if "SIMULATED" in ratings_file.name.upper():
     section.text("These ratings are SIMULATED (made by dynmodel.ratings.simulate_ratings), not real data.")
 section.figure(plot_ratings_by_level(table), "Mean rating per manipulation level; grey lines are speakers.")
 section.table(by_level.cell_means(), caption="Ratings per level")
-report.section("Mixed model").text(by_level.formula).table(
+model_text = by_level.formula + ("" if not by_level.simplified else
+                                 f" (simplified: {', '.join(by_level.simplified)} dropped; the maximal model did not converge)")
+report.section("Mixed model").text(model_text).table(
     by_level.to_dataframe(), caption="Each level against the lowest level"
 ).table(per_unit.to_dataframe(), caption="Level as a number (change per unit of level)").table(
     by_level.variance_components(), caption="Variance components"

@@ -26,7 +26,10 @@ result's ``formula`` and ``simplified`` say it too.
 **Inference.** With a handful of speakers a Wald z test is liberal. Each fixed effect gets a t
 reference with Satterthwaite-type degrees of freedom: its variance is split into the parts due to
 the participants' slopes (``P - 1`` df), the speakers' slopes (``S - 1`` df) and the residual, and
-the df combine them (Welch-Satterthwaite). ``benchmarks/bench_ratings.py`` measures the
+the df combine them (Welch-Satterthwaite), capped at the containing slope's between-group df
+(``min(P, S) - 1``, SAS's containment rule): a slope variance estimated at zero from four
+speakers is no evidence that it is zero. With four speakers this is conservative when speakers
+do not differ (the price of generalising to new speakers from four). ``benchmarks/bench_ratings.py`` measures the
 false-positive rate and the interval coverage under intercept-only and random-slope truths.
 Alternatives (not computed by dynmodel): a cluster-robust (sandwich) standard error by speaker,
 which needs many more speakers than a face study has, or a permutation test of the level effect by
@@ -298,15 +301,24 @@ def _satterthwaite_df(fit, terms, data, slopes):
         elif term == "I(level - 1)":
             gain = 1.0
         else:
-            gain = 0.0  # the intercept: its df come from the intercept variances, large enough here
-        parts = [(comps.get(_SLOPES[g], 0.0) * gain ** 2 / groups[g], groups[g] - 1) for g in slopes]
+            gain = 0.0
+        if gain == 0.0:  # the intercept: its variance comes from the random intercepts
+            parts = [(comps.get(g, 0.0) / groups[g], groups[g] - 1) for g in ("participant", "speaker")]
+        else:
+            parts = [(comps.get(_SLOPES[g], 0.0) * gain ** 2 / groups[g], groups[g] - 1) for g in slopes]
         parts = [(v, d) for v, d in parts if v > 0 and d > 0]
         total = float(var[term])
         rest = max(total - sum(v for v, _ in parts), 0.0)
         residual_df = max(n - len(fe) - sum(groups.values()), 1)
         parts.append((rest, residual_df))
         denom = sum(v ** 2 / d for v, d in parts)
-        df[term] = float(np.clip(total ** 2 / denom, 1.0, residual_df)) if denom > 0 else float(residual_df)
+        value = float(np.clip(total ** 2 / denom, 1.0, residual_df)) if denom > 0 else float(residual_df)
+        # containment: an effect inside a random slope has at most that slope's between-group df,
+        # also when its variance is estimated near zero (a boundary fit would otherwise give the
+        # residual df: liberal, 8 % false positives with four speakers in bench_ratings.py)
+        if gain != 0.0 and slopes:
+            value = min(value, float(min(groups[g] for g in slopes) - 1))
+        df[term] = max(value, 1.0)
     return pd.Series(df)
 
 

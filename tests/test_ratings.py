@@ -11,7 +11,7 @@ def test_recovers_the_simulated_effect():
     result = ratings.fit_ratings_model(table, level="linear")
     row = result.to_dataframe().set_index("term").loc["per unit of level"]
     assert row["CI 2.5 %"] < 0.6 < row["CI 97.5 %"]
-    assert row["p-value"] < 1e-6
+    assert row["p-value"] < 0.05  # with four speakers the test has 3 df (containment): no longer 1e-6
     vc = result.variance_components().set_index("grouping")["variance"]
     assert 0.2 < vc["participant"] < 1.0  # simulated SD 0.7 -> variance 0.49
 
