@@ -57,6 +57,13 @@ class CrossedFit:
         Whether the optimiser reported success.
     criterion : float
         The REML criterion ``-2 ℓ_R`` at the optimum.
+
+    Examples
+    --------
+    >>> y = np.array([1.0, 1.2, 2.9, 3.1, 2.0, 2.2])
+    >>> fit = fit_crossed(y, np.ones((6, 1)), {"g": ([0, 0, 1, 1, 2, 2], np.ones(6))})
+    >>> fit.variances["g"] > fit.scale
+    True
     """
 
     beta: np.ndarray
@@ -118,6 +125,15 @@ def fit_crossed(y, X, components, maxiter=200) -> CrossedFit:
     Returns
     -------
     CrossedFit
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> g = np.repeat(np.arange(8), 10)
+    >>> y = rng.normal(0, 1.0, 8)[g] + rng.normal(0, 0.5, 80)
+    >>> fit = fit_crossed(y, np.ones((80, 1)), {"group": (g, np.ones(80))})
+    >>> round(fit.scale, 1)
+    0.2
     """
     y = np.asarray(y, dtype=float)
     X = np.asarray(X, dtype=float)

@@ -183,6 +183,12 @@ class RatingsResult:
         Satterthwaite-type degrees of freedom of each fixed effect (see the module docstring).
     simplified : list of str
         The random effects dropped because the maximal model did not converge (empty if none).
+
+    Examples
+    --------
+    >>> result = fit_ratings_model(simulate_ratings(n_participants=6, speakers=["a", "b", "c"], seed=2))
+    >>> result.simplified, list(result.variance_components()["grouping"])[-1]
+    ([], 'residual')
     """
 
     fit: object

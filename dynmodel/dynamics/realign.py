@@ -62,6 +62,14 @@ class LeaveOneOut:
         Its alignment cost along that path.
     frozen_fraction : float
         Fraction of reference frames its raw (many-to-one) path freezes.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> case = leave_one_out_alignments(dm.align(simulate_aligned(n_sequences=5, seed=3)[1]))["s1"]
+    >>> case.trajectory.shape[0] == case.others.sizes["ref_frame"]
+    True
     """
 
     others: xr.Dataset
@@ -110,6 +118,14 @@ def leave_one_out_alignments(aligned) -> dict:
     -------
     dict of str to LeaveOneOut
         One entry per sequence, in the dataset's order.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned = dm.align(simulate_aligned(n_sequences=5, seed=3)[1])
+    >>> list(leave_one_out_alignments(aligned)) == [str(s) for s in aligned.sequence.values]
+    True
     """
     if not can_realign(aligned):
         raise ValueError("'aligned' cannot be re-aligned: it carries no source trajectories or no "
