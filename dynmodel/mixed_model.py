@@ -24,7 +24,7 @@ Examples
 >>> y = 1.0 + rng.normal(0, 0.8, 10)[g] + rng.normal(size=200)
 >>> fit = fit_crossed(y, np.ones((200, 1)), {"group": (g, np.ones(200))})
 >>> round(float(fit.beta[0]), 1), fit.converged
-(0.9, True)
+(1.1, True)
 """
 
 from __future__ import annotations

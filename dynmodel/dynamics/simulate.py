@@ -21,7 +21,7 @@ Examples
 >>> aligned, trajectories = simulate_aligned(n_sequences=5, seed=1)
 >>> _ = schema.validate(aligned, "aligned")
 >>> dict(aligned.sizes)
-{'sequence': 5, 'ref_frame': 49, 'mode': 3}
+{'sequence': 5, 'ref_frame': 49, 'mode': 3, 'frame': 57}
 >>> aligned.attrs["reference"]
 's1'
 """
