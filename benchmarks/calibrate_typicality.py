@@ -43,7 +43,7 @@ def interval(k, n):
 def judged(args, seed, tails, plant=None):
     aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
     if not args.true_maps:
-        aligned = dm.align(trajectories)
+        aligned = dm.align(trajectories, reference=args.reference)
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
                              rate_floor=args.rate_floor)
     table = result.typicality.to_dataframe()
@@ -100,6 +100,8 @@ def main(argv=None):
     ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
     ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option")
     ap.add_argument("--rate-floor", type=lambda v: None if v == "none" else float(v), default=0.45)
+    ap.add_argument("--reference", default=None,
+                    help="align to this sequence (e.g. s1, a random member) instead of the medoid")
     ap.add_argument("--true-maps", action="store_true", help="use the true time maps instead of dm.align")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
@@ -117,7 +119,7 @@ def main(argv=None):
                 if args.planted:
                     power.append(planted(args, population, part, size))
                     print(json.dumps(power[-1], default=str), flush=True)
-    path = "true time maps" if args.true_maps else "dm.align (gwddtw, defaults)"
+    path = "true time maps" if args.true_maps else f"dm.align (gwddtw, reference {args.reference or 'the medoid'})"
     print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
     print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if power:
@@ -126,7 +128,8 @@ def main(argv=None):
     print(f"\n{time.time() - t0:.0f} s")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    pd.DataFrame(calib + power).to_csv(out / f"typicality_calibration_{args.sequences}.csv", index=False)
+    pd.DataFrame(calib + power).to_csv(out / f"typicality_calibration_{args.sequences}_{args.reference or 'medoid'}.csv",
+                                       index=False)
 
 
 if __name__ == "__main__":
