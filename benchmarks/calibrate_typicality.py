@@ -43,7 +43,7 @@ def interval(k, n):
 def judged(args, seed, tails, plant=None):
     aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
     if not args.true_maps:
-        aligned = dm.align(trajectories, reference=args.reference)
+        aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0)
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
                              rate_floor=args.rate_floor)
     table = result.typicality.to_dataframe()

@@ -19,7 +19,7 @@ Examples
 >>> import dynmodel as dm
 >>> from dynmodel.dynamics.simulate import simulate_aligned
 >>> _, trajectories = simulate_aligned(n_sequences=6, seed=2)
->>> aligned = dm.align(trajectories)
+>>> aligned = dm.align(trajectories, features="face", smoothing=0)
 >>> cases = leave_one_out_alignments(aligned)
 >>> case = cases[aligned.attrs["reference"]]
 >>> case.others.attrs["reference"] != aligned.attrs["reference"]
@@ -67,7 +67,7 @@ class LeaveOneOut:
     --------
     >>> import dynmodel as dm
     >>> from dynmodel.dynamics.simulate import simulate_aligned
-    >>> case = leave_one_out_alignments(dm.align(simulate_aligned(n_sequences=5, seed=3)[1]))["s1"]
+    >>> case = leave_one_out_alignments(dm.align(simulate_aligned(n_sequences=5, seed=3)[1], features="face", smoothing=0))["s1"]
     >>> case.trajectory.shape[0] == case.others.sizes["ref_frame"]
     True
     """
@@ -90,7 +90,12 @@ def can_realign(aligned) -> bool:
     False
     """
     args = aligned.attrs.get("align_arguments")
-    return bool(args) and "source_trajectory" in aligned and json.loads(args).get("method") != "linear"
+    if not args or "source_trajectory" not in aligned:
+        return False
+    args = json.loads(args)
+    # what can be redone from the stored face trajectories alone: not the audio features
+    return (args.get("method") != "linear" and args.get("features", "face") == "face"
+            and int(args.get("smoothing", 0)) == 0)
 
 
 def _subgraph(graph, keep):
@@ -123,19 +128,22 @@ def leave_one_out_alignments(aligned) -> dict:
     --------
     >>> import dynmodel as dm
     >>> from dynmodel.dynamics.simulate import simulate_aligned
-    >>> aligned = dm.align(simulate_aligned(n_sequences=5, seed=3)[1])
+    >>> aligned = dm.align(simulate_aligned(n_sequences=5, seed=3)[1], features="face", smoothing=0)
     >>> list(leave_one_out_alignments(aligned)) == [str(s) for s in aligned.sequence.values]
     True
     """
     if not can_realign(aligned):
         raise ValueError("'aligned' cannot be re-aligned: it carries no source trajectories or no "
-                         "'align_arguments' (made by an older dynmodel, by hand, or with method='linear'); "
-                         "align again with dm.align, or pass realign=False.")
+                         "'align_arguments' (made by an older dynmodel, by hand, or with method='linear'), "
+                         "or it was aligned on audio or smoothed features, which the stored face "
+                         "trajectories cannot reproduce; align with features='face', smoothing=0, or "
+                         "pass realign=False.")
     args = json.loads(aligned.attrs["align_arguments"])
     method = args.pop("method")
     weights = args.pop("weights")
     weights = tuple(weights) if isinstance(weights, list) else weights
     smooth, normalized = bool(args.pop("smooth")), bool(args.pop("normalized"))
+    args.pop("features", None), args.pop("smoothing", None)
     trajectories = source_trajectories(aligned)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     if len(names) < 3:

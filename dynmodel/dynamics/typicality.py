@@ -324,6 +324,17 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
 
     if realign == "auto":
         realign = can_realign(aligned)
+        if not realign:
+            import warnings
+
+            from ..exceptions import QualityWarning
+
+            warnings.warn(QualityWarning(
+                f"typicality judged every sequence on the given time base (reference "
+                f"{aligned.attrs.get('reference', '?')!r}): the alignment cannot be redone without "
+                f"each sequence (no stored source trajectories, or audio/smoothed features), so the "
+                f"reference judges itself on its own frames and tends to look typical. Align with "
+                f"dm.align(..., features='face', smoothing=0) to re-align."), stacklevel=3)
     rng = np.random.default_rng(random_state)
     params = model.get_params()
     if params.get("min_rate") is None and rate_floor is not None:

@@ -138,10 +138,47 @@ def _alignment_items(folder: Path) -> list[dict]:
         "path to the reference": aligned["path"].values.astype(str),
         "alignment cost": aligned["cost"].values,
         "frozen frames (%)": 100 * aligned["frozen_fraction"].values,
+        **({"frozen frames, time map (%)": 100 * aligned["map_frozen_fraction"].values}
+           if "map_frozen_fraction" in aligned else {}),
     })
     items.append(("table", table, f"Every sequence on the time base of {aligned.attrs.get('reference')} "
                                   f"({aligned.attrs.get('method')})."))
     return items
+
+
+def recorded_warnings_of(folder: str | os.PathLike) -> list[tuple[str, list[str]]]:
+    """The dynmodel warnings recorded in each dataset of a run folder: ``[(file, [warning, ...])]``.
+
+    Parameters
+    ----------
+    folder : path-like
+        A run folder (its ``*.nc`` datasets are read, attributes only).
+
+    Returns
+    -------
+    list of (str, list of str)
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> recorded_warnings_of(pathlib.Path(tempfile.mkdtemp()))
+    []
+    """
+    import xarray as xr
+
+    from ..exceptions import ATTR
+
+    out = []
+    for path in sorted(Path(folder).glob("*.nc")):
+        try:
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                text = str(ds.attrs.get(ATTR, ""))
+        except Exception:  # an unreadable file is the business of whoever reads it; not of the listing
+            continue
+        lines = [x for x in text.split("\n") if x]
+        if lines:
+            out.append((path.name, lines))
+    return out
 
 
 def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | None = None) -> Path:
@@ -192,4 +229,9 @@ def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | No
             s.figure(item["object"], item["caption"])
         elif kind == "_table":
             s.table(item["object"], item["caption"])
+    warned = recorded_warnings_of(folder)
+    if warned:  # every fallback taken while making the run's datasets, in the provenance
+        s = section("Provenance: warnings")
+        for name, lines in warned:
+            s.provenance(f"{name}: " + "; ".join(lines))
     return report.write(output)

@@ -13,7 +13,7 @@ from dynmodel.dynamics.typicality import _isotropic_rows
 @pytest.fixture(scope="module")
 def aligned():
     _, trajectories = simulate_aligned(n_sequences=7, seed=12)
-    return dm.align(trajectories)
+    return dm.align(trajectories, features="face", smoothing=0)
 
 
 def test_leave_one_out_alignment_is_dm_align_without_the_sequence(aligned):
