@@ -349,9 +349,9 @@ def align_to_common_time_base(
     }
     # the source trajectories travel with the alignment (gaps filled as aligned): a manipulation
     # or a leave-one-out re-alignment never needs the trajectories dataset passed again
-    source = np.full((len(names), max(len(seqs[n]) for n in names), traj.shape[2]), np.nan)
+    source = np.full((len(names), max(len(values[n]) for n in names), traj.shape[2]), np.nan)
     for i, n in enumerate(names):
-        source[i, : len(seqs[n])] = seqs[n]
+        source[i, : len(values[n])] = values[n]
     data["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), source)
     ds = xr.Dataset(data, coords=coords)
     if edge_cost is not None:
