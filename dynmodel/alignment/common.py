@@ -47,6 +47,8 @@ Examples
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import xarray as xr
 
@@ -260,7 +262,8 @@ def align_to_common_time_base(
         ``time_map(sequence, ref_frame)`` (source frame at each reference frame),
         ``raw_time_map`` (the composed many-to-one correspondences), ``path`` (text),
         ``cost``, ``frozen_fraction`` (of the raw path) and ``map_frozen_fraction`` (of the
-        smoothed time map), ``n_frames``, and ``edge_cost(sequence, peer)`` for the DTW methods
+        smoothed time map), ``n_frames``, ``source_trajectory(sequence, frame, mode)`` (the sequences as aligned,
+        NaN-padded: manipulations and typicality's re-alignment read them), and ``edge_cost(sequence, peer)`` for the DTW methods
         (NaN for pairs not aligned); provenance in ``attrs`` (features, metric, step pattern,
         weights and smoothing as used).
     """
@@ -344,6 +347,12 @@ def align_to_common_time_base(
         "map_frozen_fraction": ((D.SEQUENCE,), np.array([tm.frozen_fraction(results[n][1]) for n in names])),
         D.N_FRAMES: ((D.SEQUENCE,), np.array([len(seqs[n]) for n in names], dtype=np.int64)),
     }
+    # the source trajectories travel with the alignment (gaps filled as aligned): a manipulation
+    # or a leave-one-out re-alignment never needs the trajectories dataset passed again
+    source = np.full((len(names), max(len(values[n]) for n in names), traj.shape[2]), np.nan)
+    for i, n in enumerate(names):
+        source[i, : len(values[n])] = values[n]
+    data["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), source)
     ds = xr.Dataset(data, coords=coords)
     if edge_cost is not None:
         ds["edge_cost"] = edge_cost.assign_coords({PEER: names})
@@ -358,6 +367,11 @@ def align_to_common_time_base(
         "frozen_fraction_raw_path": float(np.mean([tm.frozen_fraction(results[n][2]) for n in names])),
         "frozen_fraction_time_map": float(np.mean([tm.frozen_fraction(results[n][1]) for n in names])),
         "filled_frames": int(filled),
+        # the call's arguments, so that an analysis can redo it (typicality's leave-one-out re-alignment)
+        "align_arguments": json.dumps({"method": method, "weights": w if isinstance(w, str) or w is None else list(w),
+                                       "smooth": bool(smooth), "normalized": bool(normalized),
+                                       "features": str(features), "smoothing": int(smoothing),
+                                       **({} if method == "linear" else dtw_kwargs)}, default=str),
         "space": str(src.attrs.get("space", "")),
         "trajectories_version": str(src.attrs.get("dynmodel_version", "")),
         "dynmodel_version": __version__,
