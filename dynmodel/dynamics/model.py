@@ -51,25 +51,26 @@ from __future__ import annotations
 
 import numpy as np
 import xarray as xr
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 
-from .. import __version__
 from .. import _dims as D
-from ..schema import validate
+from .._validation import check_int, check_option, check_range, check_type
+from ..exceptions import NotFittedError
+from ..io.models import provenance
 
 __all__ = ["DynamicsModel", "NotFittedError", "PARTS"]
 
 
 PARTS = ("both", "timing", "amplitude")
 
-
-class NotFittedError(ValueError, AttributeError):
-    """A model was used before ``fit`` (same bases as scikit-learn's ``NotFittedError``)."""
+#: the coordinates of the ``feature`` dimension of ``components_``: which block, reference
+#: frame and face mode each feature is
+FEATURE_PART, FEATURE_REF_FRAME, FEATURE_MODE = "feature_part", "feature_ref_frame", "feature_mode"
 
 
 def _check_part(part, name="part"):
-    if part not in PARTS:
-        raise ValueError(f"Invalid value for '{name}': allowed are {list(PARTS)}, got {part!r}.")
-    return part
+    return check_option(name, part, PARTS)
 
 
 def _log_rate(time_map: np.ndarray) -> np.ndarray:
@@ -87,7 +88,7 @@ def _frame_weights(interval_weights: np.ndarray) -> np.ndarray:
     return w / w.mean()
 
 
-class DynamicsModel:
+class DynamicsModel(BaseEstimator):
     """PCA of the timing and amplitude of sequences on a common time base.
 
     Parameters
@@ -116,13 +117,31 @@ class DynamicsModel:
     mean_speed_change_ : float
         Log-rate constant added to the geometric mean log rate to give it the mean duration.
     components_ : xarray.DataArray (dynamics_mode, feature)
-        Unit-norm modes in the model's feature space.
+        Unit-norm modes in the model's feature space, timing block first. The ``feature``
+        dimension is labelled: ``feature_part`` (``"log_rate"`` of the reference interval that
+        starts at a frame, the ``"start"`` of the time map, or ``"amplitude"``),
+        ``feature_ref_frame`` (the reference frame) and ``feature_mode`` (the face mode of an
+        amplitude feature; 0 for timing features).
+    feature_mean_ : xarray.DataArray (feature,)
+        Sample mean of the features, about which the modes are computed.
+    interval_weight_ : xarray.DataArray (ref_frame,)
+        Weight of each reference interval (its length in mean time, mean 1; the last is NaN).
+    frame_weight_ : xarray.DataArray (ref_frame,)
+        Trapezoid weight of each reference frame in mean time (mean 1).
+    mean_start_ : float
+        Mean start of the time maps (source frame at reference frame 0).
     explained_variance_, explained_variance_ratio_ : xarray.DataArray (dynamics_mode,)
     timing_share_ : xarray.DataArray (dynamics_mode,)
         Fraction of each mode's (squared) loading that lies in timing.
     n_modes_, n_sequences_ : int
     block_scale_ : dict
         The factor that scales each block to unit total variance, times the balance.
+    total_variance_ : dict
+        Total variance of each block before scaling.
+    fps_ : float
+    reference_ : str
+    sequences_ : list of str
+        Frame rate, reference and sequences of the data the model was fitted on.
 
     References
     ----------
@@ -136,46 +155,26 @@ class DynamicsModel:
         self.timing_weight = timing_weight
         self.min_rate = min_rate
 
-    # -- scikit-learn contract ---------------------------------------------------------------
-    def get_params(self, deep=True):
-        return {"n_modes": self.n_modes, "variance": self.variance, "part": self.part,
-                "timing_weight": self.timing_weight, "min_rate": self.min_rate}
-
-    def set_params(self, **params):
-        for key, value in params.items():
-            if key not in self.get_params():
-                raise ValueError(f"Invalid parameter {key!r} for DynamicsModel; allowed are {list(self.get_params())}.")
-            setattr(self, key, value)
-        return self
-
-    def __repr__(self):
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"DynamicsModel({args})"
-
+    # -- scikit-learn contract (BaseEstimator gives get_params, set_params, repr, clone) -----
     def _check_fitted(self, what):
-        if not hasattr(self, "components_"):
-            raise NotFittedError(f"This DynamicsModel is not fitted yet: call 'fit' before '{what}'.")
+        check_is_fitted(self, msg=f"This DynamicsModel is not fitted yet: call 'fit' before '{what}'.")
 
     # -- validation ------------------------------------------------------------------------
     def _check_params(self, n_sequences):
         _check_part(self.part)
         if self.n_modes is not None:
-            if not isinstance(self.n_modes, int | np.integer) or isinstance(self.n_modes, bool) or self.n_modes < 1:
-                raise ValueError(f"Invalid value for 'n_modes': allowed are None or an integer >= 1, got {self.n_modes!r}.")
-        elif not (isinstance(self.variance, float | int) and 0 < self.variance <= 1):
-            raise ValueError(f"Invalid value for 'variance': allowed is a number in (0, 1], got {self.variance!r}.")
-        if not (isinstance(self.timing_weight, float | int) and 0 < self.timing_weight < 1):
-            raise ValueError(f"Invalid value for 'timing_weight': allowed is a number in (0, 1), got {self.timing_weight!r}.")
-        if self.min_rate is not None and not (isinstance(self.min_rate, float | int) and not isinstance(self.min_rate, bool)
-                                              and 0 < self.min_rate < 1):
-            raise ValueError(f"Invalid value for 'min_rate': allowed are None or a number in (0, 1), got {self.min_rate!r}.")
+            check_int("n_modes", self.n_modes, low=1)
+        else:
+            check_range("variance", self.variance, low=0, high=1, low_inclusive=False)
+        check_range("timing_weight", self.timing_weight, low=0, high=1, low_inclusive=False, high_inclusive=False)
+        if self.min_rate is not None:
+            check_range("min_rate", self.min_rate, low=0, high=1, low_inclusive=False, high_inclusive=False)
         if n_sequences < 3:
             raise ValueError(f"'aligned' must have at least 3 sequences to model their variation, got {n_sequences}.")
 
     @staticmethod
     def _check_aligned(aligned, what="aligned"):
-        if not isinstance(aligned, xr.Dataset):
-            raise TypeError(f"'{what}' must be an xarray.Dataset ('aligned' kind), got {type(aligned).__name__}.")
+        check_type(what, aligned, xr.Dataset, "an xarray.Dataset ('aligned' kind)")
         for name in ("trajectory", "time_map"):
             if name not in aligned:
                 raise ValueError(f"'{what}' has no variable '{name}'; expected an 'aligned' dataset (data_schema/aligned.toml).")
@@ -243,7 +242,7 @@ class DynamicsModel:
         durations = h[:, -1] - h[:, 0]
         self.mean_speed_change_ = float(np.log(durations.mean() / np.exp(geometric).sum()))
         self._mean_log_rate = geometric + self.mean_speed_change_
-        self._mean_start = float(h[:, 0].mean())
+        self.mean_start_ = self._mean_start = float(h[:, 0].mean())
         wi = np.exp(geometric)
         wi = wi / wi.mean()
         self._sqrt_wi = np.sqrt(wi)
@@ -284,7 +283,10 @@ class DynamicsModel:
         modes = np.arange(1, q + 1)
         self.n_modes_ = q
         self.n_sequences_ = len(x)
-        self.components_ = xr.DataArray(vt[:q], dims=(D.DYNAMICS_MODE, "feature"), coords={D.DYNAMICS_MODE: modes})
+        feature = self._feature_coords(x.shape[1], aligned[D.MODE].values)
+        self.components_ = xr.DataArray(vt[:q], dims=(D.DYNAMICS_MODE, "feature"),
+                                        coords={D.DYNAMICS_MODE: modes, **feature})
+        self.feature_mean_ = xr.DataArray(self._feature_mean, dims="feature", coords=feature)
         self.explained_variance_ = xr.DataArray(ev[:q], dims=D.DYNAMICS_MODE, coords={D.DYNAMICS_MODE: modes})
         self.explained_variance_ratio_ = xr.DataArray(ratio[:q], dims=D.DYNAMICS_MODE, coords={D.DYNAMICS_MODE: modes})
         n_t = self._n_timing if self.part in ("both", "timing") else 0
@@ -300,10 +302,43 @@ class DynamicsModel:
                                            coords={k: v for k, v in coords.items() if k != D.MODE})
         h_mean = self._mean_start + np.concatenate([[0.0], np.cumsum(np.exp(self._mean_log_rate))])
         self.mean_time_map_ = self.mean_log_rate_.copy(data=h_mean)
+        self.interval_weight_ = self.mean_log_rate_.copy(data=np.append(wi, np.nan))
+        self.frame_weight_ = self.mean_log_rate_.copy(data=_frame_weights(wi))
         self.fps_ = float(aligned.attrs.get("fps", 25.0))
         self.reference_ = str(aligned.attrs.get("reference", ""))
         self.sequences_ = [str(s) for s in aligned[D.SEQUENCE].values]
+        self._restore_cache()
         return self
+
+    def _feature_coords(self, n_ref, face_modes):
+        """Coordinates of the ``feature`` dimension: block, reference frame and face mode of each."""
+        part, ref, mode = [], [], []
+        if self.part in ("both", "timing"):
+            part += ["log_rate"] * (n_ref - 1) + ["start"]
+            ref += list(range(n_ref - 1)) + [0]
+            mode += [0] * n_ref
+        if self.part in ("both", "amplitude"):
+            part += ["amplitude"] * (n_ref * len(face_modes))
+            ref += list(np.repeat(np.arange(n_ref), len(face_modes)))
+            mode += list(np.tile(np.asarray(face_modes, dtype=np.int64), n_ref))
+        return {FEATURE_PART: ("feature", np.array(part, dtype=str)),
+                FEATURE_REF_FRAME: ("feature", np.array(ref, dtype=np.int64)),
+                FEATURE_MODE: ("feature", np.array(mode, dtype=np.int64))}
+
+    def _restore_cache(self):
+        """The private arrays the kernels use, derived from the fitted attributes (after fit or load)."""
+        self._mean_amplitude = np.asarray(self.mean_amplitude_.values, dtype=float)
+        self._mean_log_rate = np.asarray(self.mean_log_rate_.values[:-1], dtype=float)
+        self._mean_start = float(self.mean_start_)
+        self._sqrt_wi = np.sqrt(np.asarray(self.interval_weight_.values[:-1], dtype=float))
+        self._sqrt_wf = np.sqrt(np.asarray(self.frame_weight_.values, dtype=float))
+        self._feature_mean = np.asarray(self.feature_mean_.values, dtype=float)
+        self._n_ref, self._n_face_modes = self._mean_amplitude.shape
+        self._n_timing = self._n_ref
+        coords = {D.MODE: self.mean_amplitude_[D.MODE].values}
+        if D.TIME in self.mean_amplitude_.coords:
+            coords[D.TIME] = (D.REF_FRAME, self.mean_amplitude_[D.TIME].values)
+        self._coords = coords
 
     def _check_same_base(self, aligned):
         x, h = self._check_aligned(aligned)
@@ -323,7 +358,8 @@ class DynamicsModel:
         return xr.DataArray(scores, dims=(D.SEQUENCE, D.DYNAMICS_MODE), name="score",
                             coords={D.SEQUENCE: aligned[D.SEQUENCE].values,
                                     D.DYNAMICS_MODE: self.components_[D.DYNAMICS_MODE].values},
-                            attrs={"description": "score of each sequence on each mode of dynamics"})
+                            attrs={"description": "score of each sequence on each mode of dynamics",
+                                   **provenance(self)})
 
     def fit_transform(self, aligned, y=None):
         return self.fit(aligned).transform(aligned)
@@ -336,7 +372,8 @@ class DynamicsModel:
         z = f @ self.components_.values.T
         r = f - z @ self.components_.values
         return xr.DataArray((r ** 2).sum(1), dims=D.SEQUENCE, coords={D.SEQUENCE: aligned[D.SEQUENCE].values},
-                            name="residual")
+                            name="residual", attrs={"description": "squared norm of what the kept modes do not explain",
+                                                    **provenance(self)})
 
     def inverse_transform(self, scores):
         """Time maps and/or trajectories on the common time base from scores.
@@ -364,7 +401,7 @@ class DynamicsModel:
         shape = tuple(scores.sizes[d] for d in lead)
         coords = {k: v for k, v in scores.coords.items() if D.DYNAMICS_MODE not in v.dims}
         coords.update(self._coords)
-        out = xr.Dataset(coords=coords)
+        out = xr.Dataset(coords=coords, attrs=provenance(self))
         if h is not None:
             out["time_map"] = ((*lead, D.REF_FRAME), h.reshape(*shape, -1))
         if x is not None:
@@ -389,7 +426,7 @@ class DynamicsModel:
         for i, m in enumerate(modes):
             z[i, :, m - 1] = sd * np.sqrt(float(self.explained_variance_.sel({D.DYNAMICS_MODE: m})))
         h, x = self._physical(z.reshape(-1, self.n_modes_) @ self.components_.values)
-        out = xr.Dataset(coords={D.DYNAMICS_MODE: modes, "sd": sd, **self._coords})
+        out = xr.Dataset(coords={D.DYNAMICS_MODE: modes, "sd": sd, **self._coords}, attrs=provenance(self))
         if h is not None:
             out["time_map"] = ((D.DYNAMICS_MODE, "sd", D.REF_FRAME), h.reshape(len(modes), len(sd), -1))
         if x is not None:
@@ -409,5 +446,16 @@ class DynamicsModel:
                              "share from timing (%)": 100 * self.timing_share_.values}).set_index("mode")
 
     def provenance(self):
-        return {"model": "dynmodel.dynamics.DynamicsModel", "dynmodel_version": __version__,
-                **{k: ("" if v is None else v) for k, v in self.get_params().items()}}
+        """Attributes naming this model, its hyperparameters and the dynmodel version.
+
+        Returns
+        -------
+        dict
+            As :func:`dynmodel.io.models.provenance`; every output of the model carries them.
+
+        Examples
+        --------
+        >>> DynamicsModel(n_modes=2).provenance()["model"]
+        "DynamicsModel(min_rate=None, n_modes=2, part='both', timing_weight=0.5, variance=0.95)"
+        """
+        return provenance(self)

@@ -4,21 +4,29 @@ from __future__ import annotations
 
 import numpy as np
 import xarray as xr
-from sklearn.exceptions import NotFittedError
+from sklearn.utils.validation import check_is_fitted
 
-from .. import __version__
 from .. import _dims as D
+from .._validation import check_int, check_range
 from ..datasets import landmarks_dataset, trajectories_dataset
+from ..exceptions import NotFittedError
+from ..io.models import provenance
 from .procrustes import POSE_NAMES
 
-__all__ = ["NotFittedError"]
+__all__ = ["NotFittedError", "provenance"]
 
 
-def check_fitted(model, attribute: str = "n_modes_") -> None:
-    if not hasattr(model, attribute):
-        raise NotFittedError(
-            f"This {type(model).__name__} is not fitted yet: call 'fit' before using it."
-        )
+def check_fitted(model) -> None:
+    """scikit-learn's check: a ``NotFittedError`` unless ``fit`` has set the model's ``*_`` attributes."""
+    check_is_fitted(model, msg=f"This {type(model).__name__} is not fitted yet: call 'fit' before using it.")
+
+
+def check_mode_params(model) -> None:
+    """``n_modes`` (None or an integer >= 1, never a bool) and ``variance`` (in (0, 1]), checked
+    at the start of ``fit`` before any work is done (the same rules as ``DynamicsModel``)."""
+    if model.n_modes is not None:
+        check_int("n_modes", model.n_modes, low=1)
+    check_range("variance", model.variance, low=0, high=1, low_inclusive=False)
 
 
 def check_landmarks_ds(ds, what: str = "landmarks") -> None:
@@ -119,24 +127,17 @@ def to_landmarks(traj: xr.Dataset, shapes: np.ndarray, ok: np.ndarray, names, re
                              sources=labels[D.SOURCE], attrs=attrs)
 
 
-def provenance(model, **extra) -> dict:
-    params = ", ".join(f"{k}={v!r}" for k, v in model.get_params().items())
-    return {"model": f"{type(model).__name__}({params})", "dynmodel_version": __version__, **extra}
-
-
 def pick_modes(explained_variance: np.ndarray, variance, n_modes) -> int:
     """Number of modes: ``n_modes`` if given, else the fewest whose variance fraction >= ``variance``."""
     available = int((explained_variance > explained_variance[0] * 1e-12).sum()) if explained_variance.size else 0
     if available == 0:
         raise ValueError("the data have no variation (every frame is the same): nothing to model.")
     if n_modes is not None:
-        if not isinstance(n_modes, int | np.integer) or not 1 <= n_modes:
-            raise ValueError(f"Invalid value for 'n_modes': a whole number >= 1, got {n_modes!r}.")
+        n_modes = check_int("n_modes", n_modes, low=1)  # True is refused, as by DynamicsModel
         if n_modes > available:
             raise ValueError(f"Invalid value for 'n_modes': the data support at most {available} modes, got {n_modes}.")
         return int(n_modes)
-    if not isinstance(variance, float | int) or not 0 < variance <= 1:
-        raise ValueError(f"Invalid value for 'variance': a fraction in (0, 1], got {variance!r}.")
+    variance = check_range("variance", variance, low=0, high=1, low_inclusive=False)
     ratio = np.cumsum(explained_variance[:available]) / explained_variance.sum()
     return int(min(np.searchsorted(ratio, variance - 1e-12) + 1, available))
 

@@ -87,6 +87,7 @@ class AppearanceModel(BaseEstimator):
 
     def fit(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> "AppearanceModel":
         """Fit shape, texture and combined models on every valid frame (videos as in :class:`TextureModel`)."""
+        C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         shape_model = ShapeModel(variance=self.shape_variance).fit(landmarks)
         texture_model = TextureModel(variance=self.texture_variance, scale=self.texture_scale)
@@ -133,6 +134,11 @@ class AppearanceModel(BaseEstimator):
         self.n_modes_ = int(k)
         self.n_samples_ = int(len(X))
         self.n_shape_modes_ = int(ks)
+
+    _array_dims = {"background_": ("row", "col", "rgb"), "background_pose_": ("pose_parameter",)}
+
+    def _restore_cache(self) -> None:
+        self._cache()
 
     def _cache(self) -> None:
         Q = self.components_.values

@@ -64,6 +64,7 @@ class MotionSpace(BaseEstimator):
 
     def fit(self, landmarks: xr.Dataset, y=None) -> "MotionSpace":
         """Fit on every valid frame; speakers come from the ``speaker`` coordinate."""
+        C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
         speakers = np.asarray([str(s) for s in landmarks[D.SPEAKER].values])

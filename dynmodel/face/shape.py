@@ -73,6 +73,7 @@ class ShapeModel(BaseEstimator):
     # -- fitting -----------------------------------------------------------------------------
     def fit(self, landmarks: xr.Dataset, y=None) -> "ShapeModel":
         """Fit on every valid frame of every sequence of a landmarks dataset."""
+        C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         shapes = C.valid_shapes(landmarks)
         _, reference, pose = generalized_procrustes(shapes)

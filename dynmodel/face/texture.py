@@ -23,7 +23,7 @@ from .. import _dims as D
 from . import _common as C
 from ._video import iter_sequence_frames
 from .procrustes import generalized_procrustes
-from .warp import ReferenceFrame, reference_frame, sample_texture
+from .warp import ReferenceFrame, frame_from_points, reference_frame, sample_texture
 
 __all__ = ["TextureModel", "PIXEL", "CHANNEL"]
 
@@ -99,6 +99,7 @@ class TextureModel(BaseEstimator):
         mean_scale : float, optional
             The training faces' mean size in pixels (a shape model's ``mean_scale_``).
         """
+        C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         self._setup_frame(landmarks, mean_shape, mean_scale)
         textures, _ = self._sample_all(landmarks, videos)
@@ -134,6 +135,18 @@ class TextureModel(BaseEstimator):
         self.landmark_names_ = [str(n) for n in landmarks[D.LANDMARK_NAME].values]
         self._cache()
         return self
+
+    # how the reference frame is saved (dynmodel.io.models): its points, triangles and padding
+    _array_dims = {"frame_shape_": (D.LANDMARK, D.AXIS), "frame_triangles_": ("triangle", "vertex")}
+    _fitted_codecs = {"frame_": (
+        lambda frame: {"frame_shape_": frame.shape, "frame_triangles_": frame.triangles.astype(np.int32),
+                       "frame_pad_": int(frame.pad)},
+        lambda state: {"frame_": frame_from_points(state.pop("frame_shape_"), state.pop("frame_triangles_"),
+                                                   int(state.pop("frame_pad_")))},
+    )}
+
+    def _restore_cache(self) -> None:
+        self._cache()
 
     def _cache(self) -> None:
         self._P = np.ascontiguousarray(self.components_.values.reshape(self.n_modes_, -1), dtype=np.float32)

@@ -115,7 +115,7 @@ def test_results_in_plain_words():
     assert {"score on mode 1", "typicality p-value", "corrected p-value", "atypical at 10 %"} <= set(df.columns)
     ds = result.to_dataset()
     assert "typicality_p_value" in ds and ds["typicality_p_value"].attrs["long_name"] == "typicality p-value"
-    assert ds.attrs["model"] == "dynmodel.dynamics.DynamicsModel"
+    assert ds.attrs["model_class"] == "dynmodel.dynamics.model.DynamicsModel"
 
 
 def test_multiple_testing_matches_statsmodels():
