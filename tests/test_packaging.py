@@ -3,6 +3,8 @@
 import tomllib
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -31,3 +33,48 @@ def test_bundled_data_is_complete():
         digest, name = line.split()
         assert hashlib.sha256((data.data_dir() / name).read_bytes()).hexdigest() == digest, name
     assert len(data.grid_clip_names()) == 11
+
+
+# -- building a wheel: quiet with both ends of the build backend's tested range ---------------
+
+def _build_wheel(tmp_path, setuptools_pin):
+    """Build a wheel of a clean copy of the checkout (no stale build/ folder) with pip, as
+    ``pip install .`` would, and return pip's verbose log (which includes setuptools' output)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", "build", "*.egg-info", "__pycache__",
+                                                             ".ci", "reports", ".pytest_cache", ".hypothesis"))
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PIP_CONSTRAINT")}
+    if setuptools_pin:
+        (tmp_path / "constraints.txt").write_text(setuptools_pin + "\n")
+        env["PIP_CONSTRAINT"] = str(tmp_path / "constraints.txt")  # applies to the isolated build env
+    run = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-v", "-w", str(tmp_path / "wheel"),
+                          str(src)], capture_output=True, text=True, env=env, timeout=600)
+    log = run.stdout + run.stderr
+    if run.returncode != 0 and ("No matching distribution" in log or "NewConnectionError" in log
+                                or "Temporary failure in name resolution" in log):
+        pytest.skip(f"no package index to fetch {setuptools_pin or 'setuptools'} from")
+    assert run.returncode == 0, log[-3000:]
+    return log
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("setuptools_pin", ["setuptools==77.0.3", None], ids=["lowest", "newest"])
+def test_wheel_builds_without_warnings(tmp_path, setuptools_pin):
+    import re
+    import zipfile
+
+    log = _build_wheel(tmp_path, setuptools_pin)
+    noisy = [line.strip() for line in log.splitlines()
+             if re.search(r"\bwarn(ing)?s?\b|\w*Warning\b|deprecat|absent from the .packages.", line, re.IGNORECASE)]
+    assert noisy == [], "the build warns:\n" + "\n".join(noisy[:20])
+    (wheel,) = (tmp_path / "wheel").glob("dynmodel-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    assert {"dynmodel/_schemas/dynamics_model.toml", "dynmodel/report/templates/report.html.j2",
+            "dynmodel/data/SHA256SUMS", "dynmodel/data/grid/landmarks/grid_dlib68.npz"} <= names
+    meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
+    assert "License-Expression: BSD-3-Clause" in zipfile.ZipFile(wheel).read(meta).decode()
