@@ -49,18 +49,21 @@ def pipeline(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_landmarks_import(pipeline):
     ds = store.open_dataset(pipeline / "landmarks.nc", kind="landmarks")
     assert ds["sequence"].values.tolist() == CLIPS
     assert all(str(s).endswith(".mpg") for s in ds["source"].values)
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_models_and_project(pipeline):
     assert (pipeline / "models" / "face_models.json").exists()
     traj = store.open_dataset(pipeline / "trajectories.nc", kind="trajectories")
     assert traj.attrs["space"] == "motion" and traj.sizes["sequence"] == len(CLIPS)
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_align(pipeline):
     aligned = store.open_dataset(pipeline / "aligned.nc", kind="aligned")
     ref = aligned.attrs["reference"]
@@ -68,6 +71,7 @@ def test_align(pipeline):
     assert all(p.endswith(ref) for p in aligned["path"].values.astype(str))
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_dynamics(pipeline):
     table = pd.read_csv(pipeline / "typicality.csv")
     assert len(table) == len(CLIPS)
@@ -76,6 +80,7 @@ def test_dynamics(pipeline):
     assert store.open_dataset(pipeline / "dynamics.nc").attrs["dynmodel_kind"] == "dynamics_model"
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_manipulate(pipeline):
     faster = store.open_dataset(pipeline / "faster.nc", kind="manipulated")
     tm = faster["time_map"].values[0]
@@ -84,6 +89,7 @@ def test_manipulate(pipeline):
     assert int(transfer["n_frames"].values[0]) == 75  # swiz3n's length
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_render(pipeline):
     faster = store.open_dataset(pipeline / "faster.nc")
     video = pipeline / "rendered" / f"{faster['sequence'].values[0]}.mp4"
@@ -93,6 +99,7 @@ def test_render(pipeline):
     assert abs(media.read_audio(video).duration - n / 25) < 1 / 25
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_stimuli(pipeline):
     manifest = pd.read_csv(pipeline / "set" / "manifest.csv")
     assert manifest["stimulus_id"].tolist() == ["pwij3p_exaggerate_0p5", "pwij3p_exaggerate_1p5"]
@@ -103,11 +110,13 @@ def test_stimuli(pipeline):
     assert len(list((pipeline / "set" / "conditions").glob("participant_*.csv"))) == 3
 
 
+@pytest.mark.slow  # the pipeline fixture runs every stage on real video (~25 s)
 def test_report(pipeline):
     html = (pipeline / "report.html").read_text()
     assert "alignment graph" in html and html.count("data:image/png;base64,") >= 3
 
 
+@pytest.mark.slow  # registers real video frames
 def test_groupwise_step_one_writes_the_mean_image(tmp_path, capsys):
     video = data.grid_video_path("lbbc2a")
     run("landmarks", video, "--method", "groupwise", "--max-frames", 12, "--quiet", "-o", tmp_path / "lm.nc")
@@ -118,6 +127,7 @@ def test_groupwise_step_one_writes_the_mean_image(tmp_path, capsys):
     assert reg.sizes["frame"] == 12
 
 
+@pytest.mark.slow  # registers real video frames
 def test_groupwise_with_mean_landmarks(tmp_path):
     """The full groupwise path: registration, then landmarks written on the mean image."""
     from dynmodel.landmarks.corrections import write_pts

@@ -37,6 +37,7 @@ def test_a_sequence_does_not_shape_the_model_that_judges_it():
     assert base.loc["s4", "distance (Mahalanobis)"] != again.loc["s4", "distance (Mahalanobis)"]
 
 
+@pytest.mark.slow  # many leave-one-out fits (5-30 s)
 def test_planted_amplitude_outlier_is_flagged():
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "amplitude", 6.0))
     res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0)
@@ -45,6 +46,7 @@ def test_planted_amplitude_outlier_is_flagged():
     assert table["typicality p-value"].idxmin() == "s5"
 
 
+@pytest.mark.slow  # many leave-one-out fits (5-30 s)
 def test_planted_timing_outlier_is_flagged():
     # 4 SD: the measured power there is 80 % (benchmarks/README.md); at 3 SD this seed is missed
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 4.0))
@@ -64,6 +66,7 @@ def test_planted_timing_outlier_shows_in_the_residual():
     assert res.to_dataframe()["typicality p-value"].idxmin() == "s5"
 
 
+@pytest.mark.slow  # many leave-one-out fits (5-30 s)
 def test_homogeneous_population_is_rarely_flagged():
     flagged = 0
     pvals = []
@@ -86,6 +89,7 @@ def _null_p_values(n_populations=40, n_bootstrap=99):
     return np.array(p)
 
 
+@pytest.mark.slow  # many leave-one-out fits (5-30 s)
 def test_typicality_p_values_are_uniform_on_a_homogeneous_population():
     """Calibration in the whole range, not just the tail (seeded; the full measurement with
     3,300 p-values is benchmarks/calibrate_typicality.py). The previous null (residual not
@@ -116,6 +120,35 @@ def test_results_in_plain_words():
     ds = result.to_dataset()
     assert "typicality_p_value" in ds and ds["typicality_p_value"].attrs["long_name"] == "typicality p-value"
     assert ds.attrs["model_class"] == "dynmodel.dynamics.model.DynamicsModel"
+
+
+def _holm(p):
+    """Holm's step-down adjusted p-values, written out (Holm 1979): the i-th smallest p times
+    (m - i + 1), made non-decreasing in that order, capped at 1."""
+    order = np.argsort(p, kind="stable")
+    adjusted = np.empty(len(p))
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(p) - rank) * p[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+def test_default_holm_correction_matches_statsmodels_and_a_direct_computation():
+    from statsmodels.stats.multitest import multipletests
+
+    # seed 57: three p-values below 0.1 (0.01, 0.02, 0.09), where Holm and Bonferroni differ
+    aligned, _ = simulate_aligned(n_sequences=9, seed=57, plant=(0, "amplitude", 4.0))
+    res = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=99, level=0.05)  # Holm: the default
+    table = res.to_dataframe()
+    p = table["typicality p-value"].values
+    assert len(set(np.round(p, 12))) > 3  # distinct p-values, so that the step-down order matters
+    expected = _holm(p)
+    np.testing.assert_allclose(table["corrected p-value"].values, expected, rtol=0, atol=1e-12)
+    reject, by_statsmodels, _, _ = multipletests(p, alpha=0.05, method="holm")
+    np.testing.assert_allclose(by_statsmodels, expected, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(table["atypical at 5 %"].values, reject)
+    assert not np.allclose(expected, np.minimum(p * len(p), 1.0))  # Holm is not Bonferroni here
 
 
 def test_multiple_testing_matches_statsmodels():

@@ -107,7 +107,8 @@ def test_steady_tone_stretched_by_1p5_keeps_its_pitch(freq):
     out = warp_audio(x, tm, FPS)
     assert out.duration == pytest.approx(len(tm) / FPS)
     f = dominant_frequency(out.samples[800:-800].astype(float), RATE)
-    assert abs(f / freq - 1) < 0.02
+    # README: pitch kept within 0.13 % (measured 0.016, 0.125, 0.028 % at 110, 220, 440 Hz); margin 1.5x
+    assert abs(f / freq - 1) < 0.0013 * 1.5, f
     # the measurement can fail: plain resampling to the same length lowers the pitch by 1.5
     naive = np.interp(np.arange(out.samples.size) / 1.5, np.arange(x.samples.size), x.samples)
     assert abs(dominant_frequency(naive[800:-800], RATE) / freq - 1) > 0.3

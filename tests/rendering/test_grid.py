@@ -44,7 +44,8 @@ def test_mouth_speech_lag_is_kept_by_a_timing_manipulation(grid_dlib, name):
     after = envelope_lag(np.interp(tm, np.arange(75), mouth),
                          speech_envelope(warp_audio(audio, tm, FPS), FPS, len(tm)))
     assert abs(before) < 2  # a plausible lag (the method can fail: see test_sync)
-    assert abs(after - before) < 1.0, (before, after)
+    # README: the lag changes by at most 0.28 frame on all 11 clips (bbaf2n: 0.285); margin 1.5x
+    assert abs(after - before) <= 0.28 * 1.5, (before, after)
 
 
 def _mouth_darkness(frames, box):
