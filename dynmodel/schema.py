@@ -61,9 +61,9 @@ def kinds() -> list[str]:
 @cache
 def load_schema(kind: str) -> dict:
     """Return the parsed schema of a dataset kind (see ``data_schema/README.md``)."""
-    available = kinds()
-    if kind not in available:
-        raise ValueError(f"Invalid value for 'kind': allowed are {available}, got {kind!r}.")
+    from ._validation import check_option
+
+    check_option("kind", kind, kinds())
     text = (_schema_root() / f"{kind}.toml").read_text()
     return tomllib.loads(text)
 

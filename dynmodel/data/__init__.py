@@ -38,9 +38,9 @@ def grid_clip_names() -> list[str]:
 
 
 def _check_name(name: str) -> None:
-    names = grid_clip_names()
-    if name not in names:
-        raise ValueError(f"Invalid value for 'name': allowed are {names}, got {name!r}.")
+    from .._validation import check_name
+
+    check_name("name", name, grid_clip_names(), what="GRID clip")
 
 
 def grid_video_path(name: str) -> Path:

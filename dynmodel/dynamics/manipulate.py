@@ -40,6 +40,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_name, check_option, check_range, check_type
 from ..alignment.timemap import resample
 from ..schema import validate
 from .model import PARTS, DynamicsModel, _check_part, _log_rate
@@ -48,22 +49,17 @@ __all__ = ["exaggerate", "mean_dynamics", "transfer_timing", "manipulated_dynami
 
 
 def _check_model(model):
-    if not isinstance(model, DynamicsModel):
-        raise TypeError(f"'model' must be a fitted DynamicsModel, got {type(model).__name__}.")
+    check_type("model", model, DynamicsModel, "a fitted DynamicsModel")
     model._check_fitted("exaggerate")
 
 
 def _check_sequence(aligned, sequence, what="sequence"):
     names = [str(s) for s in aligned[D.SEQUENCE].values]
-    if sequence not in names:
-        raise ValueError(f"Invalid value for '{what}': allowed are {names}, got {sequence!r}.")
-    return names.index(sequence)
+    return names.index(check_name(what, sequence, names))
 
 
 def _check_alpha(alpha):
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float | np.floating | np.integer) or not np.isfinite(alpha):
-        raise ValueError(f"Invalid value for 'alpha': allowed is a finite number, got {alpha!r}.")
-    return float(alpha)
+    return check_range("alpha", alpha)
 
 
 def manipulated_dynamics(model, aligned, sequence, alpha, part="both", modes=None):
@@ -92,9 +88,11 @@ def manipulated_dynamics(model, aligned, sequence, alpha, part="both", modes=Non
             new_x = model._mean_amplitude + alpha * (x - model._mean_amplitude)
         return new_l, new_x, timing, amplitude
     modes = np.atleast_1d(np.asarray(modes))
-    allowed = model.components_[D.DYNAMICS_MODE].values
-    if modes.size == 0 or not np.isin(modes, allowed).all():
-        raise ValueError(f"Invalid value for 'modes': allowed are mode numbers in {allowed.tolist()}, got {modes.tolist()}.")
+    allowed = model.components_[D.DYNAMICS_MODE].values.tolist()
+    if modes.size == 0:
+        raise ValueError(f"Invalid value for 'modes': allowed are mode numbers in {allowed}, got none.")
+    for m in modes.tolist():
+        check_option("modes", m, allowed)
     if timing and model.part == "amplitude" or amplitude and model.part == "timing":
         raise ValueError(
             f"Invalid value for 'part': the model describes {model.part!r} only, so its modes cannot "

@@ -419,9 +419,8 @@ class DynamicsModel(BaseEstimator):
         self._check_fitted("mode_curves")
         sd = np.atleast_1d(np.asarray(sd, dtype=float))
         modes = self.components_[D.DYNAMICS_MODE].values if modes is None else np.atleast_1d(modes)
-        bad = [m for m in modes if m not in self.components_[D.DYNAMICS_MODE].values]
-        if bad:
-            raise ValueError(f"Invalid value for 'modes': allowed are 1..{self.n_modes_}, got {bad}.")
+        for m in np.asarray(modes).tolist():
+            check_option("modes", m, self.components_[D.DYNAMICS_MODE].values.tolist())
         z = np.zeros((len(modes), len(sd), self.n_modes_))
         for i, m in enumerate(modes):
             z[i, :, m - 1] = sd * np.sqrt(float(self.explained_variance_.sel({D.DYNAMICS_MODE: m})))

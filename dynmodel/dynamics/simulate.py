@@ -33,6 +33,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_option
 from ..datasets import trajectories_dataset
 
 __all__ = ["simulate_aligned"]
@@ -109,7 +110,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
             elif plant[1] == "amplitude":
                 a = a + plant[2] * np.sign(a + 1e-12)
             else:
-                raise ValueError(f"Invalid value for 'plant[1]': allowed are 'timing', 'amplitude', got {plant[1]!r}.")
+                check_option("plant[1]", plant[1], ("timing", "amplitude"))
         log_rate = (b * t_sd) @ cosines
         n_k = max(8, int(round(n_frames * np.exp(speed))))
         w = np.concatenate([[0.0], np.cumsum(0.5 * (np.exp(log_rate[1:]) + np.exp(log_rate[:-1])))])

@@ -27,6 +27,7 @@ import pandas as pd
 import xarray as xr
 
 from .. import _dims as D
+from .._validation import check_option
 from ..io.store import atomic_path
 from . import _common as C
 from .appearance import AppearanceModel
@@ -183,8 +184,7 @@ def project(models: FaceModels, landmarks: xr.Dataset, videos: Mapping | None = 
         appearance model; speakers with fewer modes than the most are padded with 0 (the mean),
         and ``attrs["n_modes_per_speaker"]`` says how many each really has.
     """
-    if space not in SPACES:
-        raise ValueError(f"Invalid value for 'space': allowed are {list(SPACES)}, got {space!r}.")
+    check_option("space", space, SPACES)
     if space == "shape":
         return models.shape.transform(landmarks)
     if space == "motion":

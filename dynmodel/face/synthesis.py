@@ -25,6 +25,7 @@ import numpy as np
 import xarray as xr
 
 from .. import _dims as D
+from .._validation import check_name, check_option
 from . import _common as C
 from ._video import iter_sequence_frames
 from .appearance import AppearanceModel
@@ -118,8 +119,7 @@ def render_parts(model: AppearanceModel, shape_params: np.ndarray, texture_param
 def _sequence_arrays(trajectories: xr.Dataset, sequence: str, n_modes: int):
     params, ok, pose = C.trajectory_arrays(trajectories, n_modes)
     names = [str(s) for s in trajectories[D.SEQUENCE].values]
-    if sequence not in names:
-        raise ValueError(f"Invalid value for 'sequence': allowed are {names}, got {sequence!r}.")
+    check_name("sequence", sequence, names)
     k = names.index(sequence)
     n = int(trajectories[D.N_FRAMES].values[k])
     return params[k, :n], ok[k, :n], (pose[k, :n] if pose is not None else None)
@@ -223,8 +223,7 @@ def mode_images(model: AppearanceModel, kind: str = "appearance", modes=(1, 2, 3
     With ``crop`` the frames are cut to the box of the face (every step shares one box).
     """
     model = _check_model(model)
-    if kind not in ("appearance", "shape"):
-        raise ValueError(f"Invalid value for 'kind': allowed are 'appearance', 'shape', got {kind!r}.")
+    check_option("kind", kind, ("appearance", "shape"))
     limit = model.n_modes_ if kind == "appearance" else model.n_shape_modes_
     out, boxes = {}, []
     for mode in modes:

@@ -39,6 +39,7 @@ import xarray as xr
 from tqdm.auto import tqdm
 
 from .. import _dims as D
+from .._validation import check_option
 from ..datasets import landmarks_dataset
 from ..io import media, store
 from ..io.store import atomic_path
@@ -480,8 +481,7 @@ def landmark_video(
         ``fold``, ``corrected`` and ``mean_landmarks``; save it with
         ``dynmodel.io.store.save_dataset(ds, path, kind="deformations")``.
     """
-    if method not in METHODS:
-        raise ValueError(f"Invalid value for 'method': allowed are {list(METHODS)}, got {method!r}.")
+    check_option("method", method, METHODS)
     video_path = Path(video_path)
     video = _read_video(video_path, max_frames)
     frames = video.frames

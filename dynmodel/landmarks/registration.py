@@ -55,6 +55,7 @@ from tqdm.auto import tqdm
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_option
 
 __all__ = [
     "register_groupwise",
@@ -78,14 +79,9 @@ CHANNEL = "channel"  #: colour channel of an image (R, G, B)
 FLOW_METHODS = ("dis", "deepflow", "tvl1", "farneback")
 
 
-def _check_choice(name, value, allowed):
-    if value not in allowed:
-        raise ValueError(f"Invalid value for {name!r}: allowed are {list(allowed)}, got {value!r}.")
-
-
 def _flow_engine(method: str):
     """Return ``calc(mean_u8, frame_u8) -> (H, W, 2) float32`` with ``mean(x) ~ frame(x + flow(x))``."""
-    _check_choice("flow", method, FLOW_METHODS)
+    check_option("flow", method, FLOW_METHODS)
     if method == "dis":
         dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
         dis.setFinestScale(0)  # full resolution: lips move by a few pixels only

@@ -64,4 +64,7 @@ def scheme(name: str) -> tuple[list[str], list[str]]:
 
         regions = mediapipe478_regions()
         return [f"mp_{i}" for i in range(478)], regions
-    raise ValueError(f"Invalid value for 'scheme': allowed are {known_schemes()}, got {name!r}.")
+    from .._validation import check_option
+
+    check_option("scheme", name, known_schemes())
+    raise AssertionError(f"scheme {name!r} is listed in known_schemes() but has no definition")
