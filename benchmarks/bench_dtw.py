@@ -12,9 +12,14 @@ tslearn return the square root of that cost, which is checked). Cases:
    ``n_jobs``; dtw-python: a Python loop, serial), and the same on one thread (per-core speed,
    which a shared machine measures more reliably than the parallel speed-up).
 
-Each timing is the best of several runs (the machine may be shared; the median is printed too),
-after one untimed call; the first call of every library (its JIT compilation or cache load) is
-reported separately, and dynmodel's cold compilation time (empty numba cache, in a subprocess).
+Timing is fair on a shared machine: after one untimed call of each (its JIT compilation or
+cache load, reported separately), the libraries of a case are timed **interleaved**, round by
+round -- every round calls each library once, in an order that rotates from round to round -- and
+**every library gets the same number of rounds**. A burst of load from other processes then
+falls on all of them alike, rather than on whichever library happened to be timed at that moment.
+The best and the median of the rounds are printed, and the ratios of both (peer time / dynmodel
+time): the median ratio is the one to quote on a busy machine. dynmodel's cold compilation time
+(empty numba cache) is measured in a subprocess.
 
 Run: ``python benchmarks/bench_dtw.py`` (``--quick`` for fewer repeats, ``--json FILE`` to
 save the numbers).
@@ -36,13 +41,18 @@ import numpy as np
 THREADS = os.cpu_count() or 1
 
 
-def timeit(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
+def time_interleaved(fns: dict, rounds: int) -> dict:
+    """``{name: (best s, median s)}`` of ``rounds`` interleaved rounds, each calling every function
+    once in an order rotated by one each round (equal repeats for all, no position favoured)."""
+    names = list(fns)
+    times = {name: [] for name in names}
+    for r in range(rounds):
+        k = r % len(names)
+        for name in names[k:] + names[:k]:
+            t0 = time.perf_counter()
+            fns[name]()
+            times[name].append(time.perf_counter() - t0)
+    return {name: (min(t), float(np.median(t))) for name, t in times.items()}
 
 
 def first_call(fn):
@@ -61,7 +71,7 @@ def data(seed=20261213):
 
 
 def cases(x1, y1, x10, y10, family):
-    """{case: {library: (function returning the cost C (squared-distance scale), repeats)}}."""
+    """{case: ({library: function returning the cost C (squared-distance scale)}, rounds)}."""
     import dtw as dtw_python
     from aeon.distances import dtw_alignment_path, dtw_distance, dtw_pairwise_distance
     from dtaidistance import dtw as dtai
@@ -91,45 +101,51 @@ def cases(x1, y1, x10, y10, family):
 
 
     sym1 = {"step_pattern": "symmetric1"}
-    return {
+    libraries = {
         "univariate 1000 x 1000: distance": {
-            "dynmodel": (lambda: dtw(x1, y1, return_path=False, **sym1).cost, 30),
-            "dtaidistance": (lambda: dtai.distance_fast(x1, y1) ** 2, 30),
-            "tslearn": (lambda: tslearn_dtw(x1, y1) ** 2, 10),
-            "aeon": (lambda: dtw_distance(x1, y1), 10),
-            "dtw-python": (lambda: dtw_python.dtw(x1, y1, dist_method="sqeuclidean", step_pattern="symmetric1",
-                                                  distance_only=True).distance, 3),
+            "dynmodel": lambda: dtw(x1, y1, return_path=False, **sym1).cost,
+            "dtaidistance": lambda: dtai.distance_fast(x1, y1) ** 2,
+            "tslearn": lambda: tslearn_dtw(x1, y1) ** 2,
+            "aeon": lambda: dtw_distance(x1, y1),
+            "dtw-python": lambda: dtw_python.dtw(x1, y1, dist_method="sqeuclidean", step_pattern="symmetric1",
+                                                  distance_only=True).distance,
         },
         "univariate 1000 x 1000: distance + path": {
-            "dynmodel": (lambda: dtw(x1, y1, **sym1).cost, 30),
-            "dtaidistance": (lambda: dtai.warping_path_fast(x1, y1, include_distance=True)[1] ** 2, 20),
-            "tslearn": (lambda: dtw_path(x1, y1)[1] ** 2, 10),
-            "aeon": (lambda: dtw_alignment_path(x1, y1)[1], 10),
-            "dtw-python": (lambda: dtw_python.dtw(x1, y1, dist_method="sqeuclidean",
-                                                  step_pattern="symmetric1").distance, 3),
+            "dynmodel": lambda: dtw(x1, y1, **sym1).cost,
+            "dtaidistance": lambda: dtai.warping_path_fast(x1, y1, include_distance=True)[1] ** 2,
+            "tslearn": lambda: dtw_path(x1, y1)[1] ** 2,
+            "aeon": lambda: dtw_alignment_path(x1, y1)[1],
+            "dtw-python": lambda: dtw_python.dtw(x1, y1, dist_method="sqeuclidean",
+                                                  step_pattern="symmetric1").distance,
         },
         "10-d 1000 x 1000: distance + path": {
-            "dynmodel": (lambda: dtw(x10, y10, **sym1).cost, 20),
-            "dtaidistance": (lambda: dtai.warping_path_fast(x10, y10, include_distance=True)[1] ** 2, 10),
-            "tslearn": (lambda: dtw_path(x10, y10)[1] ** 2, 5),
-            "aeon": (lambda: dtw_alignment_path(np.ascontiguousarray(x10.T), np.ascontiguousarray(y10.T))[1], 5),
-            "dtw-python": (lambda: dtw_python.dtw(x10, y10, dist_method="sqeuclidean",
-                                                  step_pattern="symmetric1").distance, 3),
+            "dynmodel": lambda: dtw(x10, y10, **sym1).cost,
+            "dtaidistance": lambda: dtai.warping_path_fast(x10, y10, include_distance=True)[1] ** 2,
+            "tslearn": lambda: dtw_path(x10, y10)[1] ** 2,
+            "aeon": lambda: dtw_alignment_path(np.ascontiguousarray(x10.T), np.ascontiguousarray(y10.T))[1],
+            "dtw-python": lambda: dtw_python.dtw(x10, y10, dist_method="sqeuclidean",
+                                                  step_pattern="symmetric1").distance,
         },
         "all pairs of 50 10-d sequences (100-150 frames), 1 thread": {
-            "dynmodel": (lambda: pairwise_costs(family, n_jobs=1, **sym1)[iu], 10),
-            "dtaidistance": (lambda: dtai_ndim.distance_matrix_fast(family, parallel=False)[iu] ** 2, 10),
-            "tslearn": (lambda: tslearn_1(), 3),
-            "aeon": (lambda: dtw_pairwise_distance(fam_t, n_jobs=1)[iu], 3),
+            "dynmodel": lambda: pairwise_costs(family, n_jobs=1, **sym1)[iu],
+            "dtaidistance": lambda: dtai_ndim.distance_matrix_fast(family, parallel=False)[iu] ** 2,
+            "tslearn": lambda: tslearn_1(),
+            "aeon": lambda: dtw_pairwise_distance(fam_t, n_jobs=1)[iu],
         },
         f"all pairs of 50 10-d sequences (100-150 frames), {THREADS} threads": {
-            "dynmodel": (lambda: pairwise_costs(family, n_jobs=THREADS, **sym1)[iu], 10),
-            "dtaidistance": (lambda: dtai_ndim.distance_matrix_fast(family, parallel=True)[iu] ** 2, 10),
-            "tslearn": (tslearn_all, 3),
-            "aeon": (lambda: dtw_pairwise_distance(fam_t, n_jobs=THREADS)[iu], 3),
-            "dtw-python": (dtw_python_all, 1),
+            "dynmodel": lambda: pairwise_costs(family, n_jobs=THREADS, **sym1)[iu],
+            "dtaidistance": lambda: dtai_ndim.distance_matrix_fast(family, parallel=True)[iu] ** 2,
+            "tslearn": tslearn_all,
+            "aeon": lambda: dtw_pairwise_distance(fam_t, n_jobs=THREADS)[iu],
         },
     }
+    rounds = dict(zip(libraries, (15, 10, 6, 3, 3)))
+    out = {case: (libs, rounds[case]) for case, libs in libraries.items()}
+    # dtw-python's all pairs is a serial Python loop (tens of seconds): timed once, on its own
+    slow = {"all pairs of 50 10-d sequences (100-150 frames), dtw-python, 1 run (not interleaved)":
+            ({"dynmodel": libraries[f"all pairs of 50 10-d sequences (100-150 frames), {THREADS} threads"]["dynmodel"],
+              "dtw-python": dtw_python_all}, 1)}
+    return out, slow
 
 
 def cold_compile_seconds():
@@ -151,7 +167,7 @@ def cold_compile_seconds():
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a third of the repeats")
+    ap.add_argument("--quick", action="store_true", help="a third of the rounds")
     ap.add_argument("--json", help="write the results to this file")
     args = ap.parse_args(argv)
     import warnings
@@ -177,37 +193,40 @@ def main(argv=None):
     import dynmodel
 
     print(f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
-          f"{platform.processor() or platform.machine()}, {THREADS} CPUs (shared machine: best of n)")
+          f"{platform.processor() or platform.machine()}, {THREADS} CPUs, load average "
+          f"{os.getloadavg()[0]:.1f} (peers timed interleaved, equal rounds)")
     print(f"dynmodel {dynmodel.__version__}, dtaidistance {dtaidistance.__version__}, tslearn "
           f"{tslearn.__version__}, aeon {aeon.__version__}, dtw-python {dtw_python.__version__}")
     print("problem: classic DTW, squared Euclidean local cost, symmetric1 (sum of local costs)\n")
 
     results = {"cold_compile_s": cold_compile_seconds(), "cases": {}}
     first_calls = {}
-    for case, libs in cases(x1, y1, x10, y10, family).items():
+    timed, slow = cases(x1, y1, x10, y10, family)
+    for case, (libs, rounds) in {**timed, **slow}.items():
         n_cells = cells.get(case, pair_cells)
-        rows = {}
-        reference = None
-        for lib, (fn, repeat) in libs.items():
-            if args.quick:
-                repeat = max(1, repeat // 3)
-            t_first, value = first_call(fn)
+        if args.quick:
+            rounds = max(1, rounds // 3)
+        rows, values = {}, {}
+        for lib, fn in libs.items():  # one untimed call each: compilation / cache load, and the value
+            t_first, values[lib] = first_call(fn)
             first_calls.setdefault(lib, t_first)
-            best, median = timeit(fn, repeat)
-            value = np.asarray(value, dtype=float)
-            if reference is None:
-                reference = value
+            rows[lib] = {"first_call_s": t_first}
+        reference = np.asarray(values["dynmodel"], dtype=float)
+        for lib, (best, median) in time_interleaved(libs, rounds).items():
+            value = np.asarray(values[lib], dtype=float)
             agree = float(np.max(np.abs(value - reference) / np.maximum(np.abs(reference), 1e-300)))
-            rows[lib] = {"best_ms": best * 1e3, "median_ms": median * 1e3, "ns_per_cell": best * 1e9 / n_cells,
-                         "repeats": repeat, "first_call_s": t_first, "max_rel_diff_vs_dynmodel": agree}
-        ours = rows["dynmodel"]["best_ms"]
-        print(f"{case}  ({n_cells:,} DP cells)")
-        print(f"  {'library':<13}{'best ms':>10}{'median ms':>11}{'ns/cell':>9}{'peer/ours':>11}  agrees")
+            rows[lib].update({"best_ms": best * 1e3, "median_ms": median * 1e3, "ns_per_cell": best * 1e9 / n_cells,
+                              "rounds": rounds, "max_rel_diff_vs_dynmodel": agree})
+        ours = rows["dynmodel"]
+        print(f"{case}  ({n_cells:,} DP cells, {rounds} interleaved rounds)")
+        print(f"  {'library':<13}{'best ms':>10}{'median ms':>11}{'ns/cell':>9}{'ratio best':>12}{'ratio median':>14}  agrees")
         for lib, r in rows.items():
-            r["ratio_peer_over_dynmodel"] = r["best_ms"] / ours
+            r["ratio_peer_over_dynmodel"] = r["best_ms"] / ours["best_ms"]
+            r["median_ratio_peer_over_dynmodel"] = r["median_ms"] / ours["median_ms"]
             ratio = "" if lib == "dynmodel" else f"{r['ratio_peer_over_dynmodel']:.2f}x"
+            mratio = "" if lib == "dynmodel" else f"{r['median_ratio_peer_over_dynmodel']:.2f}x"
             ok = "yes" if r["max_rel_diff_vs_dynmodel"] < 1e-9 else f"rel diff {r['max_rel_diff_vs_dynmodel']:.1e}"
-            print(f"  {lib:<13}{r['best_ms']:>10.2f}{r['median_ms']:>11.2f}{r['ns_per_cell']:>9.2f}{ratio:>11}  {ok}")
+            print(f"  {lib:<13}{r['best_ms']:>10.2f}{r['median_ms']:>11.2f}{r['ns_per_cell']:>9.2f}{ratio:>12}{mratio:>14}  {ok}")
         print()
         results["cases"][case] = rows
 
@@ -218,14 +237,16 @@ def main(argv=None):
 
     targets = {"univariate 1000 x 1000: distance": 5.0, "univariate 1000 x 1000: distance + path": 4.0,
                "10-d 1000 x 1000: distance + path": 1.5}
-    print("targets (dtaidistance time / dynmodel time):")
+    print("targets (dtaidistance time / dynmodel time; median of interleaved rounds, best in brackets):")
     for case, rows in results["cases"].items():
-        target = targets.get(case, 1.8)
-        if "1 thread" in case:
-            print(f"  {case}: {rows['dtaidistance']['ratio_peer_over_dynmodel']:.2f}x (no target)")
+        if "dtaidistance" not in rows:
             continue
-        got = rows["dtaidistance"]["ratio_peer_over_dynmodel"]
-        print(f"  {case}: {got:.2f}x (target {target}x) {'met' if got >= target else 'MISSED'}")
+        target = targets.get(case, 1.8)
+        got, best = rows["dtaidistance"]["median_ratio_peer_over_dynmodel"], rows["dtaidistance"]["ratio_peer_over_dynmodel"]
+        if "1 thread" in case:
+            print(f"  {case}: {got:.2f}x ({best:.2f}x) (no target)")
+            continue
+        print(f"  {case}: {got:.2f}x ({best:.2f}x) (target {target}x) {'met' if got >= target else 'MISSED'}")
     if args.json:
         from dynmodel.io.store import atomic_path
 
