@@ -234,7 +234,21 @@ class DynamicsModel(BaseEstimator):
 
     # -- fit / transform -------------------------------------------------------------------
     def fit(self, aligned, y=None):
-        """Learn the mean dynamics and the modes from an ``aligned`` dataset; returns ``self``."""
+        """Learn the mean dynamics and the modes from an ``aligned`` dataset.
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset (``data_schema/aligned.toml``): ``trajectory (sequence,
+            ref_frame, mode)`` and ``time_map (sequence, ref_frame)``, at least 3 sequences.
+        y : None
+            Ignored (scikit-learn's signature).
+
+        Returns
+        -------
+        DynamicsModel
+            ``self``, fitted.
+        """
         x, h = self._check_aligned(aligned)
         self._check_params(len(x))
         l = self._seen_log_rate(h)
@@ -351,7 +365,19 @@ class DynamicsModel(BaseEstimator):
         return x, h
 
     def transform(self, aligned):
-        """Scores of every sequence on the kept modes, ``(sequence, dynamics_mode)``."""
+        """Scores of every sequence on the kept modes.
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset on the reference frames and face modes seen in ``fit``
+            (other coordinates are refused).
+
+        Returns
+        -------
+        xarray.DataArray (sequence, dynamics_mode)
+            The scores, named ``score``, with the model's provenance in ``attrs``.
+        """
         self._check_fitted("transform")
         x, h = self._check_same_base(aligned)
         scores = (self._features(x, h) - self._feature_mean) @ self.components_.values.T
@@ -362,10 +388,36 @@ class DynamicsModel(BaseEstimator):
                                    **provenance(self)})
 
     def fit_transform(self, aligned, y=None):
+        """Fit on ``aligned`` and return its scores.
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset (``data_schema/aligned.toml``): ``trajectory (sequence,
+            ref_frame, mode)`` and ``time_map (sequence, ref_frame)``, at least 3 sequences.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        xarray.DataArray (sequence, dynamics_mode)
+            As :meth:`transform`.
+        """
         return self.fit(aligned).transform(aligned)
 
     def residual(self, aligned):
-        """Squared norm of what the kept modes do not explain, per sequence (model units)."""
+        """Squared norm of what the kept modes do not explain, per sequence (model units).
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset on the reference frames and face modes seen in ``fit``.
+
+        Returns
+        -------
+        xarray.DataArray (sequence,)
+            The residual of each sequence, named ``residual``, with provenance in ``attrs``.
+        """
         self._check_fitted("residual")
         x, h = self._check_same_base(aligned)
         f = self._features(x, h) - self._feature_mean
@@ -413,8 +465,26 @@ class DynamicsModel(BaseEstimator):
 
         The curves are drawn about the model's mean dynamics (at the group's mean speed, see
         the module notes), so at 0 SD they are ``mean_time_map_`` and ``mean_amplitude_``.
-        Returns a dataset with dims ``(dynamics_mode, sd, ref_frame[, mode])`` holding
-        ``time_map`` and/or ``trajectory``, for display.
+
+        Parameters
+        ----------
+        sd : float or sequence of float
+            Positions along each mode, in standard deviations of its scores.
+        modes : int or sequence of int, optional
+            The modes to draw (numbered from 1); by default every kept mode.
+
+        Returns
+        -------
+        xarray.Dataset
+            Dims ``(dynamics_mode, sd, ref_frame[, mode])`` holding ``time_map`` and/or
+            ``trajectory`` (as the model describes timing, amplitude or both), for display.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> model = DynamicsModel(n_modes=2).fit(simulate_aligned(n_sequences=6, seed=1)[0])
+        >>> dict(model.mode_curves(sd=[-2, 0, 2], modes=1)["time_map"].sizes)
+        {'dynamics_mode': 1, 'sd': 3, 'ref_frame': 45}
         """
         self._check_fitted("mode_curves")
         sd = np.atleast_1d(np.asarray(sd, dtype=float))
@@ -434,7 +504,14 @@ class DynamicsModel(BaseEstimator):
 
     # -- summary ---------------------------------------------------------------------------
     def modes_table(self):
-        """One row per kept mode: variance explained, cumulative, timing share (plain words)."""
+        """One row per kept mode: variance explained, cumulative, timing share (plain words).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``mode``; columns ``variance explained (%)``, ``cumulative (%)`` and
+            ``share from timing (%)``.
+        """
         import pandas as pd
 
         self._check_fitted("modes_table")

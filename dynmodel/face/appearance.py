@@ -86,7 +86,20 @@ class AppearanceModel(BaseEstimator):
         self.feather = feather
 
     def fit(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> "AppearanceModel":
-        """Fit shape, texture and combined models on every valid frame (videos as in :class:`TextureModel`)."""
+        """Fit shape, texture and combined models on every valid frame.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset of one speaker (one camera set-up: one frame size).
+        videos : mapping, optional
+            Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
+
+        Returns
+        -------
+        AppearanceModel
+            ``self``, fitted.
+        """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         shape_model = ShapeModel(variance=self.shape_variance).fit(landmarks)
@@ -192,7 +205,20 @@ class AppearanceModel(BaseEstimator):
 
     # -- labelled API ------------------------------------------------------------------------
     def transform(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> xr.Dataset:
-        """Appearance parameters of every frame: trajectories (``space="appearance"``) with poses."""
+        """Appearance parameters of every frame: trajectories (``space="appearance"``) with poses.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset with the landmarks seen in ``fit``.
+        videos : mapping, optional
+            Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``trajectory (sequence, frame, mode)`` and the pose variables, with provenance.
+        """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
         C.check_landmark_names(self.shape_model_.landmark_names_, landmarks)
@@ -205,7 +231,18 @@ class AppearanceModel(BaseEstimator):
         return C.to_trajectories(landmarks, params, ok, "appearance", pose, C.provenance(self))
 
     def inverse_transform(self, trajectories: xr.Dataset) -> xr.Dataset:
-        """Landmarks (image pixels) of appearance parameters; the pose of the trajectories, else the typical one."""
+        """Landmarks (image pixels) of appearance parameters; the pose of the trajectories, else the typical one.
+
+        Parameters
+        ----------
+        trajectories : xarray.Dataset
+            A ``trajectories`` dataset of this model's parameters (fewer modes are padded with 0).
+
+        Returns
+        -------
+        xarray.Dataset
+            A ``landmarks`` dataset (x, y, image pixels), with provenance.
+        """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)
         sm = self.shape_model_

@@ -63,7 +63,21 @@ class MotionSpace(BaseEstimator):
         self.n_modes = n_modes
 
     def fit(self, landmarks: xr.Dataset, y=None) -> "MotionSpace":
-        """Fit on every valid frame; speakers come from the ``speaker`` coordinate."""
+        """Fit on every valid frame; speakers come from the ``speaker`` coordinate.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset (``data_schema/landmarks.toml``); frames with a missing
+            landmark or ``valid`` False are left out.
+        y : None
+            Ignored (scikit-learn's signature).
+
+        Returns
+        -------
+        MotionSpace
+            ``self``, fitted.
+        """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
@@ -118,7 +132,19 @@ class MotionSpace(BaseEstimator):
         return (base.reshape(-1) + np.atleast_2d(params) @ P).reshape(-1, *base.shape)
 
     def transform(self, landmarks: xr.Dataset) -> xr.Dataset:
-        """Motion parameters of every frame (``space="motion"``), with poses; speakers must be known."""
+        """Motion parameters of every frame (``space="motion"``), with poses; speakers must be known.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset with the landmarks seen in ``fit`` and a ``speaker``
+            coordinate naming speakers seen in ``fit``.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``trajectory (sequence, frame, mode)`` and the pose variables, with provenance.
+        """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
         C.check_landmark_names(self.landmark_names_, landmarks)
@@ -138,6 +164,19 @@ class MotionSpace(BaseEstimator):
         ``speaker`` puts every sequence's movement on one person's face (timing/motion transfer).
         The trajectories' poses place the shapes in the image; without poses they are at the
         origin with the mean training scale.
+
+        Parameters
+        ----------
+        trajectories : xarray.Dataset
+            A ``trajectories`` dataset of this model's parameters (fewer modes are padded
+            with 0, the mean); pose variables, if present, place the shapes in the image.
+        speaker : str, optional
+            A speaker seen in ``fit`` whose face every sequence is drawn on.
+
+        Returns
+        -------
+        xarray.Dataset
+            A ``landmarks`` dataset (x, y), with provenance.
         """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)

@@ -72,7 +72,21 @@ class ShapeModel(BaseEstimator):
 
     # -- fitting -----------------------------------------------------------------------------
     def fit(self, landmarks: xr.Dataset, y=None) -> "ShapeModel":
-        """Fit on every valid frame of every sequence of a landmarks dataset."""
+        """Fit on every valid frame of every sequence of a landmarks dataset.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset (``data_schema/landmarks.toml``); frames with a missing
+            landmark or ``valid`` False are left out.
+        y : None
+            Ignored (scikit-learn's signature).
+
+        Returns
+        -------
+        ShapeModel
+            ``self``, fitted.
+        """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         shapes = C.valid_shapes(landmarks)
@@ -135,6 +149,16 @@ class ShapeModel(BaseEstimator):
         """Shape parameters of every frame: a trajectories dataset (``space="shape"``) with poses.
 
         Frames without a face (NaN) are NaN and ``valid`` False.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset with the landmarks seen in ``fit`` (others are refused).
+
+        Returns
+        -------
+        xarray.Dataset
+            ``trajectory (sequence, frame, mode)`` and the pose variables, with provenance.
         """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
@@ -151,6 +175,17 @@ class ShapeModel(BaseEstimator):
 
         Without pose variables (e.g. manipulated trajectories) the shapes are placed with the
         mean training scale at the origin (attribute ``frame = "model"``).
+
+        Parameters
+        ----------
+        trajectories : xarray.Dataset
+            A ``trajectories`` dataset of this model's parameters (fewer modes are padded
+            with 0, the mean); pose variables, if present, place the shapes in the image.
+
+        Returns
+        -------
+        xarray.Dataset
+            A ``landmarks`` dataset (x, y), with provenance.
         """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)
@@ -166,6 +201,21 @@ class ShapeModel(BaseEstimator):
                               self.scheme_ or "custom", {"frame": frame, **C.provenance(self)})
 
     def fit_transform(self, landmarks: xr.Dataset, y=None) -> xr.Dataset:
+        """Fit on ``landmarks`` and return their shape parameters.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset (``data_schema/landmarks.toml``); frames with a missing
+            landmark or ``valid`` False are left out.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        xarray.Dataset
+            As :meth:`transform`.
+        """
         return self.fit(landmarks).transform(landmarks)
 
     def mode_shapes(self, mode: int = 1, sd: float = 2.0, steps: int = 3) -> np.ndarray:

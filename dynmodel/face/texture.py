@@ -98,6 +98,11 @@ class TextureModel(BaseEstimator):
             default the generalised Procrustes mean of the landmarks.
         mean_scale : float, optional
             The training faces' mean size in pixels (a shape model's ``mean_scale_``).
+
+        Returns
+        -------
+        TextureModel
+            ``self``, fitted.
         """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
@@ -186,7 +191,20 @@ class TextureModel(BaseEstimator):
 
     # -- labelled API ------------------------------------------------------------------------
     def transform(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> xr.Dataset:
-        """Texture parameters of every frame: a trajectories dataset (``space="texture"``)."""
+        """Texture parameters of every frame: a trajectories dataset (``space="texture"``).
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset with the landmarks seen in ``fit``.
+        videos : mapping, optional
+            Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``trajectory (sequence, frame, mode)``, with provenance.
+        """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
         C.check_landmark_names(self.landmark_names_, landmarks)
