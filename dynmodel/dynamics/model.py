@@ -484,7 +484,7 @@ class DynamicsModel(BaseEstimator):
         >>> from dynmodel.dynamics.simulate import simulate_aligned
         >>> model = DynamicsModel(n_modes=2).fit(simulate_aligned(n_sequences=6, seed=1)[0])
         >>> dict(model.mode_curves(sd=[-2, 0, 2], modes=1)["time_map"].sizes)
-        {'dynamics_mode': 1, 'sd': 3, 'ref_frame': 45}
+        {'dynamics_mode': 1, 'sd': 3, 'ref_frame': 49}
         """
         self._check_fitted("mode_curves")
         sd = np.atleast_1d(np.asarray(sd, dtype=float))
