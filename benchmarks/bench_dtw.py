@@ -218,7 +218,7 @@ def main(argv=None):
             rows[lib].update({"best_ms": best * 1e3, "median_ms": median * 1e3, "ns_per_cell": best * 1e9 / n_cells,
                               "rounds": rounds, "max_rel_diff_vs_dynmodel": agree})
         ours = rows["dynmodel"]
-        print(f"{case}  ({n_cells:,} DP cells, {rounds} interleaved rounds)")
+        print(f"{case}  ({n_cells:,} DP cells, " + (f"{rounds} interleaved rounds)" if rounds > 1 else "1 run)"))
         print(f"  {'library':<13}{'best ms':>10}{'median ms':>11}{'ns/cell':>9}{'ratio best':>12}{'ratio median':>14}  agrees")
         for lib, r in rows.items():
             r["ratio_peer_over_dynmodel"] = r["best_ms"] / ours["best_ms"]

@@ -20,7 +20,7 @@ __version__ = "0.1.0"
 #: sub-packages are named for what they hold (``alignment``, ``rendering``), the functions for what
 #: they do (``align``, ``render``), so no name is both.
 _API_NAMES = (
-    "load", "save", "read_landmarks", "track_landmarks", "landmark_groupwise", "interpolate_gaps",
+    "load", "save", "save_model", "load_model", "read_landmarks", "track_landmarks", "landmark_groupwise", "interpolate_gaps",
     "fit_face_models", "load_face_models", "project", "align", "transfer_timing", "fit_dynamics",
     "load_dynamics", "save_dynamics", "typicality", "exaggerate", "mean_dynamics", "render",
     "synthesiser", "stimulus_manipulator", "make_stimuli",

@@ -27,7 +27,7 @@ import xarray as xr
 from .io.store import open_dataset, save_dataset
 
 __all__ = [
-    "load", "save",
+    "load", "save", "save_model", "load_model",
     "read_landmarks", "track_landmarks", "landmark_groupwise", "interpolate_gaps",
     "fit_face_models", "load_face_models", "project",
     "align", "transfer_timing",
@@ -37,6 +37,58 @@ __all__ = [
 
 
 # -- storage -------------------------------------------------------------------------------------
+
+def save_model(model, path: str | os.PathLike) -> Path:
+    """Write any fitted dynmodel model (face models, motion space, dynamics model) to netCDF.
+
+    Parameters
+    ----------
+    model : estimator
+        A fitted ``ShapeModel``, ``TextureModel``, ``AppearanceModel``, ``MotionSpace`` or
+        ``DynamicsModel``.
+    path : path-like
+        Destination ending in ``.nc``; written atomically and checked against the model kind's schema.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, dynmodel as dm
+    >>> from dynmodel.dynamics import DynamicsModel, simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, seed=3)
+    >>> path = dm.save_model(DynamicsModel(n_modes=2).fit(aligned), pathlib.Path(tempfile.mkdtemp()) / "m.nc")
+    >>> dm.load_model(path).n_modes_
+    2
+    """
+    from .io.models import save_model as save
+
+    return save(model, path)
+
+
+def load_model(path: str | os.PathLike):
+    """Read a model written by :func:`save_model` (its class is read from the file).
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.nc`` file written by :func:`save_model`.
+
+    Returns
+    -------
+    estimator
+        The fitted model.
+
+    Examples
+    --------
+    See :func:`save_model`.
+    """
+    from .io.models import load_model as load
+
+    return load(path)
+
 
 def save(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = None) -> Path:
     """Write a dataset atomically (kind defaults to the one recorded in its attrs)."""
