@@ -27,7 +27,7 @@ import pandas as pd
 import xarray as xr
 
 from .. import _dims as D
-from .._validation import check_option
+from .._validation import check_int, check_option
 from ..io.store import atomic_path
 from . import _common as C
 from .appearance import AppearanceModel
@@ -62,7 +62,14 @@ class FaceModels:
     held_out: str = ""
 
     def summary(self) -> pd.DataFrame:
-        """One row per speaker: modes and variance kept by each model."""
+        """One row per speaker: modes and variance kept by each model.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``speaker`` (plus the joint shape model and the shared motion space):
+            frames fitted, modes and variance kept of the shape, texture and appearance models.
+        """
         rows = []
         for spk, aam in self.appearance.items():
             rows.append({
@@ -85,7 +92,18 @@ class FaceModels:
         return pd.DataFrame(rows).set_index("speaker")
 
     def save(self, folder: str | os.PathLike) -> Path:
-        """Write every model to ``folder`` as netCDF files, with an index ``face_models.json``."""
+        """Write every model to ``folder`` as netCDF files, with an index ``face_models.json``.
+
+        Parameters
+        ----------
+        folder : path-like
+            Created if needed; each model is one ``.nc`` file (:func:`dynmodel.io.models.save_model`).
+
+        Returns
+        -------
+        pathlib.Path
+            The index file.
+        """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         files = {"shape": "shape_model.nc", "motion": "motion_space.nc", "appearance": {}}
@@ -102,7 +120,17 @@ class FaceModels:
 
 
 def load_face_models(folder: str | os.PathLike) -> FaceModels:
-    """Read the models :meth:`FaceModels.save` wrote."""
+    """Read the models :meth:`FaceModels.save` wrote.
+
+    Parameters
+    ----------
+    folder : path-like
+        A folder with ``face_models.json`` and the model files it lists.
+
+    Returns
+    -------
+    FaceModels
+    """
     folder = Path(folder)
     index = folder / "face_models.json"
     if not index.exists():
@@ -117,10 +145,23 @@ def load_face_models(folder: str | os.PathLike) -> FaceModels:
 def hold_out(landmarks: xr.Dataset, every: int = 5, offset: int = 0) -> tuple[xr.Dataset, np.ndarray]:
     """Mark every ``every``-th frame (from ``offset``) as missing, for fitting without it.
 
-    Returns the training dataset and the ``(sequence, frame)`` mask of held-out valid frames.
+    Parameters
+    ----------
+    landmarks : xarray.Dataset
+        A ``landmarks`` dataset.
+    every : int
+        Hold out one frame in ``every`` (at least 2).
+    offset : int
+        The first frame held out.
+
+    Returns
+    -------
+    train : xarray.Dataset
+        ``landmarks`` with the held-out frames NaN and ``valid`` False.
+    held : numpy.ndarray of bool (sequence, frame)
+        The held-out frames that were valid.
     """
-    if not isinstance(every, int | np.integer) or every < 2:
-        raise ValueError(f"Invalid value for 'every': a whole number >= 2, got {every!r}.")
+    every = check_int("every", every, low=2)
     ok = C.valid_mask(landmarks)
     held = ok & ((np.arange(ok.shape[1]) - offset) % every == 0)[None, :]
     train = landmarks.copy()
@@ -148,6 +189,11 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
         Leave every n-th frame out of every fit (to measure reconstruction on unseen frames).
     progress : bool
         Show a progress bar over the speakers' appearance models.
+
+    Returns
+    -------
+    FaceModels
+        The joint shape model, the motion space and one appearance model per speaker.
     """
     C.check_landmarks_ds(landmarks)
     held = ""
@@ -183,6 +229,11 @@ def project(models: FaceModels, landmarks: xr.Dataset, videos: Mapping | None = 
         ``"shape"``: the joint shape model. ``"appearance"``: each sequence in its speaker's own
         appearance model; speakers with fewer modes than the most are padded with 0 (the mean),
         and ``attrs["n_modes_per_speaker"]`` says how many each really has.
+
+    Returns
+    -------
+    xarray.Dataset
+        A ``trajectories`` dataset (``attrs["space"]`` says which), with the model's provenance.
     """
     check_option("space", space, SPACES)
     if space == "shape":
