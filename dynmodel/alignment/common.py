@@ -44,7 +44,9 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_name, check_option
 from ..io.store import KIND_ATTR
+from .dtw import check_weight_spec
 from . import timemap as tm
 from .graph import (ARROW, PEER, AlignmentGraph, alignment_graph, medoid, path_text,
                     sequences_from_dataset, shortest_path, shortest_path_tree, warp_along_path)
@@ -56,8 +58,7 @@ _FIXED_WEIGHTS = {"dtw": (1.0, 0.0, 0.0), "ddtw": (0.0, 1.0, 0.0)}
 
 
 def _check_method(method, weights):
-    if method not in METHODS:
-        raise ValueError(f"Invalid value for 'method': allowed are {list(METHODS)}, got {method!r}.")
+    check_option("method", method, METHODS)
     if method in _FIXED_WEIGHTS or method == "linear":
         if weights is not None and not (isinstance(weights, str) and weights == "auto"):
             raise ValueError(
@@ -67,14 +68,7 @@ def _check_method(method, weights):
         return _FIXED_WEIGHTS.get(method)
     if weights is None:
         return "auto"
-    if isinstance(weights, str):
-        if weights != "auto":
-            raise ValueError(f"Invalid value for 'weights': allowed are 'auto' or (w0, w1, w2), got {weights!r}.")
-        return weights
-    w = tuple(float(v) for v in weights)
-    if len(w) != 3 or not all(np.isfinite(w)) or min(w) < 0 or sum(w) == 0:
-        raise ValueError(f"'weights' must be three non-negative numbers, not all zero, got {weights!r}.")
-    return w
+    return check_weight_spec(weights)
 
 
 def _method_text(method, weights, smooth, normalized, dtw_kwargs) -> str:
@@ -148,8 +142,8 @@ def align_to_common_time_base(
     names = list(seqs)
     if len(names) < 1:
         raise ValueError("'trajectories' has no sequence.")
-    if reference is not None and str(reference) not in seqs:
-        raise ValueError(f"Invalid value for 'reference': allowed are {names}, got {reference!r}.")
+    if reference is not None:
+        check_name("reference", str(reference), names)
 
     if method == "linear":
         if reference is None:
@@ -291,8 +285,7 @@ def transfer_timing(ds: xr.Dataset, content: str, timing: str, method: str = "gw
     """
     names = [str(n) for n in ds[D.SEQUENCE].values]
     for what, name in (("content", content), ("timing", timing)):
-        if str(name) not in names:
-            raise ValueError(f"Invalid value for '{what}': allowed are {names}, got {name!r}.")
+        check_name(what, str(name), names)
     content, timing = str(content), str(timing)
     fps = float(ds.attrs.get("fps", 25.0))
     modes = ds[D.MODE].values

@@ -57,6 +57,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_names
 from .dtw import check_window
 from .pairwise import _as_list, pair_costs
 
@@ -413,9 +414,7 @@ def pairwise_costs_distributed(sequences, client=None, *, block_size=None, progr
     ds = sequences
     all_names = [str(v) for v in ds[D.SEQUENCE].values]
     seq_names = all_names if subset is None else [str(s) for s in subset]
-    unknown = sorted(set(seq_names) - set(all_names))
-    if unknown:
-        raise ValueError(f"Invalid value for 'subset': no sequences {unknown}; the dataset has {all_names}.")
+    check_names("subset", seq_names, all_names)
     source = _zarr_source(ds, var)
     if source is None:  # in memory: as pairwise_cost_matrix
         arrays, seq_names = _as_list([_sequence(ds, s, var, modes) for s in seq_names], seq_names)

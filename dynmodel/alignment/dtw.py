@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import check_option
 from . import _kernels as K
 from .derivatives import MIN_FRAMES, derivative
 from .weights import WEIGHT_METHODS, automatic_weights
@@ -136,11 +137,6 @@ class DTWResult:
         return "\n".join(lines)
 
 
-def _check_choice(value, allowed, name):
-    if value not in allowed:
-        raise ValueError(f"Invalid value for {name!r}: allowed are {list(allowed)}, got {value!r}.")
-
-
 def check_sequence(a, name: str, n_features: int | None = None) -> np.ndarray:
     """A sequence as a finite float64 ``(n_frames, n_features)`` array, or a clear error."""
     try:
@@ -170,23 +166,37 @@ def check_sequence(a, name: str, n_features: int | None = None) -> np.ndarray:
     return a
 
 
-def check_weights(weights, metric, x, y, method, seed, names) -> tuple[float, float, float]:
-    """Resolve ``weights`` (a triple or ``"auto"``) to three finite non-negative floats."""
+def check_weight_spec(weights):
+    """``"auto"``, or ``weights`` as three finite non-negative floats not all zero, or a clear error.
+
+    The one check of a ``weights`` argument (pairwise DTW, the graph, the common time base).
+
+    Examples
+    --------
+    >>> check_weight_spec((1, 0.5, 0)), check_weight_spec("auto")
+    ((1.0, 0.5, 0.0), 'auto')
+    """
     if isinstance(weights, str):
-        if weights != "auto":
-            raise ValueError(f"Invalid value for 'weights': allowed are 'auto' or (w0, w1, w2), got {weights!r}.")
-        _check_choice(method, WEIGHT_METHODS, "weights_method")
-        return automatic_weights(x, y, method=method, seed=seed, metric=metric, names=names)
+        return check_option("weights", weights, ("auto",), "Or give three numbers (w0, w1, w2).")
     try:
         w = tuple(float(v) for v in weights)
     except (TypeError, ValueError) as err:
         raise TypeError(f"'weights' must be 'auto' or three numbers (w0, w1, w2), got {weights!r}.") from err
     if len(w) != 3 or not all(np.isfinite(w)) or min(w) < 0 or max(w) == 0:
         raise ValueError(
-            f"Invalid value for 'weights': allowed are three finite non-negative numbers, not all "
+            f"Invalid value for 'weights': allowed are three non-negative finite numbers, not all "
             f"zero, or 'auto'; got {weights!r}."
         )
     return w
+
+
+def check_weights(weights, metric, x, y, method, seed, names) -> tuple[float, float, float]:
+    """Resolve ``weights`` (a triple or ``"auto"``) to three finite non-negative floats."""
+    weights = check_weight_spec(weights)
+    if weights == "auto":
+        check_option("weights_method", method, WEIGHT_METHODS)
+        return automatic_weights(x, y, method=method, seed=seed, metric=metric, names=names)
+    return weights
 
 
 def feature_groups(a: np.ndarray, weights, name: str):
@@ -208,7 +218,7 @@ def feature_groups(a: np.ndarray, weights, name: str):
 
 def check_window(window, window_size, m, n, names=("x", "y")):
     """Validate a window; return ``(kind code, band)`` or raise if it leaves no path."""
-    _check_choice(window, WINDOWS, "window")
+    check_option("window", window, WINDOWS)
     kind = WINDOWS[window]
     band = -1
     if kind == K.SAKOE_CHIBA:
@@ -305,8 +315,8 @@ def dtw(
     >>> bool(res.cost < dtw(x, y, weights=res.weights, window="sakoechiba", window_size=2).cost)
     True
     """
-    _check_choice(metric, METRICS, "metric")
-    _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")
+    check_option("metric", metric, METRICS)
+    check_option("step_pattern", step_pattern, STEP_PATTERNS)
     x = check_sequence(x, names[0])
     y = check_sequence(y, names[1], n_features=x.shape[1])
     m, n = x.shape[0], y.shape[0]

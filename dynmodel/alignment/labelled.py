@@ -28,6 +28,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_name
 from .. import schema
 from .dtw import DTWResult, dtw, feature_groups
 from .pairwise import pairwise_costs
@@ -48,8 +49,7 @@ def _sequence(ds: xr.Dataset, name: str, var: str, modes) -> np.ndarray:
             f"variable {var!r} has dims {da.dims}; expected ({D.SEQUENCE!r}, {D.FRAME!r}[, {D.MODE!r}])."
         )
     names = [str(v) for v in ds[D.SEQUENCE].values]
-    if name not in names:
-        raise ValueError(f"no sequence {name!r}; the dataset has {names}.")
+    check_name("sequence", name, names)
     one = da.sel({D.SEQUENCE: name})
     if modes is not None:
         if D.MODE not in one.dims:

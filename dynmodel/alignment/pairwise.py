@@ -30,11 +30,11 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from . import _kernels as K
+from .._validation import check_option
 from .dtw import (
     METRICS,
     STEP_PATTERNS,
     DTWResult,
-    _check_choice,
     check_sequence,
     check_weights,
     check_window,
@@ -132,8 +132,8 @@ def pairwise_costs(sequences, *, names=None, pairs=None, weights=(1.0, 0.0, 0.0)
            [nan,  0., nan],
            [ 4., nan,  0.]])
     """
-    _check_choice(metric, METRICS, "metric")
-    _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")
+    check_option("metric", metric, METRICS)
+    check_option("step_pattern", step_pattern, STEP_PATTERNS)
     arrays, names = _as_list(sequences, names)
     n = len(arrays)
     index = _check_pairs(pairs, n)
@@ -157,8 +157,8 @@ def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeucli
     the step pattern leaves without a warping path raises (``no_path="raise"``) or gets ``inf``
     (``no_path="inf"``).
     """
-    _check_choice(metric, METRICS, "metric")
-    _check_choice(step_pattern, STEP_PATTERNS, "step_pattern")
+    check_option("metric", metric, METRICS)
+    check_option("step_pattern", step_pattern, STEP_PATTERNS)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     lengths = [len(a) for a in arrays]
     kinds = [check_window(window, window_size, lengths[a], lengths[b], (names[a], names[b]))

@@ -221,7 +221,7 @@ def check_time_map(time_map, name: str = "time_map", strict: bool = True) -> np.
     if not strict and (d < 0).any():
         raise ValueError(f"'{name}' must be non-decreasing; it decreases at index {int(np.argmax(d < 0)) + 1}.")
     if h[0] < 0:
-        raise ValueError(f"'{name}' starts before source frame 0 ({h[0]:g}).")
+        raise ValueError(f"'{name}' starts before source frame 0: source times must be >= 0, got {h[0]:g}.")
     return h
 
 

@@ -131,8 +131,9 @@ def _retime(content_map, target_map, content_leads, target_leads, identity=False
 
 
 def _source_trajectory(trajectories, aligned, sequence):
-    if D.SEQUENCE not in trajectories.dims or sequence not in trajectories[D.SEQUENCE].values:
-        raise ValueError(f"'trajectories' has no sequence {sequence!r}.")
+    if D.SEQUENCE not in trajectories.dims:
+        raise ValueError("'trajectories' has no 'sequence' dimension; expected a trajectories dataset.")
+    check_name("sequence", sequence, trajectories[D.SEQUENCE].values)
     one = trajectories["trajectory"].sel({D.SEQUENCE: sequence}).transpose(D.FRAME, D.MODE)
     n = int(trajectories[D.N_FRAMES].sel({D.SEQUENCE: sequence}))
     want = int(aligned[D.N_FRAMES].sel({D.SEQUENCE: sequence}))

@@ -50,12 +50,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..alignment.timemap import check_time_map
 from ..io.media import Audio
 
 __all__ = ["warp_audio", "sample_time_map", "time_map_duration"]
 
 
 def _check_time_map(time_map, name: str = "time_map") -> np.ndarray:
+    """The time map without its NaN padding at the end, checked by the one time-map check
+    (:func:`dynmodel.alignment.timemap.check_time_map`)."""
     tm = np.asarray(time_map, dtype=float)
     if tm.ndim != 1:
         raise ValueError(f"Invalid value for {name!r}: expected a 1-d array, got shape {tm.shape}.")
@@ -64,11 +67,7 @@ def _check_time_map(time_map, name: str = "time_map") -> np.ndarray:
         raise ValueError(f"Invalid value for {name!r}: it has no finite values.")
     if not np.isfinite(tm).all():
         raise ValueError(f"Invalid value for {name!r}: NaN is allowed only as padding at the end.")
-    if tm.size > 1 and not (np.diff(tm) > 0).all():
-        raise ValueError(f"Invalid value for {name!r}: it must be strictly increasing.")
-    if tm[0] < 0:
-        raise ValueError(f"Invalid value for {name!r}: source times must be >= 0, got {tm[0]:g}.")
-    return tm
+    return check_time_map(tm, name)
 
 
 def _n_valid(tm: np.ndarray) -> int:

@@ -49,6 +49,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_name, check_option
 from ..io import media
 from ..schema import validate
 from .audio import warp_audio
@@ -204,10 +205,8 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
     validate(ds, "manipulated")
     names = [str(n) for n in ds[D.SEQUENCE].values]
-    if sequence not in names:
-        raise ValueError(f"Invalid value for 'sequence': allowed are {names}, got {sequence!r}.")
-    if mode not in MODES:
-        raise ValueError(f"Invalid value for 'mode': allowed are {list(MODES)}, got {mode!r}.")
+    check_name("sequence", sequence, names)
+    check_option("mode", mode, MODES)
     one = ds.sel({D.SEQUENCE: sequence})
     manipulation = str(one["manipulation"].values)
     source = str(one[D.SOURCE].values)
