@@ -38,6 +38,7 @@ import xarray as xr
 from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
 
 from .. import _dims as D
+from .._validation import check_name
 from . import timemap as tm
 
 __all__ = [
@@ -89,10 +90,7 @@ class AlignmentGraph:
     parameters: dict = field(default_factory=dict)
 
     def index(self, name: str) -> int:
-        try:
-            return self.names.index(str(name))
-        except ValueError:
-            raise ValueError(f"Invalid sequence name: allowed are {self.names}, got {name!r}.") from None
+        return self.names.index(check_name("name", str(name), self.names))
 
     def edge(self, reference: str, source: str, smooth: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The direct edge as ``(time_map, raw_time_map)``: source times at reference frames."""

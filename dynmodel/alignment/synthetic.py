@@ -33,6 +33,7 @@ import numpy as np
 import xarray as xr
 
 from .. import _dims as D
+from .._validation import check_name
 from ..datasets import trajectories_dataset
 
 __all__ = ["SyntheticFamily", "synthetic_family"]
@@ -76,8 +77,7 @@ class SyntheticFamily:
         ``φ_src(t / (N_src - 1)) = u``.
         """
         for what, name in (("reference", reference), ("source", source)):
-            if name not in self.base_time:
-                raise ValueError(f"Invalid value for '{what}': allowed are {self.names}, got {name!r}.")
+            check_name(what, name, self.names)
         u = self.base_time[reference]
         v = np.interp(u, self._warps[source], self._grid)
         return v * (len(self.base_time[source]) - 1)

@@ -41,6 +41,7 @@ import xarray as xr
 from scipy.interpolate import PchipInterpolator
 
 from .. import _dims as D
+from .._validation import check_option
 
 __all__ = [
     "time_map_from_path",
@@ -55,8 +56,7 @@ __all__ = [
 
 
 def _check_path(path, reference_axis: int) -> tuple[np.ndarray, np.ndarray]:
-    if reference_axis not in (0, 1):
-        raise ValueError(f"Invalid value for 'reference_axis': allowed are 0 and 1, got {reference_axis!r}.")
+    check_option("reference_axis", reference_axis, (0, 1))
     p = np.asarray(path)
     if p.ndim != 2 or p.shape[1] != 2 or len(p) == 0:
         raise ValueError(f"'path' must be a (K, 2) array of index pairs, got shape {p.shape}.")
@@ -294,8 +294,7 @@ def resample(trajectory, times, method: str = "linear"):
     >>> resample(np.arange(4.0)[:, None] ** 2, [0, 1.5, 3]).ravel().tolist()
     [0.0, 2.5, 9.0]
     """
-    if method not in ("linear", "pchip"):
-        raise ValueError(f"Invalid value for 'method': allowed are 'linear', 'pchip', got {method!r}.")
+    check_option("method", method, ("linear", "pchip"))
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or not np.isfinite(t).all():
         raise ValueError("'times' must be a 1-d array of finite values.")

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import check_option
 from .derivatives import derivative
 
 __all__ = ["automatic_weights", "signal_weights", "WEIGHT_METHODS"]
@@ -109,8 +110,7 @@ def signal_weights(s, method: str = "permutation", rng=None, n_permutations: int
     >>> signal_weights(s, rng=1) == signal_weights(s, rng=1)
     True
     """
-    if method not in WEIGHT_METHODS:
-        raise ValueError(f"Invalid value for 'method': allowed are {list(WEIGHT_METHODS)}, got {method!r}.")
+    check_option("method", method, WEIGHT_METHODS)
     if isinstance(n_permutations, bool) or not isinstance(n_permutations, (int, np.integer)) or n_permutations < 1:
         raise ValueError(f"Invalid value for 'n_permutations': a positive integer is allowed, got {n_permutations!r}.")
     s = _as_signal(s, name)
@@ -192,10 +192,8 @@ def automatic_weights(
     >>> bool(np.allclose(np.sqrt(w), w_e))
     True
     """
-    if metric not in ("sqeuclidean", "euclidean"):
-        raise ValueError(f"Invalid value for 'metric': allowed are ['sqeuclidean', 'euclidean'], got {metric!r}.")
-    if method not in WEIGHT_METHODS:
-        raise ValueError(f"Invalid value for 'method': allowed are {list(WEIGHT_METHODS)}, got {method!r}.")
+    check_option("metric", metric, ("sqeuclidean", "euclidean"))
+    check_option("method", method, WEIGHT_METHODS)
     rng = np.random.default_rng(seed)
     signals = [(x, names[0])] + ([] if y is None else [(y, names[1])])
     per_signal = np.array([signal_weights(s, method, rng, n_permutations, name) for s, name in signals])

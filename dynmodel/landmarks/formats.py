@@ -39,6 +39,7 @@ import numpy as np
 import xarray as xr
 
 from .. import _dims as D
+from .._validation import check_option
 from ..datasets import landmarks_dataset
 from .schemes import DLIB68_TO_PAPER49
 
@@ -144,8 +145,7 @@ def load_grid_landmarks(names=None, scheme: str = "dlib68") -> xr.Dataset:
     ds = read_landmark_arrays(path, fps=25.0, sources=sources, names=keys)
     if scheme == "paper49":
         return to_paper49(ds)
-    if scheme != "dlib68":
-        raise ValueError(f"Invalid value for 'scheme': allowed are 'dlib68', 'paper49', got {scheme!r}.")
+    check_option("scheme", scheme, ("dlib68", "paper49"))
     return ds
 
 

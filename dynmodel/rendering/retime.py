@@ -24,6 +24,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .._validation import check_option
+
 __all__ = ["FrameInterpolator", "retime_frames"]
 
 _METHODS = ("dis", "farneback")
@@ -58,10 +60,8 @@ class FrameInterpolator:
                              f"got {frames.dtype} {frames.shape}.")
         if len(frames) == 0:
             raise ValueError("Invalid value for 'frames': no frames.")
-        if method not in _METHODS:
-            raise ValueError(f"Invalid value for 'method': allowed are {list(_METHODS)}, got {method!r}.")
-        if preset not in _DIS_PRESETS:
-            raise ValueError(f"Invalid value for 'preset': allowed are {list(_DIS_PRESETS)}, got {preset!r}.")
+        check_option("method", method, _METHODS)
+        check_option("preset", preset, _DIS_PRESETS)
         self.frames = frames
         self.method = method
         self.preset = preset

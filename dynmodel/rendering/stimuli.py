@@ -67,6 +67,7 @@ import xarray as xr
 
 from .. import __version__
 from .. import _dims as D
+from .._validation import check_option
 from ..io import store
 from ..schema import validate
 from .sequence import render_sequence
@@ -202,9 +203,7 @@ def read_plan(plan) -> StimulusPlan:
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise ValueError(f"the plan makes the same stimulus id more than once: {dup}.")
-    design = plan.get("design", "balanced_latin")
-    if design not in DESIGNS:
-        raise ValueError(f"Invalid value for 'design': allowed are {list(DESIGNS)}, got {design!r}.")
+    design = check_option("design", plan.get("design", "balanced_latin"), DESIGNS)
     participants = int(plan.get("participants", 1))
     if participants < 1:
         raise ValueError(f"Invalid value for 'participants': must be at least 1, got {participants}.")
@@ -253,8 +252,7 @@ def presentation_orders(n_stimuli: int, participants: int, design: str = "balanc
     with ``numpy.random.default_rng(seed)``. ``"random"`` gives each participant an independent
     random order.
     """
-    if design not in DESIGNS:
-        raise ValueError(f"Invalid value for 'design': allowed are {list(DESIGNS)}, got {design!r}.")
+    check_option("design", design, DESIGNS)
     if n_stimuli < 1 or participants < 1:
         raise ValueError(f"'n_stimuli' and 'participants' must be at least 1, got {n_stimuli} and "
                          f"{participants}.")

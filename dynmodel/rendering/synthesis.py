@@ -28,6 +28,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .._validation import check_name, check_option
+
 __all__ = ["as_synthesiser", "aam_synthesiser", "motion_synthesiser", "synthesise_frames"]
 
 POSE_NAMES = ("scale", "rotation", "translation_x", "translation_y")  #: as in dynmodel.face
@@ -57,9 +59,8 @@ def aam_synthesiser(model, space: str = "appearance"):
 
     if not isinstance(model, AppearanceModel):
         raise TypeError(f"'model' must be a fitted dynmodel.face.AppearanceModel, got {type(model).__name__}.")
-    if space not in ("appearance", "shape"):
-        raise ValueError(f"Invalid value for 'space': allowed are ['appearance', 'shape'], got {space!r}; "
-                         "render motion-space trajectories with dynmodel.face.synthesis.render_motion.")
+    check_option("space", space, ("appearance", "shape"),
+                 "Render motion-space trajectories with dynmodel.face.synthesis.render_motion.")
 
     def synthesise(params, background=None, pose=None):
         params = np.asarray(params, dtype=float)
@@ -95,8 +96,7 @@ def motion_synthesiser(space, model, speaker: str):
         raise TypeError(f"'space' must be a fitted dynmodel.face.motion.MotionSpace, got {type(space).__name__}.")
     if not isinstance(model, AppearanceModel):
         raise TypeError(f"'model' must be a fitted dynmodel.face.AppearanceModel, got {type(model).__name__}.")
-    if speaker not in space.speakers_:
-        raise ValueError(f"Invalid value for 'speaker': allowed are {space.speakers_}, got {speaker!r}.")
+    check_name("speaker", speaker, space.speakers_, what="speaker")
 
     def synthesise(params, background=None, pose=None):
         return face_synthesis.render_motion_frame(space, model, np.asarray(params, dtype=float), speaker,

@@ -134,7 +134,7 @@ def test_sparse_graph_and_errors():
         G.shortest_path(g, "c", "a")
     with pytest.raises(ValueError, match="not aligned"):
         g.edge("a", "c")
-    with pytest.raises(ValueError, match="Invalid sequence name"):
+    with pytest.raises(ValueError, match="no sequence"):
         G.shortest_path(g, "z", "a")
     with pytest.raises(ValueError, match="Invalid pair"):
         G.alignment_graph(seqs, pairs=[("a", "q")])

@@ -25,6 +25,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from ... import _dims as D
+from ..._validation import check_option
 
 __all__ = ["graph_paths_figure", "time_maps_figure", "mode_before_after_figure"]
 
@@ -157,8 +158,7 @@ def mode_before_after_figure(trajectories: xr.Dataset, aligned: xr.Dataset, mode
         The ``mode`` coordinate value to show (modes are numbered from 1).
     """
     modes = [int(v) for v in trajectories[D.MODE].values]
-    if mode not in modes:
-        raise ValueError(f"Invalid value for 'mode': allowed are {modes}, got {mode!r}.")
+    check_option("mode", mode, modes)
     fps = float(trajectories.attrs.get("fps", 25.0))
     fig = Figure(figsize=(12, 4.2), layout="constrained")
     before, after = fig.subplots(1, 2, sharey=True)
