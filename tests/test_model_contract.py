@@ -231,3 +231,17 @@ def test_dynamics_model_refuses_other_coordinates(fitted, aligned):
         fitted["DynamicsModel"].transform(other)
     with pytest.raises(ValueError, match="differ from those seen in fit"):
         fitted["DynamicsModel"].transform(aligned.isel(ref_frame=slice(0, -2)))
+
+
+def test_a_model_file_of_the_old_layout_is_refused_with_a_hint(fitted, tmp_path):
+    """A file written field by field (before the generic codec) says what to do, not just which
+    attributes it lacks."""
+    from dynmodel.io import store
+
+    ds = model_io.model_to_dataset(fitted["ShapeModel"])
+    old = ds.drop_attrs().assign_attrs(model="ShapeModel", parameters="{}", mean_scale=1.0)
+    old.attrs[store.KIND_ATTR] = "shape_model"
+    path = tmp_path / "old.nc"
+    old.to_netcdf(path, engine="h5netcdf")
+    with pytest.raises(ValueError, match="older dynmodel.*fit the model again"):
+        model_io.load_model(path)

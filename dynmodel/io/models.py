@@ -332,7 +332,15 @@ def load_model(path: str | os.PathLike, kind: str | None = None):
     --------
     See the module's example.
     """
-    ds = store.open_dataset(path, kind=kind)
+    from ..schema import SchemaError
+
+    try:
+        ds = store.open_dataset(path, kind=kind)
+    except SchemaError as err:
+        if any(_FITTED in p for p in err.problems) and err.kind in MODEL_KINDS:
+            raise ValueError(f"{str(path)!r} is a {err.kind!r} written by an older dynmodel (before one codec "
+                             f"stored every model); it cannot be read: fit the model again and save it.") from err
+        raise
     found = ds.attrs.get(store.KIND_ATTR)
     if found not in MODEL_KINDS:
         raise ValueError(f"{str(path)!r} holds a {found!r} dataset, not a dynmodel model "
