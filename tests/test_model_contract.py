@@ -245,3 +245,12 @@ def test_a_model_file_of_the_old_layout_is_refused_with_a_hint(fitted, tmp_path)
     old.to_netcdf(path, engine="h5netcdf")
     with pytest.raises(ValueError, match="older dynmodel.*fit the model again"):
         model_io.load_model(path)
+
+
+def test_a_fitted_attribute_missing_from_the_schema_is_refused(fitted):
+    import copy
+
+    model = copy.deepcopy(fitted["DynamicsModel"])
+    model.new_statistic_ = 1.5
+    with pytest.raises(ValueError, match=r"does not declare: \['fitted.new_statistic_'\]"):
+        model_io.model_to_dataset(model)

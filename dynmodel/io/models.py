@@ -211,8 +211,15 @@ def model_to_dataset(model) -> xr.Dataset:
     ds.attrs.update(attrs)
     ds.attrs[_FITTED] = json.dumps(layout, sort_keys=True)
     ds.attrs[store.KIND_ATTR] = kind
-    from ..schema import validate
+    from ..schema import load_schema, validate
 
+    spec = load_schema(kind)
+    declared = {*spec.get("coords", {}), *spec.get("variables", {}), *spec.get("attrs", {})}
+    undeclared = sorted({str(n) for n in ds.variables} - declared) + sorted(
+        a for a in ds.attrs if a.startswith(_JSON_PREFIX) and a not in declared)
+    if undeclared:
+        raise ValueError(f"{type(model).__name__} has fitted attributes that data_schema/{kind}.toml does not "
+                         f"declare: {undeclared}; add them to the schema so that every file is described.")
     return validate(ds, kind)
 
 
