@@ -88,6 +88,11 @@ def render(model: AppearanceModel, params: np.ndarray, pose: np.ndarray | None =
         ``(scale, rotation, translation_x, translation_y)``; default the model's typical pose.
     background : ndarray (height, width, 3) uint8, optional
         Default the model's background frame.
+
+    Returns
+    -------
+    ndarray (height, width, 3) uint8
+        The frame.
     """
     model = _check_model(model)
     params = np.asarray(params, dtype=np.float64).reshape(-1)
@@ -133,6 +138,22 @@ def synthesize(model: AppearanceModel, trajectories: xr.Dataset, sequence: str,
     model's shape model) drive the appearance through :meth:`AppearanceModel.appearance_from_shape`.
     Poses of the trajectories are used where present, else the model's typical pose. A frame
     with NaN parameters (no face) shows the background alone.
+
+    Parameters
+    ----------
+    model : AppearanceModel
+        A fitted appearance model.
+    trajectories : xarray.Dataset
+        ``space="appearance"`` or ``"shape"`` trajectories of this model.
+    sequence : str
+        The sequence to render.
+    background : ndarray (height, width, 3) uint8, optional
+        Default the model's background frame.
+
+    Returns
+    -------
+    ndarray (frame, height, width, 3) uint8
+        Every frame of the sequence.
     """
     model = _check_model(model)
     space = trajectories.attrs.get("space", "appearance")
@@ -160,6 +181,26 @@ def render_motion(space, model: AppearanceModel, trajectories: xr.Dataset, seque
 
     The motion parameters give the speaker's shape (their mean plus the shared movement), the
     speaker's own appearance model gives the texture that goes with that shape.
+
+    Parameters
+    ----------
+    space : MotionSpace
+        The fitted motion space of the trajectories.
+    model : AppearanceModel
+        The appearance model of the speaker whose face is drawn.
+    trajectories : xarray.Dataset
+        ``space="motion"`` trajectories.
+    sequence : str
+        The sequence to render.
+    speaker : str, optional
+        The face to draw the movement on; default the sequence's own speaker.
+    background : ndarray (height, width, 3) uint8, optional
+        Default the model's background frame.
+
+    Returns
+    -------
+    ndarray (frame, height, width, 3) uint8
+        Every frame of the sequence.
     """
     from .motion import MotionSpace
 
@@ -202,7 +243,28 @@ def reconstruct(model: AppearanceModel, landmarks: xr.Dataset, videos: Mapping |
 
 
 def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None, peak: float = 255.0) -> float:
-    """Peak signal-to-noise ratio in dB between two images (over ``mask`` pixels if given)."""
+    """Peak signal-to-noise ratio in dB between two images (over ``mask`` pixels if given).
+
+    Parameters
+    ----------
+    a, b : ndarray
+        Images of the same shape.
+    mask : ndarray of bool, optional
+        The pixels compared (e.g. the face); default all.
+    peak : float
+        The largest possible value (255 for 8-bit images).
+
+    Returns
+    -------
+    float
+        ``10 log10(peak² / MSE)``; ``inf`` for identical images.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(psnr(np.zeros((2, 2)), np.full((2, 2), 2.55)), 1)
+    40.0
+    """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     if a.shape != b.shape:
