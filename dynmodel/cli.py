@@ -11,6 +11,8 @@ Each subcommand reads and writes the datasets of ``DESIGN.md`` (netCDF files, ch
     dynmodel manipulate aligned.nc --dynamics dynamics.nc --sequence lbbc2a --exaggerate 1.5 -o stim.nc
     dynmodel render stim.nc --models models/ -o stimuli/
     dynmodel stimuli plan.toml --aligned aligned.nc --dynamics dynamics.nc -o stimulus_set/
+    dynmodel experiment stimulus_set/ -o experiment/
+    dynmodel ratings downloads/ratings_*.csv -o ratings_report/
     dynmodel report run_folder/ -o report.html
     dynmodel demo
 """
@@ -39,6 +41,36 @@ def _weights(text: str):
     if len(values) != 3:
         raise argparse.ArgumentTypeError(f"weights are 'auto' or three numbers w0,w1,w2 (got {text!r})")
     return values
+
+
+def _scale(text: str):
+    try:
+        low, high = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"the scale is two whole numbers LOW,HIGH such as 1,7 (got {text!r})")
+    return low, high
+
+
+def _output_file(*suffixes):
+    """An argparse type: an output file name with one of ``suffixes``, checked before any work."""
+    def check(text: str) -> str:
+        if not text.lower().endswith(suffixes):
+            raise argparse.ArgumentTypeError(f"{text!r} must end in {' or '.join(suffixes)}")
+        if Path(text).is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r} is a folder; give a file name ending in {suffixes[0]}")
+        return text
+
+    return check
+
+
+_DATASET = _output_file(".nc", ".zarr")
+
+
+def _new_folder(text: str) -> str:
+    """An output folder, checked before any work: not an existing file."""
+    if Path(text).exists() and not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file; give a folder")
+    return text
 
 
 def _say(text: str) -> None:
@@ -233,6 +265,32 @@ def cmd_stimuli(args) -> None:
          f"PsychoPy conditions files in {result.folder / 'conditions'}")
 
 
+def cmd_experiment(args) -> None:
+    from .experiment import write_experiment
+
+    texts = {}
+    for name in ("consent", "instructions", "debrief"):
+        path = getattr(args, name)
+        if path is not None:
+            if not Path(path).is_file():
+                raise FileNotFoundError(f"--{name}: no such file {path!r} (an HTML fragment).")
+            texts[name] = Path(path).read_text(encoding="utf-8")
+    page = write_experiment(args.stimulus_set, args.output, question=args.question, scale=args.scale,
+                            low=args.low, high=args.high, title=args.title,
+                            attention_checks=args.attention_checks, must_watch=not args.answer_while_playing,
+                            **texts)
+    _say(f"experiment: {page.parent} — open {page} in a browser (add ?participant=1), or upload the "
+         f"folder to Pavlovia/JATOS; each participant's ratings come back as a CSV for 'dynmodel ratings'")
+
+
+def cmd_ratings(args) -> None:
+    from .report.study import analyse_ratings_files
+
+    result = analyse_ratings_files(args.ratings, args.output, min_attention=args.min_attention)
+    _say(result.summary)
+    _say(f"report: {result.report}\nratings analysed: {result.table_file}")
+
+
 def cmd_report(args) -> None:
     from .report.run import report_from_folder
 
@@ -262,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("landmarks", help="landmarks for every frame: import tracker output, run a tracker, or groupwise propagation")
     p.add_argument("inputs", nargs="+", help="tracker output (.npz/.npy/OpenFace .csv) or video(s)")
-    p.add_argument("-o", "--output", required=True, help="landmarks dataset to write (.nc)")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="landmarks dataset to write (.nc)")
     p.add_argument("--method", choices=["import", "tracker", "groupwise"], default="import",
                    help="import tracker output (default), run MediaPipe on videos, or the paper's groupwise propagation")
     p.add_argument("--fps", type=float, default=25.0, help="frame rate of the tracked videos (import only; default 25)")
@@ -280,10 +338,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("models", help="fit the face models: joint shape model, shared motion space, per-speaker AAMs")
     p.add_argument("landmarks", help="landmarks dataset (.nc); videos from its 'source' coordinate")
-    p.add_argument("-o", "--output", required=True, help="folder for the models")
-    p.add_argument("--shape-variance", type=float, default=0.95)
-    p.add_argument("--texture-variance", type=float, default=0.99)
-    p.add_argument("--motion-variance", type=float, default=0.95)
+    p.add_argument("-o", "--output", required=True, type=_new_folder, help="folder for the models")
+    p.add_argument("--shape-variance", type=float, default=0.95,
+                   help="fraction of shape variance the shape model keeps (default 0.95)")
+    p.add_argument("--texture-variance", type=float, default=0.99,
+                   help="fraction of texture variance each appearance model keeps (default 0.99)")
+    p.add_argument("--motion-variance", type=float, default=0.95,
+                   help="fraction of movement variance the shared motion space keeps (default 0.95)")
     p.set_defaults(func=cmd_models)
 
     p = sub.add_parser("project", help="every frame into face space: the trajectories dataset")
@@ -291,12 +352,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models", required=True, help="folder written by 'dynmodel models'")
     p.add_argument("--space", choices=["motion", "shape", "appearance"], default="motion",
                    help="motion (default: comparable across speakers), shape, or appearance")
-    p.add_argument("-o", "--output", required=True, help="trajectories dataset to write (.nc)")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="trajectories dataset to write (.nc)")
     p.set_defaults(func=cmd_project)
 
     p = sub.add_parser("align", help="all sequences on one common time base (graph-based weighted derivative DTW)")
     p.add_argument("trajectories", help="trajectories dataset (.nc or .zarr), from 'dynmodel project'")
-    p.add_argument("-o", "--output", required=True, help="aligned dataset to write (.nc)")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="aligned dataset to write (.nc)")
     p.add_argument("--method", choices=["gwddtw", "wddtw", "ddtw", "dtw", "linear"], default="gwddtw",
                    help="gwddtw: graph-based (default); wddtw: weighted derivative DTW; ddtw; dtw; linear")
     p.add_argument("--reference", help="sequence whose time base is the common one (default: the graph's medoid)")
@@ -310,12 +371,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")
     p.add_argument("aligned", help="aligned dataset, from 'dynmodel align'")
-    p.add_argument("-o", "--output", required=True, help="dynamics model to write (.nc)")
-    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both")
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="dynamics model to write (.nc)")
+    p.add_argument("--part", choices=["both", "timing", "amplitude"], default="both",
+                   help="model timing and amplitude together (default), or one of them")
     p.add_argument("--variance", type=float, default=0.95, help="variance kept by the PCA (default 0.95)")
     p.add_argument("--level", type=float, default=0.05, help="flag atypical sequences at this level (default 0.05)")
-    p.add_argument("--n-bootstrap", type=int, default=999)
-    p.add_argument("--table", help="also write the typicality table as CSV")
+    p.add_argument("--n-bootstrap", type=int, default=999,
+                   help="simulated draws per sequence for the typicality p-values (default 999)")
+    p.add_argument("--table", type=_output_file(".csv"), help="also write the typicality table as CSV")
     p.set_defaults(func=cmd_dynamics)
 
     p = sub.add_parser("manipulate", help="exaggerate, reduce or average dynamics, or transfer another speaker's timing")
@@ -331,12 +394,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what to manipulate (default both)")
     p.add_argument("--keep-duration", action="store_true",
                    help="keep the sequence's length when timing changes (only when things happen changes)")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, type=_DATASET, help="manipulated dataset to write (.nc)")
     p.set_defaults(func=cmd_manipulate)
 
     p = sub.add_parser("render", help="render manipulated sequences as MP4 (H.264 + AAC) and WAV, speech in sync")
     p.add_argument("manipulated", help="manipulated dataset, from 'dynmodel manipulate'")
-    p.add_argument("-o", "--output", required=True, help="folder for the videos")
+    p.add_argument("-o", "--output", required=True, type=_new_folder, help="folder for the videos")
     p.add_argument("--models", help="face models folder (needed when amplitude changed)")
     p.add_argument("--mode", choices=["auto", "retime", "synthesis"], default="auto",
                    help="retime real frames (timing only), synthesise (amplitude), or auto (default)")
@@ -344,16 +407,52 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("stimuli", help="a stimulus set from a plan: videos, manifest, counterbalanced orders")
     p.add_argument("plan", help="plan file (.toml/.json/.csv); see dynmodel.rendering.stimuli.read_plan")
-    p.add_argument("--aligned", required=True)
+    p.add_argument("--aligned", required=True, help="aligned dataset, from 'dynmodel align'")
     p.add_argument("--dynamics", help="dynamics model (.nc), for exaggeration levels and mean dynamics")
-    p.add_argument("--trajectories")
+    p.add_argument("--trajectories", help="original trajectories (exact source values; optional)")
     p.add_argument("--models", help="face models folder (needed for amplitude manipulations)")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, type=_new_folder,
+                   help="folder for the stimulus set (new, empty, or an earlier set, replaced whole)")
     p.set_defaults(func=cmd_stimuli)
 
+    p = sub.add_parser("experiment", help="a stimulus set as an online rating study (self-contained jsPsych folder)",
+                       description="Write a jsPsych rating study of a stimulus set: consent, instructions, every "
+                                   "video in the participant's counterbalanced order with the plan's question and "
+                                   "scale, attention checks, and a ratings CSV at the end. It runs from the folder "
+                                   "(offline) or on any static host (Pavlovia, JATOS).")
+    p.add_argument("stimulus_set", help="stimulus set folder (from 'dynmodel stimuli' or the demo's stimuli/)")
+    p.add_argument("-o", "--output", required=True, type=_new_folder,
+                   help="folder for the experiment (new, empty, or an earlier experiment)")
+    p.add_argument("--question", help="what participants are asked (default: the plan's [rating] question)")
+    p.add_argument("--scale", type=_scale, metavar="LOW,HIGH",
+                   help="the answers, whole numbers LOW to HIGH, e.g. 1,7 (default: the plan's)")
+    p.add_argument("--low", help="what the lowest answer means (default: the plan's)")
+    p.add_argument("--high", help="what the highest answer means (default: the plan's)")
+    p.add_argument("--title", help="title on the consent page (default: the plan's name)")
+    p.add_argument("--attention-checks", type=int, metavar="N",
+                   help="attention checks spread through the trials (default 2)")
+    p.add_argument("--consent", metavar="FILE.html",
+                   help="your information sheet and consent text (an HTML fragment; default: a short generic text)")
+    p.add_argument("--instructions", metavar="FILE.html", help="instructions before the first video (HTML fragment)")
+    p.add_argument("--debrief", metavar="FILE.html", help="what participants read at the end (HTML fragment)")
+    p.add_argument("--answer-while-playing", action="store_true",
+                   help="let participants answer before the video has ended (default: they watch it to the end)")
+    p.set_defaults(func=cmd_experiment)
+
+    p = sub.add_parser("ratings", help="analyse the ratings of a study: mixed model of rating by manipulation level",
+                       description="Read the ratings CSVs of a study (one per participant, as the experiment "
+                                   "downloads them, or one combined file), fit rating ~ level + "
+                                   "(1|participant) + (1|speaker), and write an HTML report.")
+    p.add_argument("ratings", nargs="+", help="ratings CSV file(s) or folder(s) of them")
+    p.add_argument("-o", "--output", required=True, type=_new_folder, help="folder for the report and the table analysed")
+    p.add_argument("--min-attention", type=float, default=1.0, metavar="FRACTION",
+                   help="leave out participants who passed fewer than this fraction of the attention checks "
+                        "(default 1: all; 0 keeps everyone)")
+    p.set_defaults(func=cmd_ratings)
+
     p = sub.add_parser("report", help="an HTML report of a run folder (the datasets and stimuli in it)")
-    p.add_argument("folder")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("folder", help="run folder (e.g. the demo's output folder)")
+    p.add_argument("-o", "--output", required=True, type=_output_file(".html"), help="HTML file to write")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="the whole pipeline on the bundled GRID clips: report and stimuli out")

@@ -75,6 +75,7 @@ def test_wheel_builds_without_warnings(tmp_path, setuptools_pin):
     (wheel,) = (tmp_path / "wheel").glob("dynmodel-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"dynmodel/_schemas/dynamics_model.toml", "dynmodel/report/templates/report.html.j2",
-            "dynmodel/data/SHA256SUMS", "dynmodel/data/grid/landmarks/grid_dlib68.npz"} <= names
+            "dynmodel/data/SHA256SUMS", "dynmodel/data/grid/landmarks/grid_dlib68.npz",
+            "dynmodel/experiment/static/index.html", "dynmodel/experiment/vendor/jspsych.min.js"} <= names
     meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
     assert "License-Expression: BSD-3-Clause" in zipfile.ZipFile(wheel).read(meta).decode()
