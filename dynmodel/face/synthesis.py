@@ -273,7 +273,7 @@ def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None, peak: flo
     if mask is not None:
         diff = diff[np.asarray(mask, dtype=bool)]
     mse = float(diff.mean()) if diff.size else 0.0
-    return float("inf") if mse == 0 else 10.0 * np.log10(peak ** 2 / mse)
+    return float("inf") if mse == 0 else float(10.0 * np.log10(peak ** 2 / mse))
 
 
 def mode_images(model: AppearanceModel, kind: str = "appearance", modes=(1, 2, 3), sd: float = 2.0,
