@@ -167,7 +167,7 @@ def pair_costs(arrays, names, pairs, *, weights=(1.0, 0.0, 0.0), metric="sqeucli
     if auto:
         if weights != "auto":
             check_weights(weights, metric, None, None, weights_method, seed, None)  # raises, naming it
-        _check_choice(weights_method, WEIGHT_METHODS, "weights_method")
+        check_option("weights_method", weights_method, WEIGHT_METHODS)
         # each sequence's share of the estimate once, not once per pair (bitwise the same)
         pair_weights = automatic_pair_weights(arrays, pairs, weights_method, seed, metric, names)
         w_for_groups = (1.0, 1.0, 1.0)
