@@ -56,6 +56,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from .. import _dims as D
 from .._validation import check_int, check_option, check_range, check_type
+from ..datasets import frame_rate
 from ..exceptions import NotFittedError
 from ..io.models import provenance
 
@@ -318,7 +319,7 @@ class DynamicsModel(BaseEstimator):
         self.mean_time_map_ = self.mean_log_rate_.copy(data=h_mean)
         self.interval_weight_ = self.mean_log_rate_.copy(data=np.append(wi, np.nan))
         self.frame_weight_ = self.mean_log_rate_.copy(data=_frame_weights(wi))
-        self.fps_ = float(aligned.attrs.get("fps", 25.0))
+        self.fps_ = frame_rate(aligned)
         self.reference_ = str(aligned.attrs.get("reference", ""))
         self.sequences_ = [str(s) for s in aligned[D.SEQUENCE].values]
         self._restore_cache()

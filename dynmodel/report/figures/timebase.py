@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from ... import _dims as D
 from ..._validation import check_option
+from ...datasets import frame_rate
 
 __all__ = ["graph_paths_figure", "time_maps_figure", "mode_before_after_figure"]
 
@@ -159,7 +160,7 @@ def mode_before_after_figure(trajectories: xr.Dataset, aligned: xr.Dataset, mode
     """
     modes = [int(v) for v in trajectories[D.MODE].values]
     check_option("mode", mode, modes)
-    fps = float(trajectories.attrs.get("fps", 25.0))
+    fps = frame_rate(trajectories)
     fig = Figure(figsize=(12, 4.2), layout="constrained")
     before, after = fig.subplots(1, 2, sharey=True)
     ref = str(aligned.attrs.get("reference", ""))
