@@ -38,6 +38,7 @@ import xarray as xr
 from scipy.sparse.csgraph import dijkstra
 
 from .. import _dims as D
+from .._validation import check_name
 from . import timemap as tm
 
 __all__ = [
@@ -99,7 +100,7 @@ class AlignmentGraph:
             self.__dict__["_where"] = where
         k = where[1].get(str(name))
         if k is None:
-            raise ValueError(f"Invalid sequence name: allowed are {self.names}, got {name!r}.")
+            check_name("name", str(name), self.names)
         return k
 
     def edge(self, reference: str, source: str, smooth: bool = True) -> tuple[np.ndarray, np.ndarray]:

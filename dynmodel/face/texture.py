@@ -23,7 +23,7 @@ from .. import _dims as D
 from . import _common as C
 from ._video import iter_sequence_frames
 from .procrustes import generalized_procrustes
-from .warp import ReferenceFrame, reference_frame, sample_texture
+from .warp import ReferenceFrame, frame_from_points, reference_frame, sample_texture
 
 __all__ = ["TextureModel", "PIXEL", "CHANNEL"]
 
@@ -98,7 +98,13 @@ class TextureModel(BaseEstimator):
             default the generalised Procrustes mean of the landmarks.
         mean_scale : float, optional
             The training faces' mean size in pixels (a shape model's ``mean_scale_``).
+
+        Returns
+        -------
+        TextureModel
+            ``self``, fitted.
         """
+        C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
         self._setup_frame(landmarks, mean_shape, mean_scale)
         textures, _ = self._sample_all(landmarks, videos)
@@ -134,6 +140,18 @@ class TextureModel(BaseEstimator):
         self.landmark_names_ = [str(n) for n in landmarks[D.LANDMARK_NAME].values]
         self._cache()
         return self
+
+    # how the reference frame is saved (dynmodel.io.models): its points, triangles and padding
+    _array_dims = {"frame_shape_": (D.LANDMARK, D.AXIS), "frame_triangles_": ("triangle", "vertex")}
+    _fitted_codecs = {"frame_": (
+        lambda frame: {"frame_shape_": frame.shape, "frame_triangles_": frame.triangles.astype(np.int32),
+                       "frame_pad_": int(frame.pad)},
+        lambda state: {"frame_": frame_from_points(state.pop("frame_shape_"), state.pop("frame_triangles_"),
+                                                   int(state.pop("frame_pad_")))},
+    )}
+
+    def _restore_cache(self) -> None:
+        self._cache()
 
     def _cache(self) -> None:
         self._P = np.ascontiguousarray(self.components_.values.reshape(self.n_modes_, -1), dtype=np.float32)
@@ -173,7 +191,20 @@ class TextureModel(BaseEstimator):
 
     # -- labelled API ------------------------------------------------------------------------
     def transform(self, landmarks: xr.Dataset, videos: Mapping | None = None) -> xr.Dataset:
-        """Texture parameters of every frame: a trajectories dataset (``space="texture"``)."""
+        """Texture parameters of every frame: a trajectories dataset (``space="texture"``).
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A ``landmarks`` dataset with the landmarks seen in ``fit``.
+        videos : mapping, optional
+            Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``trajectory (sequence, frame, mode)``, with provenance.
+        """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
         C.check_landmark_names(self.landmark_names_, landmarks)
