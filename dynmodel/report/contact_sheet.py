@@ -13,7 +13,7 @@ Examples
 >>> frames = np.zeros((3, 40, 50, 3), np.uint8)
 >>> lms = np.full((3, 2, 2), 20.0)
 >>> reg = xr.Dataset({"flagged": ("frame", [False, True, False]),
-...                   "residual": ("frame", [1.0, 4.0, 1.1])})
+...                   "residual": ("frame", [1.0, 4.0, 1.1])}, attrs={"fps": 25.0})
 >>> html = contact_sheet_html(frames, lms, reg, title="demo")
 >>> html.count("<figure"), "frame,landmark,x,y" in html
 (1, True)
@@ -129,8 +129,11 @@ def contact_sheet_html(frames: np.ndarray, landmarks, registration: xr.Dataset, 
         flagged &= ~np.asarray(registration["corrected"].values, dtype=bool)
     residual = np.asarray(registration["residual"].values, dtype=float)
     fold = np.asarray(registration["fold"].values, bool) if "fold" in registration else np.zeros(len(flagged), bool)
+    if "time" not in registration.coords and "fps" not in registration.attrs:
+        raise ValueError("the registration dataset has neither a 'time' coordinate nor attrs['fps']: "
+                         "pass the dataset dynmodel's groupwise registration wrote, which has both.")
     times = (registration["time"].values if "time" in registration.coords
-             else np.arange(len(flagged)) / float(registration.attrs["fps"]))  # written by registration
+             else np.arange(len(flagged)) / float(registration.attrs["fps"]))
     h, w = frames.shape[1:3]
     pts = lms[np.isfinite(lms).all(axis=(1, 2))].reshape(-1, 2)
     if pts.size:
