@@ -252,6 +252,22 @@ def sync_sentence(table: pd.DataFrame, fps: float) -> str:
 def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
     """Lag between mouth opening and speech envelope before and after each manipulation.
 
+    The stimulus's frames are the source's frames at the time map, so its mouth is the source's
+    mouth at the mapped times; its speech is the rendered WAV. Two measurements make the sync:
+
+    - the *speech displacement*: the lag of the stimulus's speech envelope behind the source's
+      envelope carried through the time map (same kind of signal on both sides, so the
+      cross-correlation is sharp): how far the audio warp put the speech from where the time map
+      says it belongs;
+    - the mouth-speech lag of the stimulus: mouth and speech carried through the time map, plus
+      that displacement.
+
+    The direct cross-correlation of the mouth with the rendered speech is not used: mouth opening
+    and speech envelope correlate broadly, and on strongly warped clips its peak jumps by several
+    frames between nearly equal maxima although the speech sits where it should (both measured
+    in the demo: the displacement stayed within 0.1 frame where the direct estimate jumped to the
+    ±5-frame edge of its search).
+
     Returns the table (also recorded): a change of lag within ±1 frame means the speech stayed in
     sync with the face.
     """
@@ -275,10 +291,13 @@ def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
         tm = tm[np.isfinite(tm)]
         # the mouth of the stimulus: the source's mouth at the mapped source times
         mouth_after = np.interp(tm, np.arange(n), mouth_before)
+        speech_mapped = np.interp(tm, np.arange(n), speech_before)  # where the speech belongs
         speech_after = sync.speech_envelope(media.read_audio(out / "stimuli" / row["video_file"]), fps,
                                             n_frames=len(tm))
-        lag_after = sync.envelope_lag(mouth_after, speech_after)
+        displacement = sync.envelope_lag(speech_mapped, speech_after)
+        lag_after = sync.envelope_lag(mouth_after, speech_mapped) + displacement
         rows.append({"stimulus": row["stimulus_id"], "lag before (frames)": lag_before,
+                     "speech displacement (frames)": displacement,
                      "lag after (frames)": lag_after, "change in lag (frames)": lag_after - lag_before})
         if row["manipulation"] == "transfer":
             record.figure("Sync", stimulus_figures.sync_figure(
@@ -292,6 +311,8 @@ def record_sync(record, out, manifest, landmarks) -> pd.DataFrame:
         record.text("Sync", sync_sentence(table, fps))
     record.table("Sync", table, f"Lag of the speech envelope behind the mouth opening, in frames of "
                  f"{1000 / fps:.0f} ms (positive: the sound follows the mouth), in the source clip and in "
-                 "each stimulus; a change within ±1 frame means the speech stayed in sync with the face.",
+                 "each stimulus; the speech displacement is how far the rendered speech lies from where "
+                 "the time map puts the source's speech. A change within ±1 frame means the speech stayed "
+                 "in sync with the face.",
                  name="sync")
     return table

@@ -35,6 +35,8 @@ def test_demo_writes_every_dataset_and_the_stimuli(demo):
         assert info.n_frames == row["n_frames"] and info.has_audio
     sync = pd.read_csv(out / "tables" / "sync.csv")
     assert (sync["change in lag (frames)"].abs() <= 1).all()  # speech stays in sync with the face
+    # the rendered speech sits where the time map puts it: measured <= 0.06 frame (2.4 ms)
+    assert (sync["speech displacement (frames)"].abs() <= 0.25).all()
 
 
 @pytest.mark.slow
