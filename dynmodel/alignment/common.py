@@ -364,6 +364,7 @@ def align_to_common_time_base(
         "align_arguments": json.dumps({"method": method, "weights": w if isinstance(w, str) or w is None else list(w),
                                        "smooth": bool(smooth), "normalized": bool(normalized),
                                        "features": str(features), "smoothing": int(smoothing),
+                                       "audio_balance": float(audio_balance),
                                        **({} if method == "linear" else dtw_kwargs)}, default=str),
         "space": str(src.attrs.get("space", "")),
         "trajectories_version": str(src.attrs.get("dynmodel_version", "")),

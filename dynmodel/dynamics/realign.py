@@ -10,6 +10,11 @@ reference: the medoid of their graph), and the judged sequence is then aligned t
 along its own cheapest path through the others. Every sequence, the original reference included,
 is judged as a newcomer with its alignment errors, like the others were when the model was made.
 
+Where ``dm.align`` compared audio or smoothed features, the same features are recomputed (the
+MFCCs from each sequence's own media file); they are standardised once over all sequences, so
+the judged sequence contributes to one scale factor per feature block (face, audio) of the
+others' alignment, and to nothing else.
+
 The pairwise DTW alignments are computed once (one graph of all sequences); each leave-one-out
 alignment reuses them (only the shortest paths and warps are recomputed), so this costs about one
 ``dm.align``.
@@ -36,7 +41,8 @@ import xarray as xr
 
 from .. import _dims as D
 from ..alignment import timemap as tm
-from ..alignment.common import _check_method
+from ..alignment.common import PIPELINE_DEFAULTS, _check_method, alignment_features
+from ..datasets import frame_rate
 from ..alignment.graph import (AlignmentGraph, WarpAlongPath, alignment_graph, medoid, path_text, shortest_path,
                                shortest_path_tree)
 from .manipulate import source_trajectories
@@ -93,9 +99,12 @@ def can_realign(aligned) -> bool:
     if not args or "source_trajectory" not in aligned:
         return False
     args = json.loads(args)
-    # what can be redone from the stored face trajectories alone: not the audio features
-    return (args.get("method") != "linear" and args.get("features", "face") == "face"
-            and int(args.get("smoothing", 0)) == 0)
+    if args.get("method") == "linear":
+        return False
+    # audio features are recomputed from each sequence's own media file, so those must be named
+    uses_audio = args.get("features", "face") in ("audio", "audio+face", "auto")
+    return not uses_audio or (D.SOURCE in aligned.coords
+                              and all(str(s) for s in aligned[D.SOURCE].values))
 
 
 def _subgraph(graph, keep):
@@ -135,15 +144,16 @@ def leave_one_out_alignments(aligned) -> dict:
     if not can_realign(aligned):
         raise ValueError("'aligned' cannot be re-aligned: it carries no source trajectories or no "
                          "'align_arguments' (made by an older dynmodel, by hand, or with method='linear'), "
-                         "or it was aligned on audio or smoothed features, which the stored face "
-                         "trajectories cannot reproduce; align with features='face', smoothing=0, or "
-                         "pass realign=False.")
+                         "or it was aligned on audio features but names no source media files to "
+                         "recompute them from; align again with dm.align, or pass realign=False.")
     args = json.loads(aligned.attrs["align_arguments"])
     method = args.pop("method")
     weights = args.pop("weights")
     weights = tuple(weights) if isinstance(weights, list) else weights
     smooth, normalized = bool(args.pop("smooth")), bool(args.pop("normalized"))
-    args.pop("features", None), args.pop("smoothing", None)
+    features = str(args.pop("features", "face"))
+    smoothing = int(args.pop("smoothing", 0))
+    audio_balance = float(args.pop("audio_balance", PIPELINE_DEFAULTS["audio_balance"]))
     trajectories = source_trajectories(aligned)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     if len(names) < 3:
@@ -151,8 +161,18 @@ def leave_one_out_alignments(aligned) -> dict:
     lengths = aligned[D.N_FRAMES].values.astype(int)
     source = trajectories["trajectory"].transpose(D.SEQUENCE, D.FRAME, D.MODE).values
     seqs = {n: _filled(source[i, : lengths[i]]) for i, n in enumerate(names)}
+    # the DTW compares what dm.align compared (face, audio MFCCs, smoothing): the same features,
+    # recomputed from the stored face trajectories and the sequences' own media files
+    compared = seqs
+    if features != "face" or smoothing:
+        with_sources = trajectories.assign_coords(
+            {c: aligned[c] for c in (D.SOURCE, D.SPEAKER, D.UTTERANCE) if c in aligned.coords})
+        with_sources.attrs["fps"] = frame_rate(aligned)
+        feats = alignment_features(with_sources, features, audio_balance, smoothing)
+        fvals = feats["trajectory"].transpose(D.SEQUENCE, D.FRAME, D.MODE).values
+        compared = {n: _filled(fvals[i, : lengths[i]]) for i, n in enumerate(names)}
     w = _check_method(method, weights if method in ("wddtw", "gwddtw") else "auto")
-    graph = alignment_graph(seqs, weights=w, normalized=normalized, **args)
+    graph = alignment_graph(compared, weights=w, normalized=normalized, **args)
     warps = _Warps(graph, smooth)
     modes = aligned[D.MODE].values
     out = {}
@@ -174,7 +194,7 @@ def leave_one_out_alignments(aligned) -> dict:
              "frozen_fraction": ((D.SEQUENCE,), np.array([r.frozen_fraction for r in rows])),
              "path": ((D.SEQUENCE,), [path_text(r.path) for r in rows])},
             coords={D.SEQUENCE: sub.names, D.MODE: modes},
-            attrs={"reference": reference, "fps": float(aligned.attrs.get("fps", 25.0))},
+            attrs={"reference": reference, "fps": frame_rate(aligned)},
         )
         path = shortest_path(graph, name, reference) if method == "gwddtw" else [name, reference]
         warp = warps(path)

@@ -54,3 +54,31 @@ def test_bartlett_rows_have_the_inner_products_of_isotropic_rows():
     ga, gb = a @ a.transpose(0, 2, 1), b @ b.transpose(0, 2, 1)
     for i, j in ((0, 0), (4, 4), (0, 3), (2, 4)):
         assert st.ks_2samp(ga[:, i, j], gb[:, i, j]).pvalue > 1e-3
+
+
+@pytest.mark.slow
+def test_realignment_with_the_default_audio_and_smoothed_features_is_dm_align_without_the_sequence():
+    """dm.align's defaults compare MFCCs of each clip's own audio with smoothed face features; the
+    leave-one-out re-alignment recomputes the same features (standardised once, over all
+    sequences) and aligns the others among themselves on them exactly as dm.align does."""
+    from dynmodel.alignment.common import PIPELINE_DEFAULTS, alignment_features
+
+    import dynmodel as dm
+    from dynmodel.landmarks.formats import load_grid_landmarks
+
+    landmarks = dm.interpolate_gaps(load_grid_landmarks(["lbbc2a", "swiz3n", "brbk7n", "pwij3p", "sbia1a"]))
+    models = dm.fit_face_models(landmarks, progress=False)
+    trajectories = dm.project(models, landmarks, space="motion")
+    aligned = dm.align(trajectories)  # the defaults: audio+face, Savitzky-Golay 9
+    assert "audio" in aligned.attrs["features"] and can_realign(aligned)
+    cases = leave_one_out_alignments(aligned)
+    left_out = aligned.attrs["reference"]
+    feats = alignment_features(trajectories, PIPELINE_DEFAULTS["features"], PIPELINE_DEFAULTS["audio_balance"],
+                               PIPELINE_DEFAULTS["smoothing"])
+    others = [s for s in trajectories.sequence.values if s != left_out]
+    direct = align_to_common_time_base(feats.sel(sequence=others))
+    case = cases[left_out]
+    assert case.others.attrs["reference"] == direct.attrs["reference"]
+    np.testing.assert_allclose(case.others.time_map.values, direct.time_map.values, atol=1e-9)
+    result = typicality(DynamicsModel(), aligned, n_bootstrap=99)
+    assert result.realigned
