@@ -357,6 +357,18 @@ def test_34_window_size_without_window():
         dm.align(trajectories_from_landmarks(), method="dtw", window_size=5)
 
 
+def test_35b_too_narrow_window_names_the_pairs_and_what_to_do():
+    """A window that leaves pairs without a warping path: the graph's own reason, not 'not aligned'."""
+    tr = trajectories_from_landmarks()
+    first = str(tr.sequence.values[0])
+    tr["trajectory"] = tr["trajectory"].where((tr.sequence != first) | (tr.frame < 60))
+    tr["n_frames"] = tr["n_frames"].where(tr.sequence != first, 60)  # one clip cut to 60 frames
+    tr["valid"] = tr["valid"] & ((tr.sequence != first) | (tr.frame < 60))
+    with pytest.raises(ValueError, match=r"no edge because no warping path joins their corners under "
+                                         r".*window='sakoechiba', window_size=2.*use a wider window"):
+        dm.align(tr, features="face", window="sakoechiba", window_size=2)
+
+
 def test_35_cli_window_size_without_window(tmp_path):
     """Run as a user runs it (a subprocess): the warning is one line on stderr."""
     path = store.save_dataset(trajectories_from_landmarks(), tmp_path / "t.nc", kind="trajectories")

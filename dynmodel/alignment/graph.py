@@ -397,13 +397,33 @@ def _walk(pred: np.ndarray, root: int, v: int) -> list[int]:
     return chain
 
 
+def _not_connected(graph: AlignmentGraph, source: str, target: str) -> ValueError:
+    """The error for two sequences with no path between them, saying which edges are missing and why."""
+    n = len(graph.names)
+    iu = np.triu_indices(n, 1)
+    missing = [(graph.names[i], graph.names[j]) for i, j in zip(*iu) if not np.isfinite(graph.cost[i, j])]
+    p = graph.parameters
+    rule = ", ".join(f"{k}={p[k]!r}" for k in ("step_pattern", "window", "window_size") if p.get(k) is not None)
+    first = ""
+    if missing:
+        a, b = missing[0]
+        first = (f" (first: {a!r}, {graph.lengths[graph.index(a)]} frames, and {b!r}, "
+                 f"{graph.lengths[graph.index(b)]} frames)")
+    return ValueError(
+        f"no path from {source!r} to {target!r}: the graph is not connected. {len(missing)} of "
+        f"{len(iu[0])} pairs have no edge because no warping path joins their corners under "
+        f"{rule or 'the DTW settings'}{first}; use a wider window (or none) or a less constrained "
+        "step pattern."
+    )
+
+
 def shortest_path(graph: AlignmentGraph, source: str, target: str) -> list[str]:
     """The cheapest chain of sequences from ``source`` to ``target`` (both included)."""
     s, t = graph.index(source), graph.index(target)
     _, pred = _distances_and_predecessors(graph, t)
     chain = _walk(pred, t, s)
     if not chain:
-        raise ValueError(f"no path from {source!r} to {target!r}: the graph is not connected.")
+        raise _not_connected(graph, source, target)
     return [graph.names[k] for k in chain]
 
 
@@ -422,7 +442,7 @@ def shortest_path_tree(graph: AlignmentGraph, reference: str) -> dict:
     for v, name in enumerate(graph.names):
         chain = _walk(pred, r, v)
         if not chain:
-            raise ValueError(f"no path from {name!r} to {reference!r}: the graph is not connected.")
+            raise _not_connected(graph, name, reference)
         out[name] = ([graph.names[k] for k in chain], float(dist[v]))
     return out
 
