@@ -43,6 +43,7 @@ from .. import _dims as D
 from .._validation import check_name, check_option, check_range, check_type
 from ..alignment.timemap import resample
 from ..datasets import frame_rate
+from ..exceptions import ExtrapolationWarning, warn
 from ..schema import validate
 from .model import PARTS, DynamicsModel, _check_part, _log_rate
 
@@ -340,7 +341,48 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
                     + (", duration kept" if keep_duration and t_changed else ""))
         amp.append(a_changed)
     out = _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
+    out = _warn_timing_extrapolation(model, aligned, chosen, names, alpha, part, modes, out)
     return validate(_with_source_frames(out, trajectories, aligned), "manipulated")
+
+
+#: how far (in standard deviations of the training sequences' timing) a manipulated timing may lie
+#: from the mean before :func:`exaggerate` warns; 4 as the amplitude check of the renderer
+TIMING_MAX_SD = 4.0
+
+
+def _timing_distance(l, mean, sd):
+    """Root mean square over the reference intervals of the standardised log-rate deviation."""
+    return float(np.sqrt(np.mean(((l - mean) / sd) ** 2)))
+
+
+def _warn_timing_extrapolation(model, aligned, chosen, names, alpha, part, modes, out):
+    """An :class:`ExtrapolationWarning` when a manipulated timing lies beyond what the model saw.
+
+    The distance is the RMS over reference intervals of the log-rate deviation from the mean,
+    in units of the training sequences' standard deviation at each interval; a training sequence
+    lies at about 1. Above :data:`TIMING_MAX_SD` *and* beyond every training sequence, the
+    timing is one the model has never seen (e.g. alpha=10 stretches a 3 s clip to about 36 s).
+    """
+    if alpha == 1.0 or part not in ("both", "timing"):
+        return out
+    _, h_all = model._check_same_base(aligned)
+    seen = np.array([_log_rate(h) for h in h_all])
+    sd = seen.std(axis=0, ddof=1)
+    sd = np.maximum(sd, 0.1 * np.median(sd) + 1e-12)  # intervals where every map agrees (ends) carry no scale
+    mean = model._mean_log_rate
+    limit = max(TIMING_MAX_SD, max(_timing_distance(l, mean, sd) for l in seen))
+    for s, name in zip(chosen, names):
+        new_l = manipulated_dynamics(model, aligned, s, alpha, part, modes)[0]
+        d = _timing_distance(new_l, mean, sd)
+        if d > limit:
+            n = int(out[D.N_FRAMES].sel({D.SEQUENCE: name}))
+            src = int(aligned[D.N_FRAMES].sel({D.SEQUENCE: s}))
+            out = warn(ExtrapolationWarning(
+                f"sequence {name!r}: its timing lies {d:.1f} SD from the group's mean timing, beyond "
+                f"{TIMING_MAX_SD:g} SD and beyond every sequence the model saw (it lasts {n} frames, the "
+                f"source {src}): the model has seen no such timing; use a level closer to 1."), out,
+                stacklevel=3)
+    return out
 
 
 def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None, keep_duration=False):

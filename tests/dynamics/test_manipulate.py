@@ -185,3 +185,23 @@ def test_keep_duration(model, aligned, trajectories):
         assert out["manipulation"].values[0].endswith("duration kept")
     same = exaggerate(model, aligned, "s8", 1.0, keep_duration=True, trajectories=trajectories)
     np.testing.assert_array_equal(valid_part(same)[0], np.arange(int(aligned.n_frames.sel(sequence="s8")), dtype=float))
+
+
+def test_exaggerating_timing_far_beyond_the_model_warns_and_records_it():
+    """alpha=10 stretches timing beyond anything the model saw: a warned, recorded extrapolation;
+    ordinary levels stay silent."""
+    import warnings
+
+    from dynmodel.dynamics import DynamicsModel, exaggerate, simulate_aligned
+    from dynmodel.exceptions import ExtrapolationWarning, recorded_warnings
+
+    aligned, trajectories = simulate_aligned(n_sequences=8, seed=4)
+    model = DynamicsModel(part="timing").fit(aligned)
+    name = str(aligned.sequence.values[0])
+    with pytest.warns(ExtrapolationWarning, match="timing lies .* SD from the group's mean timing"):
+        far = exaggerate(model, aligned, name, alpha=10.0, part="timing", trajectories=trajectories)
+    assert any("ExtrapolationWarning" in w for w in recorded_warnings(far))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ExtrapolationWarning)
+        near = exaggerate(model, aligned, name, alpha=1.5, part="timing", trajectories=trajectories)
+    assert not any("timing lies" in w for w in recorded_warnings(near))
