@@ -69,6 +69,9 @@ numpydoc_validation_exclude = {
     # dynmodel.exceptions' module docstring show how they are raised and filtered
     r"^dynmodel\.exceptions\.(?!DynmodelWarning$)\w+Warning$",
     r"^dynmodel\.exceptions\.NotFittedError$",  # scikit-learn's own class, re-exported
+    r"^dynmodel\.dynamics\.NotFittedError$",  # the same class, as the dynamics module names it
+    # constants in __all__: numpydoc reads the docstring of their type (tuple), not theirs
+    r"^dynmodel\.dynamics\.PARTS$",
 }
 # properties and attributes have no Parameters/Returns; numpydoc skips them for PR01/RT01 itself
 

@@ -72,6 +72,41 @@ def manipulated_dynamics(model, aligned, sequence, alpha, part="both", modes=Non
     Returns ``(log_rate (R-1,), trajectory (R, M), log_rate_changed, amplitude_changed)``
     where the new values are ``mean + α·(x - mean)`` for the selected part; with ``modes`` only
     the deviation's projection on those modes is scaled (the rest is kept).
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        A fitted model.
+    aligned : xarray.Dataset
+        The ``aligned`` dataset holding the sequence.
+    sequence : str
+        The sequence to manipulate.
+    alpha : float
+        ``mean + α·(x - mean)``.
+    part : {"both", "timing", "amplitude"}
+        Which part to scale.
+    modes : list of int, optional
+        Scale only the deviation along these modes of the model.
+
+    Returns
+    -------
+    log_rate : numpy.ndarray
+        ``(R - 1,)`` log rates of the manipulated time map.
+    trajectory : numpy.ndarray
+        ``(R, M)`` manipulated trajectory on the common time base.
+    log_rate_changed, amplitude_changed : bool
+        Whether each part changed.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, trajectories = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel().fit(aligned)
+    >>> log_rate, trajectory, timing_changed, amplitude_changed = manipulated_dynamics(
+    ...     model, aligned, "s2", 1.5, part="amplitude")
+    >>> trajectory.shape, timing_changed, amplitude_changed
+    ((30, 3), False, True)
     """
     _check_model(model)
     _check_part(part)
@@ -253,6 +288,16 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
     -------
     xarray.Dataset
         A ``manipulated`` dataset, one sequence per input, named ``<sequence>_<part>_alpha<α>``.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, trajectories = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel().fit(aligned)
+    >>> out = exaggerate(model, aligned, "s2", alpha=2.0, part="timing", trajectories=trajectories)
+    >>> out.sizes["sequence"], out.trajectory.dims
+    (1, ('sequence', 'frame', 'mode'))
     """
     _check_model(model)
     _check_part(part)
@@ -277,6 +322,36 @@ def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None,
 
     The same as ``exaggerate(..., alpha=0)``: mean timing (the group's mean time base, of mean
     duration) and mean amplitude, shown with the frames (or appearance model) of ``sequence``.
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        Fitted on (a dataset with the same time base as) ``aligned``.
+    aligned : xarray.Dataset
+        ``aligned`` dataset holding the sequence.
+    sequence : str, optional
+        Whose face shows the mean (default: the reference).
+    part : {"both", "timing", "amplitude"}
+        Which part of the dynamics is replaced by the mean.
+    trajectories : xarray.Dataset, optional
+        The original trajectories (so frames and pose come from the source).
+    keep_duration : bool
+        Keep the sequence's own length when the timing changes.
+
+    Returns
+    -------
+    xarray.Dataset
+        A manipulated dataset of one sequence, as :func:`exaggerate` with ``alpha=0``.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, trajectories = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel().fit(aligned)
+    >>> out = mean_dynamics(model, aligned, "s4", part="amplitude", trajectories=trajectories)
+    >>> out.sizes["frame"] == int(aligned.n_frames.sel(sequence="s4"))  # timing kept
+    True
     """
     _check_model(model)
     if sequence is None:

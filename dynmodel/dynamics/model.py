@@ -127,6 +127,15 @@ class DynamicsModel:
     References
     ----------
     Cootes, Edwards & Taylor (2001), Active appearance models (PCA of stacked, scaled blocks).
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel(variance=0.95).fit(aligned)
+    >>> model.components_.dims[0], bool(model.explained_variance_ratio_.sum() >= 0.95)
+    ('dynamics_mode', True)
     """
 
     def __init__(self, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None):
@@ -138,10 +147,46 @@ class DynamicsModel:
 
     # -- scikit-learn contract ---------------------------------------------------------------
     def get_params(self, deep=True):
+        """The model's parameters, as scikit-learn's estimators give them.
+
+        Parameters
+        ----------
+        deep : bool
+            Unused (the model holds no sub-estimators); kept for scikit-learn's contract.
+
+        Returns
+        -------
+        dict
+            Parameter name -> value.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> DynamicsModel(n_modes=2).get_params()["n_modes"]
+        2
+        """
         return {"n_modes": self.n_modes, "variance": self.variance, "part": self.part,
                 "timing_weight": self.timing_weight, "min_rate": self.min_rate}
 
     def set_params(self, **params):
+        """Set parameters by name, as scikit-learn's estimators do.
+
+        Parameters
+        ----------
+        **params
+            Parameter name -> new value (see the class's Parameters).
+
+        Returns
+        -------
+        DynamicsModel
+            ``self``, unfitted parameters changed.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> DynamicsModel().set_params(part="timing").part
+        'timing'
+        """
         for key, value in params.items():
             if key not in self.get_params():
                 raise ValueError(f"Invalid parameter {key!r} for DynamicsModel; allowed are {list(self.get_params())}.")
@@ -235,7 +280,29 @@ class DynamicsModel:
 
     # -- fit / transform -------------------------------------------------------------------
     def fit(self, aligned, y=None):
-        """Learn the mean dynamics and the modes from an ``aligned`` dataset; returns ``self``."""
+        """Learn the mean dynamics and the modes from an ``aligned`` dataset.
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset (time maps and trajectories on a common time base).
+        y : None
+            Ignored (scikit-learn's contract).
+
+        Returns
+        -------
+        DynamicsModel
+            ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> model.n_sequences_, model.n_modes_ >= 1
+        (6, True)
+        """
         x, h = self._check_aligned(aligned)
         self._check_params(len(x))
         l = self._seen_log_rate(h)
@@ -316,7 +383,27 @@ class DynamicsModel:
         return x, h
 
     def transform(self, aligned):
-        """Scores of every sequence on the kept modes, ``(sequence, dynamics_mode)``."""
+        """Scores of every sequence on the kept modes, ``(sequence, dynamics_mode)``.
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset on the model's common time base.
+
+        Returns
+        -------
+        xarray.DataArray
+            ``score`` over ``(sequence, dynamics_mode)``.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> model.transform(aligned).dims
+        ('sequence', 'dynamics_mode')
+        """
         self._check_fitted("transform")
         x, h = self._check_same_base(aligned)
         scores = (self._features(x, h) - self._feature_mean) @ self.components_.values.T
@@ -326,10 +413,53 @@ class DynamicsModel:
                             attrs={"description": "score of each sequence on each mode of dynamics"})
 
     def fit_transform(self, aligned, y=None):
+        """Fit the model and return the scores of the sequences it was fitted on.
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset.
+        y : None
+            Ignored (scikit-learn's contract).
+
+        Returns
+        -------
+        xarray.DataArray
+            ``score`` over ``(sequence, dynamics_mode)``.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> scores = DynamicsModel(n_modes=2).fit_transform(aligned)
+        >>> dict(scores.sizes)
+        {'sequence': 6, 'dynamics_mode': 2}
+        """
         return self.fit(aligned).transform(aligned)
 
     def residual(self, aligned):
-        """Squared norm of what the kept modes do not explain, per sequence (model units)."""
+        """Squared norm of what the kept modes do not explain, per sequence (model units).
+
+        Parameters
+        ----------
+        aligned : xarray.Dataset
+            An ``aligned`` dataset on the model's common time base.
+
+        Returns
+        -------
+        xarray.DataArray
+            ``residual`` over ``sequence`` (0 when the modes explain a sequence fully).
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> bool((model.residual(aligned) >= 0).all())
+        True
+        """
         self._check_fitted("residual")
         x, h = self._check_same_base(aligned)
         f = self._features(x, h) - self._feature_mean
@@ -351,6 +481,16 @@ class DynamicsModel:
         xarray.Dataset
             ``time_map (..., ref_frame)`` when the model describes timing and
             ``trajectory (..., ref_frame, mode)`` when it describes amplitude.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> back = model.inverse_transform(model.transform(aligned))
+        >>> sorted(back.data_vars)
+        ['time_map', 'trajectory']
         """
         self._check_fitted("inverse_transform")
         if not isinstance(scores, xr.DataArray) or D.DYNAMICS_MODE not in scores.dims:
@@ -376,8 +516,29 @@ class DynamicsModel:
 
         The curves are drawn about the model's mean dynamics (at the group's mean speed, see
         the module notes), so at 0 SD they are ``mean_time_map_`` and ``mean_amplitude_``.
-        Returns a dataset with dims ``(dynamics_mode, sd, ref_frame[, mode])`` holding
-        ``time_map`` and/or ``trajectory``, for display.
+
+        Parameters
+        ----------
+        sd : sequence of float
+            Standard deviations along each mode at which to draw the dynamics.
+        modes : sequence of int, optional
+            Modes to draw (1-based); default all kept modes.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``time_map`` and/or ``trajectory`` with dims ``(dynamics_mode, sd, ref_frame[, mode])``,
+            for display.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> curves = model.mode_curves(sd=(-2.0, 0.0, 2.0), modes=[1])
+        >>> curves.time_map.dims
+        ('dynamics_mode', 'sd', 'ref_frame')
         """
         self._check_fitted("mode_curves")
         sd = np.atleast_1d(np.asarray(sd, dtype=float))
@@ -398,7 +559,22 @@ class DynamicsModel:
 
     # -- summary ---------------------------------------------------------------------------
     def modes_table(self):
-        """One row per kept mode: variance explained, cumulative, timing share (plain words)."""
+        """One row per kept mode: variance explained, cumulative, timing share (plain words).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by mode; columns in percent.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> list(model.modes_table().columns)
+        ['variance explained (%)', 'cumulative (%)', 'share from timing (%)']
+        """
         import pandas as pd
 
         self._check_fitted("modes_table")
@@ -409,5 +585,18 @@ class DynamicsModel:
                              "share from timing (%)": 100 * self.timing_share_.values}).set_index("mode")
 
     def provenance(self):
+        """What made this model: its class, dynmodel's version and its parameters (for attrs).
+
+        Returns
+        -------
+        dict
+            Attribute name -> value, netCDF-safe (None is written as ``""``).
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> DynamicsModel().provenance()["model"]
+        'dynmodel.dynamics.DynamicsModel'
+        """
         return {"model": "dynmodel.dynamics.DynamicsModel", "dynmodel_version": __version__,
                 **{k: ("" if v is None else v) for k, v in self.get_params().items()}}

@@ -31,17 +31,77 @@ __all__ = ["Summary", "TypicalityResults", "DynamicsResults", "fit_dynamics"]
 
 
 class Summary:
-    """A titled list of notes and tables, as text or HTML."""
+    """A titled list of notes and tables, as text or HTML.
+
+    Parameters
+    ----------
+    title : str
+        The summary's heading.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> s = Summary("Two sequences").add_text("A note.").add_table(pd.DataFrame({"x": [1.0, 2.5]}))
+    >>> print(s.as_text())
+    Two sequences
+    =============
+    A note.
+    <BLANKLINE>
+         x
+    0    1
+    1  2.5
+    <BLANKLINE>
+    """
 
     def __init__(self, title: str):
         self.title = title
         self.parts: list[tuple[str, object]] = []
 
     def add_text(self, text: str) -> "Summary":
+        """Add a paragraph.
+
+        Parameters
+        ----------
+        text : str
+            Plain text (escaped in HTML).
+
+        Returns
+        -------
+        Summary
+            ``self``, so calls chain.
+
+        Examples
+        --------
+        >>> Summary("Notes").add_text("One line.").as_text().splitlines()[-1]
+        'One line.'
+        """
         self.parts.append(("text", text))
         return self
 
     def add_table(self, table: pd.DataFrame, caption: str = "", float_format="{:.3g}") -> "Summary":
+        """Add a table.
+
+        Parameters
+        ----------
+        table : pandas.DataFrame
+            The table; floats are formatted with ``float_format``, booleans shown as yes/no.
+        caption : str
+            A heading above the table.
+        float_format : str
+            A :meth:`str.format` pattern for floats.
+
+        Returns
+        -------
+        Summary
+            ``self``, so calls chain.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> s = Summary("T").add_table(pd.DataFrame({"flag": [True]}), caption="Flags")
+        >>> s.as_text().splitlines()[2:]
+        ['Flags', '   flag', '0   yes']
+        """
         self.parts.append(("table", (table, caption, float_format)))
         return self
 
@@ -56,6 +116,18 @@ class Summary:
         return out
 
     def as_text(self) -> str:
+        """The summary as plain text (title underlined, then notes and tables).
+
+        Returns
+        -------
+        str
+            Text ending in a newline.
+
+        Examples
+        --------
+        >>> Summary("Title").as_text().splitlines()
+        ['Title', '=====']
+        """
         lines = [self.title, "=" * len(self.title)]
         for kind, item in self.parts:
             if kind == "text":
@@ -68,6 +140,18 @@ class Summary:
         return "\n".join(lines).rstrip() + "\n"
 
     def as_html(self) -> str:
+        """The summary as an HTML fragment (``<h3>`` title, paragraphs, tables).
+
+        Returns
+        -------
+        str
+            HTML, every text escaped.
+
+        Examples
+        --------
+        >>> Summary("A & B").add_text("x < y").as_html()  # doctest: +ELLIPSIS
+        '<h3>A &amp; B</h3>...<p>x &lt; y</p>...'
+        """
         out = [f"<h3>{html.escape(self.title)}</h3>"]
         for kind, item in self.parts:
             if kind == "text":
@@ -92,7 +176,36 @@ class Summary:
 
 @dataclass
 class TypicalityResults:
-    """Leave-one-out typicality of every sequence (see :func:`dynmodel.dynamics.typicality.typicality`)."""
+    """Leave-one-out typicality of every sequence (see :func:`dynmodel.dynamics.typicality.typicality`).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per sequence: distances, p-values, the corrected p-value and the flag column.
+    level : float
+        Family-wise error rate at which sequences are flagged.
+    correction : {"holm", "bonferroni", "fdr_bh", "none"}
+        Multiple-testing correction used.
+    n_bootstrap : int
+        Draws of the simulated null per sequence.
+    random_state : int or numpy.random.Generator
+        Seed of the simulation.
+    params : dict
+        Parameters of the dynamics model refitted for each sequence.
+    reference : str
+        The reference sequence of the common time base.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from dynmodel.dynamics import TypicalityResults
+    >>> table = pd.DataFrame({"corrected p-value": [0.8, 0.01], "atypical at 5 %": [False, True]},
+    ...                      index=pd.Index(["s1", "s2"], name="sequence"))
+    >>> result = TypicalityResults(table, level=0.05, correction="holm", n_bootstrap=99,
+    ...                            random_state=0, params={"n_modes": 2})
+    >>> result.atypical()
+    ['s2']
+    """
 
     table: pd.DataFrame
     level: float
@@ -104,16 +217,80 @@ class TypicalityResults:
 
     @property
     def flag_column(self) -> str:
+        """Name of the table's boolean column that flags atypical sequences, e.g. ``"atypical at 5 %"``.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from dynmodel.dynamics import TypicalityResults
+        >>> TypicalityResults(pd.DataFrame(), level=0.01, correction="holm", n_bootstrap=99,
+        ...                   random_state=0, params={}).flag_column
+        'atypical at 1 %'
+        """
         return f"atypical at {100 * self.level:g} %"
 
     def atypical(self) -> list[str]:
-        """Names of the sequences flagged atypical."""
+        """Names of the sequences flagged atypical.
+
+        Returns
+        -------
+        list of str
+            In table order; empty when none is flagged.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from dynmodel.dynamics import TypicalityResults
+        >>> table = pd.DataFrame({"corrected p-value": [0.8, 0.01], "atypical at 5 %": [False, True]},
+        ...                      index=pd.Index(["s1", "s2"], name="sequence"))
+        >>> result = TypicalityResults(table, level=0.05, correction="holm", n_bootstrap=99,
+        ...                            random_state=0, params={"n_modes": 2})
+        >>> result.flag_column, result.atypical()
+        ('atypical at 5 %', ['s2'])
+        """
         return [str(s) for s in self.table.index[self.table[self.flag_column]]]
 
     def to_dataframe(self) -> pd.DataFrame:
+        """The typicality table (a copy).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per sequence.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from dynmodel.dynamics import TypicalityResults
+        >>> table = pd.DataFrame({"corrected p-value": [0.8, 0.01], "atypical at 5 %": [False, True]},
+        ...                      index=pd.Index(["s1", "s2"], name="sequence"))
+        >>> result = TypicalityResults(table, level=0.05, correction="holm", n_bootstrap=99,
+        ...                            random_state=0, params={"n_modes": 2})
+        >>> result.to_dataframe().index.tolist()
+        ['s1', 's2']
+        """
         return self.table.copy()
 
     def to_dataset(self) -> xr.Dataset:
+        """The typicality table as a dataset over ``sequence``, with provenance attrs.
+
+        Returns
+        -------
+        xarray.Dataset
+            One variable per column (names in snake case, the column's words in ``long_name``).
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from dynmodel.dynamics import TypicalityResults
+        >>> table = pd.DataFrame({"corrected p-value": [0.8, 0.01], "atypical at 5 %": [False, True]},
+        ...                      index=pd.Index(["s1", "s2"], name="sequence"))
+        >>> result = TypicalityResults(table, level=0.05, correction="holm", n_bootstrap=99,
+        ...                            random_state=0, params={"n_modes": 2})
+        >>> ds = result.to_dataset()
+        >>> sorted(ds.data_vars), ds.attrs["correction"]
+        (['atypical_at_5', 'corrected_p_value'], 'holm')
+        """
         t = self.table
         ds = xr.Dataset(coords={D.SEQUENCE: t.index.values.astype(str)})
         for col in t.columns:
@@ -123,6 +300,24 @@ class TypicalityResults:
         return ds
 
     def provenance(self) -> dict:
+        """How the typicality was computed, as attrs (analysis, version, level, correction, model).
+
+        Returns
+        -------
+        dict
+            Attribute name -> netCDF-safe value.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from dynmodel.dynamics import TypicalityResults
+        >>> table = pd.DataFrame({"corrected p-value": [0.8, 0.01], "atypical at 5 %": [False, True]},
+        ...                      index=pd.Index(["s1", "s2"], name="sequence"))
+        >>> result = TypicalityResults(table, level=0.05, correction="holm", n_bootstrap=99,
+        ...                            random_state=0, params={"n_modes": 2})
+        >>> result.provenance()["model_n_modes"], result.provenance()["level"]
+        (2, 0.05)
+        """
         return {"analysis": "dynmodel.dynamics.typicality", "dynmodel_version": __version__,
                 "level": self.level, "correction": self.correction, "n_bootstrap": self.n_bootstrap,
                 "random_state": str(self.random_state), "reference": self.reference,
@@ -142,6 +337,24 @@ class TypicalityResults:
         )
 
     def summary(self) -> Summary:
+        """The method in plain words and the table of p-values.
+
+        Returns
+        -------
+        Summary
+            Print ``summary().as_text()`` or embed ``as_html()``.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import fit_dynamics
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> results = fit_dynamics(aligned, n_bootstrap=19)
+        >>> print(results.typicality.summary().as_text())  # doctest: +ELLIPSIS
+        Typicality of 6 sequences
+        =========================
+        Each sequence is judged by a model fitted without it (leave-one-out)...
+        """
         s = Summary(f"Typicality of {len(self.table)} sequences")
         s.add_text(self._notes())
         s.add_table(self.table[_SHOWN + [self.flag_column]], "Leave-one-out typicality")
@@ -166,7 +379,28 @@ def _var_name(column: str) -> str:
 
 @dataclass
 class DynamicsResults:
-    """A fitted dynamics model, the scores of its sequences and their typicality."""
+    """A fitted dynamics model, the scores of its sequences and their typicality.
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        The fitted model.
+    scores : xarray.DataArray
+        Every sequence's scores, ``(sequence, dynamics_mode)``.
+    typicality : TypicalityResults, optional
+        Their leave-one-out typicality (None when not judged).
+    sequences : list of str
+        The sequences' names.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import fit_dynamics
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> results = fit_dynamics(aligned, n_bootstrap=19)
+    >>> results.scores.dims, results.typicality.correction
+    (('sequence', 'dynamics_mode'), 'holm')
+    """
 
     model: DynamicsModel
     scores: xr.DataArray
@@ -174,7 +408,23 @@ class DynamicsResults:
     sequences: list = field(default_factory=list)
 
     def to_dataframe(self) -> pd.DataFrame:
-        """One row per sequence: scores on every mode, then the typicality columns."""
+        """One row per sequence: scores on every mode, then the typicality columns.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by sequence.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import fit_dynamics
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> results = fit_dynamics(aligned, n_bootstrap=19)
+        >>> table = results.to_dataframe()
+        >>> table.columns[0], len(table)
+        ('score on mode 1', 6)
+        """
         t = self.scores.to_pandas()
         t.columns = [f"score on mode {m}" for m in t.columns]
         t.index = t.index.astype(str)
@@ -183,7 +433,24 @@ class DynamicsResults:
         return t
 
     def to_dataset(self) -> xr.Dataset:
-        """Scores, mean dynamics, modes table and typicality as one labelled dataset."""
+        """Scores, mean dynamics, modes table and typicality as one labelled dataset.
+
+        Returns
+        -------
+        xarray.Dataset
+            The model's dataset (:func:`~dynmodel.dynamics.model_to_dataset`) with ``score`` and the
+            typicality variables.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import fit_dynamics
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> results = fit_dynamics(aligned, n_bootstrap=19)
+        >>> ds = results.to_dataset()
+        >>> ds.score.dims, ds.attrs["model"]
+        (('sequence', 'dynamics_mode'), 'dynmodel.dynamics.DynamicsModel')
+        """
         from .storage import model_to_dataset
 
         ds = model_to_dataset(self.model)
@@ -194,6 +461,24 @@ class DynamicsResults:
         return ds
 
     def summary(self) -> Summary:
+        """The model and the typicality in plain words, with the modes table and the p-values.
+
+        Returns
+        -------
+        Summary
+            Print ``summary().as_text()`` or embed ``as_html()``.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import fit_dynamics
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> results = fit_dynamics(aligned, n_bootstrap=19)
+        >>> print(results.summary().as_text())  # doctest: +ELLIPSIS
+        Dynamics model of 6 sequences (timing and amplitude)
+        ====================================================
+        Timing is the log rate of each sequence's time map...
+        """
         m = self.model
         what = {"both": "timing and amplitude", "timing": "timing", "amplitude": "amplitude"}[m.part]
         s = Summary(f"Dynamics model of {m.n_sequences_} sequences ({what})")
@@ -224,6 +509,37 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
     (:class:`DynamicsModel`); ``level``, ``correction``, ``n_bootstrap`` and ``random_state``
     the typicality's (:func:`dynmodel.dynamics.typicality.typicality`).
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+        An ``aligned`` dataset with at least 5 sequences (4 to judge each one).
+    n_modes, variance, part, timing_weight, min_rate
+        The model's parameters (see :class:`DynamicsModel`).
+    level : float
+        Family-wise error rate at which sequences are flagged atypical.
+    correction : {"holm", "bonferroni", "fdr_bh", "none"}
+        Multiple-testing correction of the typicality p-values.
+    n_bootstrap : int
+        Draws of the simulated null per sequence.
+    random_state : int or numpy.random.Generator
+        Seed of the simulation.
+    typicality : bool
+        Judge the typicality (False: only fit and score).
+
+    Returns
+    -------
+    DynamicsResults
+        The model, the scores and the typicality.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import fit_dynamics
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> results = fit_dynamics(aligned, n_bootstrap=19)
+    >>> results.sequences == aligned.sequence.values.tolist(), results.typicality.atypical()
+    (True, [])
     """
     from .typicality import typicality as judge
 

@@ -85,6 +85,12 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         An ``aligned`` dataset (true time maps, trajectories resampled on the reference's frames).
     trajectories : xarray.Dataset
         The original ``trajectories`` dataset of the same sequences.
+
+    Examples
+    --------
+    >>> aligned, trajectories = simulate_aligned(n_sequences=5, n_frames=20, seed=1)
+    >>> aligned.sizes["sequence"], aligned.attrs["reference"], trajectories.attrs["space"]
+    (5, 's1', 'synthetic')
     """
     if not isinstance(n_sequences, int | np.integer) or n_sequences < 2:
         raise ValueError(f"'n_sequences' must be an integer of at least 2, got {n_sequences!r}.")

@@ -33,7 +33,29 @@ KIND = "dynamics_model"
 
 
 def model_to_dataset(model: DynamicsModel) -> xr.Dataset:
-    """Everything a fitted model needs, as a ``dynamics_model`` dataset."""
+    """Everything a fitted model needs, as a ``dynamics_model`` dataset.
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        A fitted model.
+
+    Returns
+    -------
+    xarray.Dataset
+        Components, explained variance, means and parameters (the layout of
+        ``data_schema/dynamics_model.toml``).
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel(n_modes=2).fit(aligned)
+    >>> ds = model_to_dataset(model)
+    >>> ds.sizes["dynamics_mode"]
+    2
+    """
     model._check_fitted("model_to_dataset")
     coords = {D.DYNAMICS_MODE: model.components_[D.DYNAMICS_MODE].values, D.MODE: model._coords[D.MODE]}
     if D.TIME in model._coords:
@@ -76,7 +98,31 @@ def model_to_dataset(model: DynamicsModel) -> xr.Dataset:
 
 
 def model_from_dataset(ds: xr.Dataset) -> DynamicsModel:
-    """Rebuild a fitted model from :func:`model_to_dataset`'s output."""
+    """Rebuild a fitted model from :func:`model_to_dataset`'s output.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``dynamics_model`` dataset (checked against its schema).
+
+    Returns
+    -------
+    DynamicsModel
+        The fitted model.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel(n_modes=2).fit(aligned)
+    >>> import tempfile, pathlib
+    >>> from dynmodel.io.store import open_dataset
+    >>> path = save_model(model, pathlib.Path(tempfile.mkdtemp()) / "dynamics.nc")
+    >>> again = model_from_dataset(open_dataset(path, kind="dynamics_model"))
+    >>> bool((again.transform(aligned) == model.transform(aligned)).all())
+    True
+    """
     from ..schema import validate
 
     validate(ds, KIND)
@@ -117,10 +163,52 @@ def model_from_dataset(ds: xr.Dataset) -> DynamicsModel:
 
 
 def save_model(model: DynamicsModel, path) -> "Path":  # noqa: F821
-    """Write a fitted model to a netCDF file (atomic, schema-checked); returns the path."""
+    """Write a fitted model to a netCDF file (atomic, schema-checked).
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        A fitted model.
+    path : path-like
+        The ``.nc`` file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel(n_modes=2).fit(aligned)
+    >>> path = save_model(model, pathlib.Path(tempfile.mkdtemp()) / "dynamics.nc")
+    >>> load_model(path).n_modes_
+    2
+    """
     return store.save_dataset(model_to_dataset(model), path, kind=KIND)
 
 
 def load_model(path) -> DynamicsModel:
-    """Read a model written by :func:`save_model`."""
+    """Read a model written by :func:`save_model`.
+
+    Parameters
+    ----------
+    path : path-like
+        The model's netCDF file.
+
+    Returns
+    -------
+    DynamicsModel
+        The fitted model (its transform gives the same scores as the saved one's).
+
+    Examples
+    --------
+    >>> load_model("no_such_model.nc")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No such dataset: 'no_such_model.nc'.
+    """
     return model_from_dataset(store.open_dataset(path, kind=KIND))

@@ -224,6 +224,15 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     -------
     pandas.DataFrame
         One row per sequence (columns in plain words).
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=19)
+    >>> len(table), bool(table["distance p-value"].between(0, 1).all())
+    (6, True)
     """
     if not isinstance(model, DynamicsModel):
         raise TypeError(f"'model' must be a DynamicsModel, got {type(model).__name__}.")
