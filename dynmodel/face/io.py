@@ -209,12 +209,58 @@ def model_from_dataset(ds: xr.Dataset):
 
 
 def save_model(model, path: str | os.PathLike) -> Path:
-    """Write a fitted face model to a netCDF file (``.nc``), atomically and schema-checked."""
+    """Write a fitted face model to a netCDF file (``.nc``), atomically and schema-checked.
+
+    Parameters
+    ----------
+    model : ShapeModel, TextureModel, AppearanceModel or MotionSpace
+        A fitted face model.
+    path : path-like
+        The ``.nc`` file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from dynmodel.face import MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"])
+    >>> path = save_model(MotionSpace(n_modes=4).fit(landmarks), pathlib.Path(tempfile.mkdtemp()) / "motion.nc")
+    >>> load_model(path).n_modes_
+    4
+    """
     return store.save_dataset(model_to_dataset(model), path, kind=_KINDS[type(model)])
 
 
 def load_model(path: str | os.PathLike):
-    """Read a face model written by :func:`save_model` (its kind is read from the file)."""
+    """Read a face model written by :func:`save_model` (its kind is read from the file).
+
+    Parameters
+    ----------
+    path : path-like
+        The model's netCDF file.
+
+    Returns
+    -------
+    ShapeModel, TextureModel, AppearanceModel or MotionSpace
+        The fitted model, giving exactly the saved one's output.
+
+    Raises
+    ------
+    ValueError
+        When the file holds a dataset that is not a face model.
+
+    Examples
+    --------
+    >>> load_model("no_such_model.nc")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No such dataset: 'no_such_model.nc'.
+    """
     ds = store.open_dataset(path)
     kind = ds.attrs.get(store.KIND_ATTR)
     if kind not in _KINDS.values():

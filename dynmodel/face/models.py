@@ -43,7 +43,7 @@ SPACES = ("shape", "motion", "appearance")
 class FaceModels:
     """The face models of a set of recordings.
 
-    Attributes
+    Parameters
     ----------
     shape : ShapeModel
         One shape model of every speaker together.
@@ -53,6 +53,15 @@ class FaceModels:
         One appearance model per speaker (each with its own shape and texture model), for rendering.
     held_out : str
         Which frames were kept out of the fit (``""`` if none).
+
+    Examples
+    --------
+    >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+    >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+    >>> models.motion.speaker_means_.sizes["speaker"], models.appearance  # no appearance models fitted
+    (2, {})
     """
 
     shape: ShapeModel
@@ -61,7 +70,22 @@ class FaceModels:
     held_out: str = ""
 
     def summary(self) -> pd.DataFrame:
-        """One row per speaker: modes and variance kept by each model."""
+        """One row per speaker: modes and variance kept by each model.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by speaker, then a row each for the joint shape model and the motion space.
+
+        Examples
+        --------
+        >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+        >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+        >>> models.summary().index.tolist()
+        ['all (joint shape model)', 'all (shared motion space)']
+        """
         rows = []
         for spk, aam in self.appearance.items():
             rows.append({
@@ -84,7 +108,30 @@ class FaceModels:
         return pd.DataFrame(rows).set_index("speaker")
 
     def save(self, folder: str | os.PathLike) -> Path:
-        """Write every model to ``folder`` as netCDF files, with an index ``face_models.json``."""
+        """Write every model to ``folder`` as netCDF files, with an index ``face_models.json``.
+
+        Parameters
+        ----------
+        folder : path-like
+            The folder (created if missing).
+
+        Returns
+        -------
+        pathlib.Path
+            The index file ``face_models.json``.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> from dynmodel.face import load_face_models
+        >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+        >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+        >>> index = models.save(tempfile.mkdtemp())
+        >>> index.name, load_face_models(index.parent).motion.n_modes_ == models.motion.n_modes_
+        ('face_models.json', True)
+        """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         files = {"shape": "shape_model.nc", "motion": "motion_space.nc", "appearance": {}}
@@ -101,7 +148,25 @@ class FaceModels:
 
 
 def load_face_models(folder: str | os.PathLike) -> FaceModels:
-    """Read the models :meth:`FaceModels.save` wrote."""
+    """Read the models :meth:`FaceModels.save` wrote.
+
+    Parameters
+    ----------
+    folder : path-like
+        The folder holding ``face_models.json``.
+
+    Returns
+    -------
+    FaceModels
+        The fitted models.
+
+    Examples
+    --------
+    >>> load_face_models("no_such_folder")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No face models in 'no_such_folder' (no face_models.json).
+    """
     folder = Path(folder)
     index = folder / "face_models.json"
     if not index.exists():
@@ -116,7 +181,28 @@ def load_face_models(folder: str | os.PathLike) -> FaceModels:
 def hold_out(landmarks: xr.Dataset, every: int = 5, offset: int = 0) -> tuple[xr.Dataset, np.ndarray]:
     """Mark every ``every``-th frame (from ``offset``) as missing, for fitting without it.
 
-    Returns the training dataset and the ``(sequence, frame)`` mask of held-out valid frames.
+    Parameters
+    ----------
+    landmarks : xarray.Dataset
+        A landmarks dataset.
+    every : int
+        Hold out one frame in this many (at least 2).
+    offset : int
+        The first frame held out.
+
+    Returns
+    -------
+    train : xarray.Dataset
+        The landmarks with the held-out frames NaN and invalid.
+    held : numpy.ndarray
+        ``(sequence, frame)`` boolean mask of the held-out (formerly valid) frames.
+
+    Examples
+    --------
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> train, held = hold_out(load_grid_landmarks(["lbbc2a"]), every=5)
+    >>> int(held.sum()), train.attrs["held_out"]
+    (15, 'every 5th frame from frame 0 (15 frames)')
     """
     if not isinstance(every, int | np.integer) or every < 2:
         raise ValueError(f"Invalid value for 'every': a whole number >= 2, got {every!r}.")
@@ -147,6 +233,21 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
         Leave every n-th frame out of every fit (to measure reconstruction on unseen frames).
     progress : bool
         Show a progress bar over the speakers' appearance models.
+
+    Returns
+    -------
+    FaceModels
+        The shape model, the motion space and the appearance models.
+
+    Examples
+    --------
+    Fitting reads every frame of every speaker's videos; on two GRID clips:
+
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 12))  # quick
+    >>> models = fit_face_models(landmarks, progress=False)
+    >>> sorted(models.appearance), models.summary().shape[0]
+    (['bbaf2n', 'lbbc2a'], 4)
     """
     C.check_landmarks_ds(landmarks)
     held = ""
@@ -182,6 +283,20 @@ def project(models: FaceModels, landmarks: xr.Dataset, videos: Mapping | None = 
         ``"shape"``: the joint shape model. ``"appearance"``: each sequence in its speaker's own
         appearance model; speakers with fewer modes than the most are padded with 0 (the mean),
         and ``attrs["n_modes_per_speaker"]`` says how many each really has.
+
+    Returns
+    -------
+    xarray.Dataset
+        A trajectories dataset (``trajectory (sequence, frame, mode)``, ``attrs["space"]``).
+
+    Examples
+    --------
+    >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+    >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+    >>> project(models, landmarks, space="motion").attrs["space"]
+    'motion'
     """
     if space not in SPACES:
         raise ValueError(f"Invalid value for 'space': allowed are {list(SPACES)}, got {space!r}.")

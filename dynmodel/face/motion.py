@@ -56,6 +56,15 @@ class MotionSpace(BaseEstimator):
     speakers_ : list of str
     mean_scale_ : float
     landmark_names_, regions_ : list of str
+
+    Examples
+    --------
+    >>> from dynmodel.face import MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+    >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+    >>> motion.speaker_means_.dims
+    ('speaker', 'landmark', 'axis')
     """
 
     def __init__(self, variance: float = 0.95, n_modes: int | None = None):
@@ -63,7 +72,29 @@ class MotionSpace(BaseEstimator):
         self.n_modes = n_modes
 
     def fit(self, landmarks: xr.Dataset, y=None) -> "MotionSpace":
-        """Fit on every valid frame; speakers come from the ``speaker`` coordinate."""
+        """Fit on every valid frame; speakers come from the ``speaker`` coordinate.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A landmarks dataset of one or more speakers.
+        y : None
+            Ignored (scikit-learn's contract).
+
+        Returns
+        -------
+        MotionSpace
+            ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> motion.n_samples_ == int(landmarks.valid.sum()), bool(motion.explained_variance_ratio_.sum() >= 0.95)
+        (True, True)
+        """
         C.check_landmarks_ds(landmarks)
         coords, ok = C.xy(landmarks), C.valid_mask(landmarks)
         speakers = np.asarray([str(s) for s in landmarks[D.SPEAKER].values])
@@ -110,14 +141,59 @@ class MotionSpace(BaseEstimator):
         return dev.reshape(len(dev), -1) @ P.T, pose
 
     def shapes_for(self, params: np.ndarray, speaker: str) -> np.ndarray:
-        """Common-frame shapes ``(n, landmark, 2)`` of motion parameters ``(n, mode)`` on ``speaker``'s face."""
+        """Common-frame shapes of motion parameters on one speaker's face.
+
+        Parameters
+        ----------
+        params : numpy.ndarray
+            ``(n, mode)`` motion parameters.
+        speaker : str
+            A speaker the space was fitted on (their mean shape carries the movement).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, landmark, 2)`` shapes in the common (unit-size) frame.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> shapes = motion.shapes_for(np.zeros((1, motion.n_modes_)), "bbaf2n")
+        >>> bool(np.allclose(shapes[0], motion.speaker_means_.sel(speaker="bbaf2n").values))
+        True
+        """
         C.check_fitted(self)
         base = self.speaker_means_.values[self._speaker_index([speaker])[0]]
         P = self.components_.values.reshape(self.n_modes_, -1)
         return (base.reshape(-1) + np.atleast_2d(params) @ P).reshape(-1, *base.shape)
 
     def transform(self, landmarks: xr.Dataset) -> xr.Dataset:
-        """Motion parameters of every frame (``space="motion"``), with poses; speakers must be known."""
+        """Motion parameters of every frame (``space="motion"``), with poses; speakers must be known.
+
+        Parameters
+        ----------
+        landmarks : xarray.Dataset
+            A landmarks dataset of speakers the space was fitted on.
+
+        Returns
+        -------
+        xarray.Dataset
+            A trajectories dataset (``trajectory (sequence, frame, mode)``) with the pose variables.
+
+        Examples
+        --------
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> trajectories = motion.transform(landmarks)
+        >>> trajectories.attrs["space"], trajectories.sizes["sequence"]
+        ('motion', 2)
+        """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
         C.check_landmark_names(self.landmark_names_, landmarks)
@@ -137,6 +213,28 @@ class MotionSpace(BaseEstimator):
         ``speaker`` puts every sequence's movement on one person's face (timing/motion transfer).
         The trajectories' poses place the shapes in the image; without poses they are at the
         origin with the mean training scale.
+
+        Parameters
+        ----------
+        trajectories : xarray.Dataset
+            A trajectories dataset in this motion space.
+        speaker : str, optional
+            Show every sequence on this speaker's face; default each sequence's own speaker.
+
+        Returns
+        -------
+        xarray.Dataset
+            A landmarks dataset.
+
+        Examples
+        --------
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> on_one_face = motion.inverse_transform(motion.transform(landmarks), speaker="lbbc2a")
+        >>> on_one_face.landmarks.dims
+        ('sequence', 'frame', 'landmark', 'axis')
         """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)

@@ -56,6 +56,15 @@ def similarity_align(shapes: np.ndarray, reference: np.ndarray) -> tuple[np.ndar
     pose : ndarray (shape, 4)
         ``(scale, rotation, translation_x, translation_y)`` taking each aligned shape back to
         where it was (see :func:`apply_pose`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> moved = 3.0 * square + 10.0  # scaled by 3 and shifted by 10
+    >>> aligned, pose = similarity_align(moved, square)
+    >>> bool(np.allclose(aligned, square)), np.round(pose, 6).tolist()
+    (True, [[3.0, 0.0, 10.0, 10.0]])
     """
     shapes = _check_shapes(shapes)
     reference = _check_shapes(reference, "reference")[0]
@@ -89,7 +98,28 @@ def similarity_align(shapes: np.ndarray, reference: np.ndarray) -> tuple[np.ndar
 
 
 def apply_pose(shapes: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """Put model-frame shapes ``(shape, landmark, 2)`` into the image with poses ``(shape, 4)``."""
+    """Put model-frame shapes into the image with their poses.
+
+    Parameters
+    ----------
+    shapes : numpy.ndarray
+        ``(shape, landmark, 2)`` (or ``(landmark, 2)``) shapes in the model frame.
+    pose : numpy.ndarray
+        ``(shape, 4)`` (or ``(4,)``) poses ``(scale, rotation, translation_x, translation_y)``,
+        rotation in radians.
+
+    Returns
+    -------
+    numpy.ndarray
+        The shapes scaled, rotated and then shifted, same shape as ``shapes``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> point = np.array([[[1.0, 0.0]]])
+    >>> np.round(apply_pose(point, np.array([[2.0, np.pi / 2, 5.0, 0.0]])), 6).tolist()
+    [[[5.0, 2.0]]]
+    """
     shapes = np.asarray(shapes, dtype=np.float64)
     pose = np.asarray(pose, dtype=np.float64)
     single = shapes.ndim == 2
@@ -126,6 +156,24 @@ def generalized_procrustes(shapes: np.ndarray, tol: float = 1e-10, max_iter: int
     References
     ----------
     Gower, J. C. (1975). Generalized Procrustes analysis. Psychometrika 40, 33-51.
+
+    Parameters
+    ----------
+    shapes : numpy.ndarray
+        ``(shape, landmark, 2)`` shapes to align.
+    tol : float
+        Stop when the mean moves by less than this (root of the sum of squared differences).
+    max_iter : int
+        At most this many iterations.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> shapes = rng.normal(size=(5, 10, 2))
+    >>> aligned, mean, pose = generalized_procrustes(shapes)
+    >>> round(float(np.sqrt((mean ** 2).sum())), 6), bool(np.allclose(apply_pose(aligned, pose), shapes))
+    (1.0, True)
     """
     shapes = _check_shapes(shapes)
     mean = _normalise(shapes[0])

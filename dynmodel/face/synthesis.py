@@ -87,6 +87,22 @@ def render(model: AppearanceModel, params: np.ndarray, pose: np.ndarray | None =
         ``(scale, rotation, translation_x, translation_y)``; default the model's typical pose.
     background : ndarray (height, width, 3) uint8, optional
         Default the model's background frame.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(height, width, 3)`` uint8 frame: the model's face pasted (feathered) on the background.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> frame = render(aam, np.zeros(aam.n_modes_))  # the mean face in the typical pose
+    >>> frame.shape == aam.background_.shape, frame.dtype
+    (True, dtype('uint8'))
     """
     model = _check_model(model)
     params = np.asarray(params, dtype=np.float64).reshape(-1)
@@ -133,6 +149,32 @@ def synthesize(model: AppearanceModel, trajectories: xr.Dataset, sequence: str,
     model's shape model) drive the appearance through :meth:`AppearanceModel.appearance_from_shape`.
     Poses of the trajectories are used where present, else the model's typical pose. A frame
     with NaN parameters (no face) shows the background alone.
+
+    Parameters
+    ----------
+    model : AppearanceModel
+        The speaker's fitted appearance model.
+    trajectories : xarray.Dataset
+        Appearance or shape trajectories of this model.
+    sequence : str
+        The sequence to render.
+    background : numpy.ndarray, optional
+        ``(height, width, 3)`` uint8 frame behind the face; default the model's background.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(frame, height, width, 3)`` uint8 frames, one per frame of the sequence.
+
+    Examples
+    --------
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> frames = synthesize(aam, aam.transform(landmarks), "lbbc2a")
+    >>> frames.shape[1:] == aam.background_.shape
+    True
     """
     model = _check_model(model)
     space = trajectories.attrs.get("space", "appearance")
@@ -160,6 +202,38 @@ def render_motion(space, model: AppearanceModel, trajectories: xr.Dataset, seque
 
     The motion parameters give the speaker's shape (their mean plus the shared movement), the
     speaker's own appearance model gives the texture that goes with that shape.
+
+    Parameters
+    ----------
+    space : MotionSpace
+        The shared motion space the trajectories are in.
+    model : AppearanceModel
+        The appearance model of the face to show.
+    trajectories : xarray.Dataset
+        Motion-space trajectories.
+    sequence : str
+        The sequence to render.
+    speaker : str, optional
+        Whose mean shape carries the movement; default the sequence's own speaker.
+    background : numpy.ndarray, optional
+        ``(height, width, 3)`` uint8 frame behind the face; default the model's background.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(frame, height, width, 3)`` uint8 frames.
+
+    Examples
+    --------
+    >>> from dynmodel.face import MotionSpace
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> motion = MotionSpace().fit(landmarks)
+    >>> frames = render_motion(motion, aam, motion.transform(landmarks), "lbbc2a")
+    >>> frames.shape[0], frames.dtype
+    (12, dtype('uint8'))
     """
     from .motion import MotionSpace
 
@@ -202,7 +276,29 @@ def reconstruct(model: AppearanceModel, landmarks: xr.Dataset, videos: Mapping |
 
 
 def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None, peak: float = 255.0) -> float:
-    """Peak signal-to-noise ratio in dB between two images (over ``mask`` pixels if given)."""
+    """Peak signal-to-noise ratio in dB between two images (over ``mask`` pixels if given).
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        Images of the same shape.
+    mask : numpy.ndarray, optional
+        Boolean mask of the pixels to compare (e.g. the face); default all.
+    peak : float
+        The largest possible value (255 for uint8).
+
+    Returns
+    -------
+    float
+        ``10 log10(peak² / MSE)``; infinite for identical images.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = np.zeros((4, 4), np.uint8)
+    >>> round(float(psnr(a, a + 1)), 2), psnr(a, a)
+    (48.13, inf)
+    """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     if a.shape != b.shape:
