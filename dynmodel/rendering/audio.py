@@ -208,6 +208,20 @@ def warp_audio(
     dynmodel.io.media.Audio
         The warped audio, lasting exactly ``n_frames / fps`` seconds, at the source's rate.
         Source samples beyond the recording's end are silence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.io.media import Audio
+    >>> rate, fps = 16000, 25.0
+    >>> t = np.arange(rate) / rate
+    >>> tone = Audio(np.sin(2 * np.pi * 200 * t).astype(np.float32), rate)  # 1 s at 200 Hz
+    >>> slow = warp_audio(tone, np.linspace(0.0, 24.0, 50), fps)  # 25 frames played over 50
+    >>> slow.duration
+    2.0
+    >>> spectrum = np.abs(np.fft.rfft(slow.samples))
+    >>> float(np.fft.rfftfreq(len(slow.samples), 1 / rate)[spectrum.argmax()])  # pitch kept
+    200.0
     """
     if not isinstance(audio, Audio):
         raise TypeError(f"'audio' must be a dynmodel.io.media.Audio, got {type(audio).__name__}.")

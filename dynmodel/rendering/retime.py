@@ -49,6 +49,17 @@ class FrameInterpolator:
     ----------
     n_flows_ : int
         Number of frame pairs whose flow has been computed so far (each once).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+    >>> for k in range(3):
+    ...     frames[k, 12:20, 4 + 8 * k:12 + 8 * k] = 255  # a square moving 8 pixels a frame
+    >>> interpolator = FrameInterpolator(frames)
+    >>> halfway = interpolator.frame_at(0.5)
+    >>> halfway.shape, interpolator.n_flows_
+    ((32, 32, 3), 1)
     """
 
     def __init__(self, frames: np.ndarray, method: str = "dis", preset: str = "fast"):
@@ -85,7 +96,28 @@ class FrameInterpolator:
                                             iterations=3, poly_n=5, poly_sigma=1.2, flags=0)
 
     def flows(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        """Forward (frame i → i+1) and backward (i+1 → i) flow, ``(height, width, 2)`` float32."""
+        """Forward (frame i → i+1) and backward (i+1 → i) flow, computed once and cached.
+
+        Parameters
+        ----------
+        i : int
+            The first frame of the pair (``0 <= i < n_frames - 1``).
+
+        Returns
+        -------
+        forward, backward : numpy.ndarray
+            ``(height, width, 2)`` float32 displacements in pixels (x, y).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+        >>> for k in range(3):
+        ...     frames[k, 12:20, 4 + 8 * k:12 + 8 * k] = 255  # a square moving 8 pixels a frame
+        >>> forward, backward = FrameInterpolator(frames).flows(0)
+        >>> forward.shape, forward.dtype
+        ((32, 32, 2), dtype('float32'))
+        """
         if i not in self._flows:
             if self._gray is None:
                 self._gray = [None] * len(self.frames)
@@ -104,7 +136,30 @@ class FrameInterpolator:
                          borderMode=cv2.BORDER_REPLICATE)
 
     def frame_at(self, t: float) -> np.ndarray:
-        """The picture at source time ``t`` (fractional frames, clipped to the video)."""
+        """The picture at source time ``t`` (fractional frames, clipped to the video).
+
+        Between two frames, each is warped part of the way along its flow and the two are blended.
+
+        Parameters
+        ----------
+        t : float
+            Source time in frames; whole numbers give the source frames themselves.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(height, width, 3)`` uint8 frame.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+        >>> for k in range(3):
+        ...     frames[k, 12:20, 4 + 8 * k:12 + 8 * k] = 255  # a square moving 8 pixels a frame
+        >>> interpolator = FrameInterpolator(frames)
+        >>> bool((interpolator.frame_at(1.0) == frames[1]).all()), interpolator.frame_at(1.5).dtype
+        (True, dtype('uint8'))
+        """
         if not np.isfinite(t):
             raise ValueError(f"Invalid value for 't': must be finite, got {t!r}.")
         t = min(max(float(t), 0.0), len(self.frames) - 1.0)
@@ -139,6 +194,16 @@ def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast
     Returns
     -------
     ndarray, uint8, (frame, height, width, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+    >>> for k in range(3):
+    ...     frames[k, 12:20, 4 + 8 * k:12 + 8 * k] = 255  # a square moving 8 pixels a frame
+    >>> out = retime_frames(frames, [0.0, 0.5, 1.0, 1.5, 2.0])  # twice as slow
+    >>> out.shape
+    (5, 32, 32, 3)
     """
     times = np.asarray(source_times, dtype=float).ravel()
     finite = np.isfinite(times)

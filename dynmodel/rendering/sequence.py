@@ -63,7 +63,41 @@ MODES = ("auto", "retime", "synthesis")
 
 @dataclass
 class RenderedSequence:
-    """The frames and warped speech of one stimulus, ready to be written."""
+    """The frames and warped speech of one stimulus, ready to be written.
+
+    Parameters
+    ----------
+    name : str
+        The sequence's name (the default file stem).
+    frames : numpy.ndarray
+        ``(frame, height, width, 3)`` uint8 output frames.
+    audio : dynmodel.io.media.Audio or None
+        The warped speech, or None.
+    fps : float
+        Frame rate of the output.
+    mode : {"retime", "synthesis"}
+        How the frames were drawn.
+    time_map : numpy.ndarray
+        Source time (fractional source frames) of every output frame.
+    source : str
+        The source video.
+    manipulation : str
+        What was done, in words.
+    attrs : dict
+        Provenance carried over from the manipulated dataset.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> ds = manipulated_dataset({"s1": np.zeros((5, 2))}, {"s1": np.linspace(0.0, 2.0, 5)}, fps=25.0,
+    ...                          sources={"s1": "s1.mp4"}, manipulation="timing slowed")
+    >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+    >>> frames[:, :, :16] = 200
+    >>> rendered = render_sequence(ds, "s1", source_frames=frames, audio=False)
+    >>> rendered.mode, rendered.n_frames, rendered.duration
+    ('retime', 5, 0.2)
+    """
 
     name: str
     frames: np.ndarray
@@ -77,18 +111,55 @@ class RenderedSequence:
 
     @property
     def n_frames(self) -> int:
-        """Number of output frames."""
+        """Number of output frames.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> RenderedSequence("s1", np.zeros((4, 8, 8, 3), np.uint8), None, 25.0, "retime", np.arange(4.0)).n_frames
+        4
+        """
         return int(len(self.frames))
 
     @property
     def duration(self) -> float:
-        """Length in seconds (``n_frames / fps``)."""
+        """Length in seconds (``n_frames / fps``).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> RenderedSequence("s1", np.zeros((50, 8, 8, 3), np.uint8), None, 25.0, "retime", np.arange(50.0)).duration
+        2.0
+        """
         return self.n_frames / self.fps
 
     def write(self, folder, stem: str | None = None, crf: int = 18) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
-        Returns ``{"video": path, "audio": path or None}`` (no WAV when there is no audio).
+        Parameters
+        ----------
+        folder : path-like
+            Where the files go.
+        stem : str, optional
+            File name without suffix; default the sequence's name.
+        crf : int
+            H.264 constant rate factor (lower is better quality; 18 is visually lossless).
+
+        Returns
+        -------
+        dict
+            ``{"video": path, "audio": path or None}`` (no WAV when there is no audio).
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> import numpy as np
+        >>> from dynmodel.io.media import probe
+        >>> frames = np.full((10, 32, 32, 3), 128, np.uint8)
+        >>> rendered = RenderedSequence("grey", frames, None, 25.0, "retime", np.arange(10.0))
+        >>> paths = rendered.write(tempfile.mkdtemp())
+        >>> paths["video"].name, paths["audio"], probe(paths["video"]).n_frames
+        ('grey.mp4', None, 10)
         """
         folder = Path(folder)
         stem = stem or self.name
@@ -99,7 +170,23 @@ class RenderedSequence:
 
 
 def choose_mode(manipulation: str) -> str:
-    """The rendering mode a manipulation needs: ``"synthesis"`` if it names amplitude, else ``"retime"``."""
+    """The rendering mode a manipulation needs: ``"synthesis"`` if it names amplitude, else ``"retime"``.
+
+    Parameters
+    ----------
+    manipulation : str
+        The manipulation in words (a manipulated dataset's ``manipulation`` variable).
+
+    Returns
+    -------
+    str
+        ``"synthesis"`` when the words mention amplitude, shape or appearance; else ``"retime"``.
+
+    Examples
+    --------
+    >>> choose_mode("timing exaggerated x1.5"), choose_mode("amplitude exaggerated x1.5")
+    ('retime', 'synthesis')
+    """
     if not isinstance(manipulation, str):
         raise TypeError(f"'manipulation' must be a str, got {type(manipulation).__name__}.")
     return "synthesis" if re.search(r"amplitude|shape|appearance", manipulation, re.I) else "retime"
@@ -128,6 +215,15 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
     -------
     xarray.Dataset
         Validated against ``data_schema/manipulated.toml``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> ds = manipulated_dataset({"s1": np.zeros((5, 2))}, {"s1": np.linspace(0.0, 2.0, 5)}, fps=25.0,
+    ...                          sources={"s1": "s1.mp4"}, manipulation="timing slowed")
+    >>> ds.time_map.dims, str(ds.manipulation.values[0])
+    (('sequence', 'frame'), 'timing slowed')
     """
     from ..datasets import trajectories_dataset
 
@@ -199,6 +295,18 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     Returns
     -------
     RenderedSequence
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> ds = manipulated_dataset({"s1": np.zeros((5, 2))}, {"s1": np.linspace(0.0, 2.0, 5)}, fps=25.0,
+    ...                          sources={"s1": "s1.mp4"}, manipulation="timing slowed")
+    >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+    >>> frames[:, :, :16] = 200
+    >>> rendered = render_sequence(ds, "s1", source_frames=frames, audio=False)
+    >>> rendered.frames.shape, rendered.mode
+    ((5, 32, 32, 3), 'retime')
     """
     if not isinstance(ds, xr.Dataset):
         raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
@@ -265,10 +373,36 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
 
     Frames of a source used by several sequences are decoded, and their flows computed, once.
 
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``manipulated`` dataset (checked against its schema).
+    folder : path-like
+        Where the files are written.
+    mode : {"auto", "retime", "synthesis"}
+        How the frames are drawn; ``"auto"`` follows each sequence's ``manipulation``.
+    synthesiser : callable, AppearanceModel, or mapping speaker -> either, optional
+        Needed for ``"synthesis"`` (see :func:`render_sequence`).
+    flow : {"dis", "farneback"}
+        Optical flow method for retiming.
+
     Returns
     -------
     dict
         ``{sequence: {"video": path, "audio": path or None}}``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from dynmodel import data
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> source = str(data.grid_video_path("lbbc2a"))
+    >>> ds = manipulated_dataset({"slow": np.zeros((8, 2))}, {"slow": np.linspace(0.0, 3.5, 8)}, fps=25.0,
+    ...                          sources={"slow": source}, manipulation="timing slowed x2")
+    >>> written = render_dataset(ds, tempfile.mkdtemp())
+    >>> written["slow"]["video"].name, written["slow"]["audio"].name
+    ('slow.mp4', 'slow.wav')
     """
     validate(ds, "manipulated")
     cache: dict[str, FrameInterpolator] = {}

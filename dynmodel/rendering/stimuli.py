@@ -102,7 +102,25 @@ _RESERVED = {"sequence", "sequences", "manipulation", "level", "levels", "stimul
 
 @dataclass(frozen=True)
 class StimulusSpec:
-    """One stimulus to make: a sequence, a manipulation and its parameters."""
+    """One stimulus to make: a sequence, a manipulation and its parameters.
+
+    Parameters
+    ----------
+    stimulus_id : str
+        The stimulus's unique name (its file stem).
+    sequence : str
+        The sequence it is made from.
+    manipulation : str
+        What is done to it (e.g. ``"exaggerate"``, ``"mean"``, ``"transfer"``).
+    parameters : dict
+        The manipulation's parameters (e.g. ``level``, ``part``, ``timing_from``).
+
+    Examples
+    --------
+    >>> spec = StimulusSpec("s1_x1.5", "s1", "exaggerate", {"level": 1.5, "part": "timing"})
+    >>> spec.level, spec.parameters["part"]
+    (1.5, 'timing')
+    """
 
     stimulus_id: str
     sequence: str
@@ -111,13 +129,45 @@ class StimulusSpec:
 
     @property
     def level(self):
-        """The manipulation level (e.g. α of an exaggeration), or None."""
+        """The manipulation level (e.g. α of an exaggeration), or None.
+
+        Examples
+        --------
+        >>> StimulusSpec("a", "s1", "mean").level is None
+        True
+        """
         return self.parameters.get("level")
 
 
 @dataclass
 class StimulusPlan:
-    """The stimuli to make and how many participants see them, in which design."""
+    """The stimuli to make and how many participants see them, in which design.
+
+    Parameters
+    ----------
+    stimuli : list of StimulusSpec
+        The stimuli.
+    participants : int
+        Number of presentation orders to make.
+    seed : int
+        Seed of the orders' randomisation.
+    design : {"balanced_latin", "latin", "random"}
+        How orders are counterbalanced (see :func:`presentation_orders`).
+    name : str
+        The set's name.
+    mode : {"auto", "retime", "synthesis"}
+        How every stimulus is rendered.
+    rating : dict
+        The rating question and scale the experiment shows.
+
+    Examples
+    --------
+    >>> plan = read_plan({"participants": 4, "stimulus": [
+    ...     {"sequence": "s1", "manipulation": "exaggerate", "level": 1.5},
+    ...     {"sequence": "s2", "manipulation": "mean"}]})
+    >>> plan.participants, [s.manipulation for s in plan.stimuli]
+    (4, ['exaggerate', 'mean'])
+    """
 
     stimuli: list[StimulusSpec]
     participants: int = 1
@@ -128,7 +178,21 @@ class StimulusPlan:
     rating: dict = field(default_factory=dict)
 
     def to_dataframe(self) -> pd.DataFrame:
-        """One row per stimulus: id, sequence, manipulation, parameters (as JSON)."""
+        """One row per stimulus: id, sequence, manipulation, parameters (as JSON).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``stimulus_id``, ``sequence``, ``manipulation``, ``parameters``.
+
+        Examples
+        --------
+        >>> plan = read_plan({"participants": 4, "stimulus": [
+        ...     {"sequence": "s1", "manipulation": "exaggerate", "level": 1.5},
+        ...     {"sequence": "s2", "manipulation": "mean"}]})
+        >>> plan.to_dataframe().columns.tolist()
+        ['stimulus_id', 'sequence', 'manipulation', 'parameters']
+        """
         return pd.DataFrame(
             [{"stimulus_id": s.stimulus_id, "sequence": s.sequence, "manipulation": s.manipulation,
               "parameters": json.dumps(s.parameters, sort_keys=True)} for s in self.stimuli]
@@ -191,6 +255,14 @@ def read_plan(plan) -> StimulusPlan:
     Returns
     -------
     StimulusPlan
+
+    Examples
+    --------
+    >>> plan = read_plan({"participants": 4, "stimulus": [
+    ...     {"sequence": "s1", "manipulation": "exaggerate", "level": 1.5},
+    ...     {"sequence": "s2", "manipulation": "mean"}]})
+    >>> plan.design, len(plan.stimuli)
+    ('balanced_latin', 2)
     """
     if isinstance(plan, StimulusPlan):
         return plan
@@ -312,7 +384,23 @@ def plan_to_toml(plan) -> str:
 
 
 def latin_square(n: int) -> np.ndarray:
-    """The cyclic Latin square of order ``n``: row ``r`` is ``r, r+1, ..., r-1`` (mod n)."""
+    """The cyclic Latin square of order ``n``: row ``r`` is ``r, r+1, ..., r-1`` (mod n).
+
+    Parameters
+    ----------
+    n : int
+        Number of conditions (at least 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, n)`` integers; each condition once in every row and every column.
+
+    Examples
+    --------
+    >>> latin_square(3).tolist()
+    [[0, 1, 2], [1, 2, 0], [2, 0, 1]]
+    """
     if n < 1:
         raise ValueError(f"Invalid value for 'n': must be at least 1, got {n}.")
     return (np.arange(n)[:, None] + np.arange(n)[None, :]) % n
@@ -328,6 +416,23 @@ def balanced_latin_square(n: int) -> np.ndarray:
     ----------
     Williams, E. J. (1949). Experimental designs balanced for the estimation of residual effects
     of treatments. Australian Journal of Scientific Research A 2(2), 149-168.
+
+    Parameters
+    ----------
+    n : int
+        Number of conditions (at least 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, n)`` for even ``n``, ``(2n, n)`` for odd ``n``; rows are presentation orders.
+
+    Examples
+    --------
+    >>> balanced_latin_square(4).tolist()
+    [[0, 1, 3, 2], [1, 2, 0, 3], [2, 3, 1, 0], [3, 0, 2, 1]]
+    >>> balanced_latin_square(3).shape
+    (6, 3)
     """
     if n < 1:
         raise ValueError(f"Invalid value for 'n': must be at least 1, got {n}.")
@@ -350,6 +455,30 @@ def presentation_orders(n_stimuli: int, participants: int, design: str = "balanc
     participants is counterbalanced; which stimulus plays which symbol of the square is drawn
     with ``numpy.random.default_rng(seed)``. ``"random"`` gives each participant an independent
     random order.
+
+    Parameters
+    ----------
+    n_stimuli : int
+        Number of stimuli.
+    participants : int
+        Number of participants (one order each).
+    design : {"balanced_latin", "latin", "random"}
+        The counterbalancing design.
+    seed : int
+        Seed of the random labelling (or of the random orders).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(participant, trial)`` stimulus indices.
+
+    Examples
+    --------
+    >>> orders = presentation_orders(4, participants=8, seed=0)
+    >>> orders.shape, sorted(orders[0].tolist())
+    ((8, 4), [0, 1, 2, 3])
+    >>> bool((orders[:4] == orders[4:]).all())  # the square repeats for the second block of four
+    True
     """
     if design not in DESIGNS:
         raise ValueError(f"Invalid value for 'design': allowed are {list(DESIGNS)}, got {design!r}.")
@@ -375,7 +504,25 @@ def sha256(path) -> str:
 
 @dataclass
 class StimulusSet:
-    """A written stimulus set: its folder, manifest and presentation orders."""
+    """A written stimulus set: its folder, manifest and presentation orders.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The set's folder.
+    manifest : pandas.DataFrame
+        One row per stimulus (file, checksum, sequence, manipulation, parameters).
+    orders : pandas.DataFrame
+        One row per participant and trial.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import pandas as pd
+    >>> s = StimulusSet(pathlib.Path(tempfile.mkdtemp()), pd.DataFrame(), pd.DataFrame())
+    >>> s.conditions_files  # nothing written in this empty folder
+    []
+    """
 
     folder: Path
     manifest: pd.DataFrame
@@ -383,7 +530,18 @@ class StimulusSet:
 
     @property
     def conditions_files(self) -> list[Path]:
-        """The per-participant PsychoPy conditions files."""
+        """The per-participant PsychoPy conditions files (``conditions/participant_*.csv``).
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> import pandas as pd
+        >>> folder = pathlib.Path(tempfile.mkdtemp())
+        >>> (folder / "conditions").mkdir()
+        >>> _ = (folder / "conditions" / "participant_01.csv").write_text("file")
+        >>> [p.name for p in StimulusSet(folder, pd.DataFrame(), pd.DataFrame()).conditions_files]
+        ['participant_01.csv']
+        """
         return sorted((self.folder / "conditions").glob("participant_*.csv"))
 
 
@@ -433,6 +591,22 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
     Returns
     -------
     StimulusSet
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from dynmodel import data
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> source = str(data.grid_video_path("lbbc2a"))
+    >>> def slow_down(spec):  # a hand-made time map: the first 8 frames at half speed
+    ...     return manipulated_dataset({spec.sequence: np.zeros((8, 2))},
+    ...                                {spec.sequence: np.linspace(0.0, 3.5, 8)}, fps=25.0,
+    ...                                sources={spec.sequence: source}, manipulation="timing slowed x2")
+    >>> plan = {"participants": 2, "stimulus": [{"sequence": "lbbc2a", "manipulation": "slow"}]}
+    >>> stimuli = make_stimulus_set(plan, slow_down, tempfile.mkdtemp(), progress=False)
+    >>> len(stimuli.manifest), len(stimuli.conditions_files)
+    (1, 2)
     """
     from tqdm.auto import tqdm
 

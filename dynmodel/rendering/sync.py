@@ -58,6 +58,15 @@ def detect_clicks(audio: Audio, threshold: float = 0.5, min_separation: float = 
     -------
     ndarray
         Click times, seconds, increasing.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.io.media import Audio
+    >>> x = np.zeros(16000, np.float32)
+    >>> x[[4000, 12000]] = 1.0  # clicks at 0.25 s and 0.75 s
+    >>> detect_clicks(Audio(x, 16000)).tolist()
+    [0.25, 0.75]
     """
     x = np.abs(_mono(audio))
     if not 0 < threshold <= 1:
@@ -84,6 +93,17 @@ def speech_envelope(audio: Audio, fps: float, n_frames: int | None = None) -> np
     -------
     ndarray (frame,)
         RMS amplitude, band-passed to the speech band (100 Hz - 4 kHz, or below Nyquist).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.io.media import Audio
+    >>> rate = 16000
+    >>> t = np.arange(rate) / rate
+    >>> tone = (np.sin(2 * np.pi * 440 * t) * (t >= 0.5)).astype(np.float32)  # silent, then a tone
+    >>> env = speech_envelope(Audio(tone, rate), fps=25.0)
+    >>> len(env), bool(env[5] < 0.01 < env[20])
+    (25, True)
     """
     x = _mono(audio)
     rate = float(audio.rate)
@@ -116,6 +136,13 @@ def mouth_opening(landmarks, upper: int = 62, lower: int = 66) -> xr.DataArray |
     Returns
     -------
     Same type as ``landmarks`` without the landmark and axis dims: the opening in pixels.
+
+    Examples
+    --------
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> opening = mouth_opening(load_grid_landmarks(["lbbc2a"]).landmarks)
+    >>> opening.dims, bool(opening.max() > opening.min())
+    (('sequence', 'frame'), True)
     """
     if isinstance(landmarks, xr.DataArray):
         diff = landmarks.isel({D.LANDMARK: lower}) - landmarks.isel({D.LANDMARK: upper})
@@ -150,6 +177,15 @@ def envelope_lag(mouth, speech, max_lag: float = 5.0, detrend: int | None = 13) 
     -------
     float
         Lag in frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> frames = np.arange(100)
+    >>> mouth = np.sin(frames / 3.0)
+    >>> speech = np.sin((frames - 2) / 3.0)  # the same signal, two frames later
+    >>> round(envelope_lag(mouth, speech), 1)
+    2.0
     """
     n_a, n_b = np.size(mouth), np.size(speech)
     if n_a != n_b:

@@ -51,6 +51,17 @@ def aam_synthesiser(model, space: str = "appearance"):
     callable
         ``f(params, background=None, pose=None) -> uint8 (height, width, 3)``; without a pose the
         model's typical pose, without a background the model's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> synthesise = aam_synthesiser(aam, space="appearance")
+    >>> synthesise(np.zeros(aam.n_modes_)).shape == aam.background_.shape
+    True
     """
     from ..face import AppearanceModel
     from ..face import synthesis as face_synthesis
@@ -86,6 +97,24 @@ def motion_synthesiser(space, model, speaker: str):
         The speaker's fitted appearance model.
     speaker : str
         Whose face (one of ``space.speakers_``).
+
+    Returns
+    -------
+    callable
+        ``f(params, background=None, pose=None) -> uint8 (height, width, 3)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.face import MotionSpace
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> motion = MotionSpace().fit(landmarks)
+    >>> synthesise = motion_synthesiser(motion, aam, "lbbc2a")
+    >>> synthesise(np.zeros(motion.n_modes_)).dtype
+    dtype('uint8')
     """
     from ..face import AppearanceModel
     from ..face import synthesis as face_synthesis
@@ -121,6 +150,15 @@ def as_synthesiser(model) -> Callable[[np.ndarray, np.ndarray | None], np.ndarra
     callable
         Always called as ``f(params, background)``; the background is dropped for synthesisers
         that do not take one.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def grey(params, background=None):  # any callable of the parameters is a synthesiser
+    ...     return np.full((8, 8, 3), int(100 + 50 * params[0]), np.uint8)
+    >>> f = as_synthesiser(grey)
+    >>> int(f(np.array([1.0]), None)[0, 0, 0])
+    150
     """
     fn = model
     if not callable(model) or inspect.isclass(model):
@@ -173,6 +211,15 @@ def synthesise_frames(trajectory, synthesiser, backgrounds=None, poses=None) -> 
     Returns
     -------
     ndarray, uint8, (frame, height, width, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def grey(params, background=None):  # any callable of the parameters is a synthesiser
+    ...     return np.full((8, 8, 3), int(100 + 50 * params[0]), np.uint8)
+    >>> frames = synthesise_frames(np.array([[0.0], [1.0], [np.nan]]), grey)  # NaN padding dropped
+    >>> frames.shape, frames[:, 0, 0, 0].tolist()
+    ((2, 8, 8, 3), [100, 150])
     """
     traj = np.asarray(trajectory, dtype=float)
     if traj.ndim != 2:
