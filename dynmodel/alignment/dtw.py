@@ -64,7 +64,7 @@ METRICS = ("sqeuclidean", "euclidean")
 class DTWResult:
     """The result of one alignment.
 
-    Attributes
+    Parameters
     ----------
     cost : float
         Total accumulated cost ``C(M-1, N-1)`` under the step pattern (the paper's ``e = w_K``).
@@ -81,6 +81,12 @@ class DTWResult:
         Half-width of the Sakoe-Chiba band, if any.
     shape : tuple of int
         ``(M, N)``.
+
+    Examples
+    --------
+    >>> r = dtw([0.0, 1.0, 2.0], [0.0, 2.0], step_pattern="symmetric1")
+    >>> r.cost, r.path.tolist(), r.shape
+    (1.0, [[0, 0], [1, 0], [2, 1]], (3, 2))
     """
 
     cost: float
@@ -95,7 +101,13 @@ class DTWResult:
 
     @property
     def method(self) -> str:
-        """``"DTW"``, ``"derivative DTW"`` or ``"weighted derivative DTW (wddtw)"``."""
+        """``"DTW"``, ``"derivative DTW"`` or ``"weighted derivative DTW (wddtw)"``.
+
+        Examples
+        --------
+        >>> dtw([0.0, 1.0, 2.0], [0.0, 2.0]).method
+        'DTW'
+        """
         if self.weights[1] == self.weights[2] == 0:
             return "DTW"
         if self.weights[0] == self.weights[2] == 0:
@@ -104,6 +116,11 @@ class DTWResult:
 
     def summary(self) -> str:
         """The result in plain words, one setting per line.
+
+        Returns
+        -------
+        str
+            Sizes, costs, weights, settings and the path's repeated frames.
 
         Examples
         --------

@@ -87,7 +87,35 @@ def path_local_costs(x, y, path, weights, metric="sqeuclidean") -> np.ndarray:
 
 def alignment_dataset(result: DTWResult, x, y, source: str = "x", target: str = "y",
                       fps: float = 1.0, attrs: dict | None = None) -> xr.Dataset:
-    """Wrap a :class:`~dynmodel.alignment.dtw.DTWResult` with a path as an ``alignment`` dataset."""
+    """Wrap a :class:`~dynmodel.alignment.dtw.DTWResult` with a path as an ``alignment`` dataset.
+
+    Parameters
+    ----------
+    result : DTWResult
+        A result with its path (``return_path=True``).
+    x, y : array-like
+        The two aligned sequences, ``(frame, mode)`` or ``(frame,)``.
+    source, target : str
+        Their names.
+    fps : float
+        Frame rate (for the time coordinates).
+    attrs : dict, optional
+        Further attributes (provenance).
+
+    Returns
+    -------
+    xarray.Dataset
+        The path (``source_frame``, ``target_frame`` along ``step``), the local cost at every step,
+        and the costs and settings in attrs.
+
+    Examples
+    --------
+    >>> from dynmodel.alignment import dtw
+    >>> x, y = [0.0, 1.0, 2.0], [0.0, 2.0]
+    >>> ds = alignment_dataset(dtw(x, y, return_path=True), x, y, source="a", target="b")
+    >>> ds.sizes["step"], ds.attrs["source"], ds.attrs["target"]
+    (3, 'a', 'b')
+    """
     if result.path is None:
         raise ValueError("the result has no path; align with return_path=True.")
     path = result.path
@@ -149,6 +177,14 @@ def align_trajectories(ds: xr.Dataset, source: str, target: str, var: str = "tra
         Dims ``step``; variables ``source_frame``, ``target_frame``, their times, and the
         ``local_cost`` of each cell; attrs ``cost``, ``normalized_cost``, the three weights and
         the settings (see ``data_schema/alignment.toml``).
+
+    Examples
+    --------
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> trajectories = synthetic_family(n_sequences=3, n_frames=30, seed=0).trajectories
+    >>> path = align_trajectories(trajectories, "s1", "s2", weights="auto")
+    >>> int(path.sizes["step"]) >= max(int(trajectories.n_frames.sel(sequence=s)) for s in ("s1", "s2"))
+    True
     """
     x = _sequence(ds, source, var, modes)
     y = _sequence(ds, target, var, modes)
@@ -181,6 +217,14 @@ def pairwise_cost_matrix(ds: xr.Dataset, var: str = "trajectory", modes=None, se
     -------
     xarray.DataArray
         Dims ``(sequence, peer)`` (both labelled by sequence name), symmetric, zero diagonal.
+
+    Examples
+    --------
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> trajectories = synthetic_family(n_sequences=3, n_frames=30, seed=0).trajectories
+    >>> costs = pairwise_cost_matrix(trajectories)
+    >>> costs.dims, bool((costs == costs.T).all()), float(costs.sel(sequence="s1", peer="s1"))
+    (('sequence', 'peer'), True, 0.0)
     """
     names = [str(v) for v in ds[D.SEQUENCE].values] if sequences is None else [str(s) for s in sequences]
     arrays = [_sequence(ds, name, var, modes) for name in names]

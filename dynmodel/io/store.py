@@ -40,6 +40,13 @@ class atomic_path:
     Use it for every file dynmodel writes (videos, CSVs, figures) so that no half-written output
     is ever left behind.
 
+    Parameters
+    ----------
+    path : path-like
+        The file (or folder) to write.
+    directory : bool
+        Give a temporary folder instead of a file (e.g. for a Zarr store or a stimulus set).
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -138,6 +145,15 @@ def save_dataset(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = Non
     -------
     pathlib.Path
         The path written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> ds = load_grid_landmarks(["lbbc2a"])
+    >>> path = save_dataset(ds, pathlib.Path(tempfile.mkdtemp()) / "landmarks.nc", kind="landmarks")
+    >>> open_dataset(path).attrs["dynmodel_kind"]
+    'landmarks'
     """
     path = Path(path)
     engine = _engine_for(path)
@@ -173,6 +189,18 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
         another kind than ``kind``.
     dynmodel.schema.SchemaError
         If it does not match its schema; every violation is listed.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset, checked against its schema.
+
+    Examples
+    --------
+    >>> open_dataset("no_such.nc")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No such dataset: 'no_such.nc'.
     """
     path = Path(path)
     engine = _engine_for(path)

@@ -48,12 +48,42 @@ DLIB68_TO_PAPER49 = np.array([i for i in range(17, 68) if i not in (60, 64)])
 
 
 def known_schemes() -> list[str]:
-    """Names of the landmark schemes dynmodel knows by name."""
+    """Names of the landmark schemes dynmodel knows by name.
+
+    Returns
+    -------
+    list of str
+        Scheme names, as :func:`scheme` takes.
+
+    Examples
+    --------
+    >>> "dlib68" in known_schemes()
+    True
+    """
     return ["dlib68", "paper49", "mediapipe478"]
 
 
 def scheme(name: str) -> tuple[list[str], list[str]]:
-    """Return ``(landmark_names, regions)`` of a named scheme."""
+    """Return ``(landmark_names, regions)`` of a named scheme.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`known_schemes`.
+
+    Returns
+    -------
+    landmark_names : list of str
+        One name per point.
+    regions : list of str
+        The face region of each point (``"jaw"``, ``"mouth"``, ...).
+
+    Examples
+    --------
+    >>> names, regions = scheme("dlib68")
+    >>> len(names), regions[0]
+    (68, 'jaw')
+    """
     if name == "dlib68":
         return _dlib68()
     if name == "paper49":

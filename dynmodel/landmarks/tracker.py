@@ -28,7 +28,18 @@ __all__ = ["track_video", "mediapipe_available"]
 
 
 def mediapipe_available() -> bool:
-    """True if the optional ``mediapipe`` package can be imported."""
+    """True if the optional ``mediapipe`` package can be imported.
+
+    Returns
+    -------
+    bool
+        Whether :func:`track_video` can run.
+
+    Examples
+    --------
+    >>> isinstance(mediapipe_available(), bool)
+    True
+    """
     try:
         import mediapipe  # noqa: F401
         from mediapipe.tasks.python import vision  # noqa: F401
@@ -67,6 +78,26 @@ def track_video(
         If ``mediapipe`` is not installed (the message says how to install it).
     FileNotFoundError
         If the video or the model file does not exist.
+
+    Returns
+    -------
+    xarray.Dataset
+        A ``mediapipe478`` landmarks dataset of one sequence, in pixels; frames without a face are
+        NaN and invalid.
+
+    Examples
+    --------
+    Without ``mediapipe`` the error says how to install it; with it, a missing video is named:
+
+    >>> try:
+    ...     track_video("no_such.mp4", model_path="face_landmarker.task")
+    ... except (ImportError, FileNotFoundError) as error:
+    ...     print("mediapipe" in str(error) or "no_such.mp4" in str(error))
+    True
+
+    With the model bundle downloaded from MediaPipe::
+
+        landmarks = track_video("speaker.mp4", model_path="face_landmarker.task")
     """
     if not mediapipe_available():
         raise ImportError("track_video needs the optional 'mediapipe' package: pip install 'dynmodel[mediapipe]' "

@@ -210,6 +210,8 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
     speakers, utterances : mapping name -> str, optional
     space : str
         The face space of the trajectories.
+    attrs : dict, optional
+        Further attributes of the dataset (provenance).
 
     Returns
     -------
