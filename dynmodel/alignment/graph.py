@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
-from scipy.sparse.csgraph import csgraph_from_dense, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
 from .. import _dims as D
 from . import timemap as tm
@@ -49,9 +49,11 @@ __all__ = [
     "path_text",
     "medoid",
     "warp_along_path",
+    "warp_along_tree",
     "sequences_from_dataset",
     "PEER",
     "ARROW",
+    "PathsOnDemand",
 ]
 
 #: dimension of the second sequence of a pair in an edge-cost matrix ``(sequence, peer)``
@@ -74,7 +76,9 @@ class AlignmentGraph:
     cost : ndarray (n, n)
         Edge weights: symmetric, zero diagonal, ``inf`` where a pair was not aligned.
     results : dict of (int, int) to DTW result
-        The alignment of every computed pair ``(i, j)``, ``i < j``, of ``dtw(seq_i, seq_j)``.
+        The alignment ``dtw(seq_i, seq_j)`` (with its warping path) of a pair ``(i, j)``,
+        ``i < j``, with an edge; for the graphs built here (:class:`PathsOnDemand`) computed
+        when first asked for (a warp uses only the shortest-path tree's ``n - 1`` edges).
     normalized : bool
         Whether ``cost`` holds the length-normalised costs.
     parameters : dict
@@ -89,10 +93,14 @@ class AlignmentGraph:
     parameters: dict = field(default_factory=dict)
 
     def index(self, name: str) -> int:
-        try:
-            return self.names.index(str(name))
-        except ValueError:
-            raise ValueError(f"Invalid sequence name: allowed are {self.names}, got {name!r}.") from None
+        where = self.__dict__.get("_where")
+        if where is None or where[0] is not self.names or len(where[1]) > len(self.names):  # O(1), not list.index
+            where = (self.names, {str(v): k for k, v in reversed(list(enumerate(self.names)))})
+            self.__dict__["_where"] = where
+        k = where[1].get(str(name))
+        if k is None:
+            raise ValueError(f"Invalid sequence name: allowed are {self.names}, got {name!r}.")
+        return k
 
     def edge(self, reference: str, source: str, smooth: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The direct edge as ``(time_map, raw_time_map)``: source times at reference frames."""
@@ -173,10 +181,24 @@ def sequences_from_dataset(trajectories: xr.Dataset) -> tuple[dict, int]:
             f"variable), got {type(trajectories).__name__}."
         )
     out, filled = {}, 0
-    for name, x in iter_sequences(trajectories, "trajectory"):
+    for name, x in _sequences(trajectories, iter_sequences):
         filled += int((~np.isfinite(x).all(axis=1)).sum())
         out[name] = _fill_missing(name, x)
     return out, filled
+
+
+def _sequences(ds: xr.Dataset, iter_sequences):
+    """``iter_sequences(ds, "trajectory")``, reading the array once (not one ``sel`` per sequence:
+    3.6 s for 1,000 sequences) when it has the schema's layout."""
+    da = ds["trajectory"]
+    names = [str(v) for v in ds[D.SEQUENCE].values.tolist()]
+    if da.dims != (D.SEQUENCE, D.FRAME, D.MODE) or D.N_FRAMES not in ds or len(set(names)) != len(names):
+        yield from iter_sequences(ds, "trajectory")
+        return
+    values = np.asarray(da.values)
+    n_frames = np.asarray(ds[D.N_FRAMES].values).astype(np.int64)
+    for k, name in enumerate(names):
+        yield name, values[k, : n_frames[k]]
 
 
 def _as_sequences(sequences) -> dict:
@@ -202,6 +224,13 @@ def _as_sequences(sequences) -> dict:
 def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=None,
                     step_pattern: str = "symmetric1", **dtw_kwargs) -> AlignmentGraph:
     """Align every pair of sequences (in parallel) and build the complete graph.
+
+    The edges come from the distance-only DTW kernel (memory linear in the shorter sequence per
+    pair, all cores, the GIL released), with ``weights="auto"`` estimated once per sequence
+    (:func:`~dynmodel.alignment.weights.pair_weights`); a pair's warping path is computed when a
+    warp first asks for it and then kept (``results``). Costs and paths are bitwise those of
+    :func:`~dynmodel.alignment.dtw.dtw` on each pair. For thousands of sequences see
+    :func:`~dynmodel.alignment.sparse.sparse_alignment_graph` (exact DTW on near neighbours only).
 
     Parameters
     ----------
@@ -229,7 +258,7 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
     -------
     AlignmentGraph
     """
-    from .pairwise import pairwise_alignments
+    from .pairwise import _as_list, edge_costs
 
     if normalized and step_pattern == "symmetric1":
         raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
@@ -249,38 +278,79 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
                 index_pairs.append((min(where[a], where[b]), max(where[a], where[b])))
         index_pairs = sorted(set(index_pairs))
     arrays = [seqs[name] for name in names]
-    try:
-        results = pairwise_alignments(arrays, pairs=index_pairs, names=names, weights=weights,
-                                      return_path=True, step_pattern=step_pattern, **dtw_kwargs)
-        unaligned = []
-    except ValueError as err:
-        if not _no_path(err):
-            raise
-        # a window or step pattern leaves some pairs without a path: align the others one by one
-        # and leave these out of the graph (no edge); the graph's paths go around them
-        results, unaligned = {}, []
-        for pair in index_pairs:
-            try:
-                results.update(pairwise_alignments(arrays, pairs=[pair], names=names, weights=weights,
-                                                   return_path=True, step_pattern=step_pattern,
-                                                   **{**dtw_kwargs, "n_jobs": 1}))
-            except ValueError as err_pair:
-                if not _no_path(err_pair):
-                    raise
-                unaligned.append((names[pair[0]], names[pair[1]]))
+    n_jobs = dtw_kwargs.get("n_jobs")
+    kw = {"weights": weights, "step_pattern": step_pattern, **{k: v for k, v in dtw_kwargs.items() if k != "n_jobs"}}
+    checked, _ = _as_list(arrays, names)
+    index = np.array(index_pairs, np.int64).reshape(-1, 2)
+    # costs only (memory linear in the sequence length, all cores); paths when a warp asks
+    costs = edge_costs(checked, names, index, normalized=normalized, n_jobs=n_jobs, **kw)
+    if np.any(costs < 0):
+        i, j = index[int(np.flatnonzero(costs < 0)[0])].tolist()
+        raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {costs[costs < 0][0]!r}.")
     cost = np.full((n, n), np.inf)
     np.fill_diagonal(cost, 0.0)
-    for (i, j), res in results.items():
-        c = float(res.normalized_cost if normalized else res.cost)
-        if normalized and np.isnan(c):
-            raise ValueError(f"normalized=True needs a step pattern with a length-normalised cost "
-                             f"(symmetric2, symmetricP1); got step_pattern={res.step_pattern!r}.")
-        if not np.isfinite(c) or c < 0:
-            raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {c!r}.")
-        cost[i, j] = cost[j, i] = c
+    cost[index[:, 0], index[:, 1]] = costs
+    cost[index[:, 1], index[:, 0]] = costs
+    unaligned = [(names[i], names[j]) for i, j in index[~np.isfinite(costs)].tolist()]
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
               "step_pattern": step_pattern, **dtw_kwargs, "unaligned_pairs": unaligned}
-    return AlignmentGraph(names, [len(a) for a in arrays], cost, dict(results), bool(normalized), params)
+    results = PathsOnDemand(checked, names, cost, kw)
+    return AlignmentGraph(names, [len(a) for a in arrays], cost, results, bool(normalized), params)
+
+
+class PathsOnDemand(dict):
+    """An alignment graph's ``results``: a pair's alignment (with its warping path) computed the
+    first time it is asked for, then kept.
+
+    A shortest-path tree uses ``n - 1`` of the ``n (n - 1) / 2`` edges: only those paths are
+    computed (by :func:`~dynmodel.alignment.dtw.dtw` on the pair, as the graph's costs were),
+    so the graph of 1,000 sequences holds 999 paths, not 499,500. ``key in results`` is true
+    for every pair with an edge; iterating gives the pairs computed so far.
+    """
+
+    def __init__(self, arrays, names, cost, dtw_kwargs):
+        super().__init__()
+        self._arrays, self._names, self._cost, self._kwargs = arrays, names, cost, dtw_kwargs
+
+    def _aligned(self, key) -> bool:
+        try:
+            i, j = (int(v) for v in key)
+        except (TypeError, ValueError):
+            return False
+        return 0 <= i < j < len(self._arrays) and bool(np.isfinite(self._cost[i, j]))
+
+    def __contains__(self, key) -> bool:
+        return dict.__contains__(self, key) or self._aligned(key)
+
+    def compute(self, keys, n_jobs: int | None = None) -> None:
+        """Compute (and keep) the alignments of the pairs ``keys`` not computed yet, in threads."""
+        import os
+        from concurrent.futures import ThreadPoolExecutor
+
+        todo = [tuple(int(v) for v in k) for k in keys if not dict.__contains__(self, tuple(k))]
+        todo = [k for k in todo if self._aligned(k)]
+        workers = min(n_jobs or os.cpu_count() or 1, len(todo))
+        if workers <= 1:
+            for k in todo:
+                self[k]
+            return
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for k, res in zip(todo, pool.map(self._align, todo)):
+                self[k] = res
+
+    def _align(self, key):
+        from .dtw import dtw
+
+        i, j = key
+        return dtw(self._arrays[i], self._arrays[j], return_path=True, names=(self._names[i], self._names[j]),
+                   **self._kwargs)
+
+    def __missing__(self, key):
+        if not self._aligned(key):
+            raise KeyError(key)
+        i, j = (int(v) for v in key)
+        res = self[i, j] = self._align((i, j))
+        return res
 
 
 def _no_path(err: ValueError) -> bool:
@@ -288,10 +358,25 @@ def _no_path(err: ValueError) -> bool:
     return "no warping path" in text or "window too narrow" in text
 
 
+def _csr(cost: np.ndarray, finite: np.ndarray | None = None):
+    """The edges of a cost matrix (finite, off the diagonal; zeros are edges) as CSR arrays,
+    in ``csgraph_from_dense(cost, null_value=inf)``'s order (row by row, columns sorted)."""
+    if finite is None:
+        finite = np.isfinite(cost)
+        np.fill_diagonal(finite, False)
+    rows, cols = np.nonzero(finite)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=cost.shape[0]))]).astype(np.int64)
+    return indptr, cols.astype(np.int64), np.asarray(cost[rows, cols], dtype=np.float64)
+
+
 def _distances_and_predecessors(graph: AlignmentGraph, source: int) -> tuple[np.ndarray, np.ndarray]:
-    c = graph.cost.copy()
-    np.fill_diagonal(c, np.inf)  # csgraph_from_dense: inf = no edge, explicit zeros stay edges
-    dist, pred = dijkstra(csgraph_from_dense(c, null_value=np.inf), directed=False, indices=source,
+    from scipy.sparse import csr_matrix
+
+    # the graph csgraph_from_dense(cost with an inf diagonal, null_value=inf) gives, without
+    # copying the matrix (a sparse graph of 10,000 sequences: 800 MB): explicit zeros stay edges
+    n = graph.cost.shape[0]
+    indptr, indices, data = _csr(graph.cost)
+    dist, pred = dijkstra(csr_matrix((data, indices, indptr), shape=(n, n)), directed=False, indices=source,
                           return_predecessors=True)
     pred = pred.astype(np.int64)
     # on a tie between the direct edge and a chain, take the direct edge
@@ -348,10 +433,52 @@ def path_text(path: Sequence[str]) -> str:
 
 def medoid(graph: AlignmentGraph) -> str:
     """The sequence whose shortest-path distances to all others have the smallest sum."""
-    c = graph.cost.copy()
-    np.fill_diagonal(c, np.inf)
-    dist = dijkstra(csgraph_from_dense(c, null_value=np.inf), directed=False)
-    return graph.names[int(np.argmin(dist.sum(axis=1)))]
+    return graph.names[int(np.argmin(_distance_sums(graph.cost)))]
+
+
+def _distance_sums(cost: np.ndarray, n_jobs: int | None = None, block: int = 256) -> np.ndarray:
+    """Each node's sum of shortest-path distances (bitwise scipy's ``dijkstra(...).sum(axis=1)``).
+
+    The ``n`` single-source problems run in a thread pool over GIL-free kernels
+    (:mod:`dynmodel.alignment._shortest_paths`), dense or sparse by the graph's density, in
+    blocks of rows so that memory stays ``O(block · n)``.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from . import _shortest_paths as SP
+
+    n = cost.shape[0]
+    finite = np.isfinite(cost)
+    np.fill_diagonal(finite, False)
+    dense = finite.sum() > n * n / 8
+    if dense:
+        c = np.array(cost, dtype=np.float64, order="C")
+        np.fill_diagonal(c, np.inf)
+    else:  # no copy of the matrix: its edges as CSR
+        indptr, indices, data = _csr(cost, finite)
+    del finite
+    sums = np.empty(n)
+    spans = [(k, min(k + block, n)) for k in range(0, n, block)]
+
+    def run(span):
+        sources = np.arange(*span, dtype=np.int64)
+        out = np.empty((len(sources), n))
+        # the kernels' outer loop is serial: split the block so that every thread has work
+        if dense:
+            SP.dense_distances(c, sources, out)
+        else:
+            SP.sparse_distances(indptr, indices, data, sources, out)
+        sums[span[0]:span[1]] = out.sum(axis=1)
+
+    workers = min(n_jobs or os.cpu_count() or 1, len(spans))
+    if workers <= 1:
+        for span in spans:
+            run(span)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(run, spans))
+    return sums
 
 
 def warp_along_path(graph: AlignmentGraph, path: Sequence[str], smooth: bool = True) -> WarpAlongPath:
@@ -375,3 +502,62 @@ def warp_along_path(graph: AlignmentGraph, path: Sequence[str], smooth: bool = T
         raw = tm.compose(raw, edge_raw)
         cost += float(graph.cost[graph.index(reference), graph.index(source)])
     return WarpAlongPath(path, h, raw, cost, tm.frozen_fraction(raw))
+
+
+def warp_along_tree(graph: AlignmentGraph, paths: Mapping, smooth: bool = True,
+                    n_jobs: int | None = None) -> dict:
+    """:func:`warp_along_path` of many paths to one reference, each edge and each sub-path once.
+
+    ``paths`` maps names to ``[name, ..., reference]`` (a shortest-path tree, as
+    :func:`shortest_path_tree` gives, or direct edges). Paths that share their end share its
+    warp: the warp of ``[v, u, ..., reference]`` is that of ``[u, ..., reference]`` composed with
+    the edge ``u → v``, so a tree of ``n`` sequences costs ``n - 1`` compositions and edges,
+    however deep it is. The warping paths of the edges used are computed first, in a thread pool
+    (for a graph whose paths are computed on demand). Every warp is bitwise what
+    :func:`warp_along_path` gives.
+
+    Returns
+    -------
+    dict of str to WarpAlongPath
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 1, 30)[:, None]
+    >>> g = alignment_graph({"a": np.sin(6 * t), "b": 2 * np.sin(6 * t**1.3), "c": 4 * np.sin(6 * t**1.6)},
+    ...                     weights=(1, 0, 0))
+    >>> tree = {name: p for name, (p, _) in shortest_path_tree(g, "a").items()}
+    >>> warps = warp_along_tree(g, tree)
+    >>> bool(np.array_equal(warps["c"].time_map, warp_along_path(g, tree["c"]).time_map))
+    True
+    """
+    paths = {str(k): [str(p) for p in v] for k, v in paths.items()}
+    if not paths:
+        return {}
+    edges = sorted({(min(graph.index(a), graph.index(b)), max(graph.index(a), graph.index(b)))
+                    for p in paths.values() for a, b in zip(p[:-1], p[1:]) if a != b})
+    if isinstance(graph.results, PathsOnDemand):
+        graph.results.compute(edges, n_jobs)
+    memo = {}
+
+    def warp(path: tuple):
+        if path in memo:
+            return memo[path]
+        if len(path) == 1:
+            h = np.arange(graph.lengths[graph.index(path[0])], dtype=float)
+            out = (h, h.copy(), 0.0)
+        else:
+            h, raw, cost = warp(path[1:])
+            edge, edge_raw = graph.edge(path[1], path[0], smooth=smooth)
+            out = (tm.compose(h, edge), tm.compose(raw, edge_raw),
+                   cost + float(graph.cost[graph.index(path[1]), graph.index(path[0])]))
+        memo[path] = out
+        return out
+
+    result = {}
+    for name, path in sorted(paths.items(), key=lambda item: len(item[1])):  # short first: no deep recursion
+        if not path:
+            raise ValueError(f"the path of {name!r} must name at least one sequence.")
+        h, raw, cost = warp(tuple(path))
+        result[name] = WarpAlongPath(path, h, raw, cost, tm.frozen_fraction(raw))
+    return {name: result[name] for name in paths}
