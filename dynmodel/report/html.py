@@ -56,7 +56,29 @@ def format_number(value: float) -> str:
 
 
 def figure_to_base64(fig, dpi: int = 110) -> str:
-    """Render a matplotlib figure to base64-encoded PNG and close it."""
+    """Render a matplotlib figure to base64-encoded PNG and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    dpi : int
+        Resolution of the PNG.
+
+    Returns
+    -------
+    str
+        The PNG, base64-encoded (ASCII), for a ``data:image/png;base64,`` URL.
+
+    Examples
+    --------
+    >>> import base64
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots(figsize=(2, 2))
+    >>> _ = ax.plot([0, 1], [0, 1])
+    >>> base64.b64decode(figure_to_base64(fig))[1:4]  # the PNG signature
+    b'PNG'
+    """
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
@@ -66,7 +88,19 @@ def figure_to_base64(fig, dpi: int = 110) -> str:
 
 
 class Section:
-    """One section of a report; its methods return the section so calls chain."""
+    """One section of a report; its methods return the section so calls chain.
+
+    Parameters
+    ----------
+    title : str
+        The section's heading (its anchor is made from it).
+
+    Examples
+    --------
+    >>> section = Section("Typicality of 11 speakers").text("None is atypical.")
+    >>> section.anchor, section.items[0]["kind"]
+    ('typicality-of-11-speakers', 'text')
+    """
 
     def __init__(self, title: str):
         self.title = title
@@ -74,7 +108,25 @@ class Section:
         self.items: list[dict] = []
 
     def text(self, text: str, link: tuple[str, str] | None = None) -> Section:
-        """A paragraph; ``link=(label, href)`` ends it with a link (href relative to the report)."""
+        """A paragraph; ``link=(label, href)`` ends it with a link (href relative to the report).
+
+        Parameters
+        ----------
+        text : str
+            Plain text (escaped).
+        link : (str, str), optional
+            Label and relative href of a link after the text.
+
+        Returns
+        -------
+        Section
+            ``self``.
+
+        Examples
+        --------
+        >>> Section("S").text("The plan:", link=("plan.toml", "stimuli/plan.toml")).items[0]["href"]
+        'stimuli/plan.toml'
+        """
         item = {"kind": "text", "text": text}
         if link is not None:
             item["label"], item["href"] = link
@@ -82,12 +134,59 @@ class Section:
         return self
 
     def figure(self, fig, caption: str = "", dpi: int = 110) -> Section:
-        """Embed a matplotlib figure (it is closed afterwards)."""
+        """Embed a matplotlib figure (it is closed afterwards).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The figure, embedded as a base64 PNG.
+        caption : str
+            Text under the figure.
+        dpi : int
+            Resolution of the PNG.
+
+        Returns
+        -------
+        Section
+            ``self``.
+
+        Examples
+        --------
+        >>> import matplotlib.pyplot as plt
+        >>> fig, ax = plt.subplots(figsize=(2, 2))
+        >>> _ = ax.plot([0, 1], [0, 1])
+        >>> Section("S").figure(fig, caption="A line.").items[0]["caption"]
+        'A line.'
+        """
         self.items.append({"kind": "figure", "data": figure_to_base64(fig, dpi), "caption": caption})
         return self
 
     def image(self, png_path: str | os.PathLike, caption: str = "") -> Section:
-        """Embed a PNG file."""
+        """Embed a PNG file.
+
+        Parameters
+        ----------
+        png_path : path-like
+            The PNG to embed (base64, so the report stays one file).
+        caption : str
+            Text under the image.
+
+        Returns
+        -------
+        Section
+            ``self``.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> import matplotlib.pyplot as plt
+        >>> fig, ax = plt.subplots(figsize=(2, 2))
+        >>> _ = ax.plot([0, 1], [0, 1])
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "line.png"
+        >>> fig.savefig(path)
+        >>> Section("S").image(path).items[0]["kind"]
+        'figure'
+        """
         data = base64.b64encode(Path(png_path).read_bytes()).decode("ascii")
         self.items.append({"kind": "figure", "data": data, "caption": caption})
         return self
@@ -97,6 +196,28 @@ class Section:
 
         Numbers are shown as a reader expects: whole numbers without decimals, others with three
         significant digits, true/false as yes/no.
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            The table.
+        caption : str
+            Text above the table.
+        flag_column : str, optional
+            A boolean column; its true rows are highlighted.
+
+        Returns
+        -------
+        Section
+            ``self``.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> table = pd.DataFrame({"sequence": ["s1", "s2"], "p": [0.5, 0.001], "atypical": [False, True]})
+        >>> html = Section("S").table(table, flag_column="atypical").items[0]["html"]
+        >>> '<tr class="flagged">' in html, "<td>yes</td>" in html
+        (True, True)
         """
         shown = df.copy()
         styled_rows = None
@@ -115,8 +236,24 @@ class Section:
         return self
 
     def videos(self, entries) -> Section:
-        """Link videos: ``(label, href)`` or ``(label, href, poster)`` with href relative to the
-        report and poster a base64 JPEG shown before the video plays."""
+        """Link videos, each with an optional poster frame.
+
+        Parameters
+        ----------
+        entries : iterable of tuple
+            ``(label, href)`` or ``(label, href, poster)``: href relative to the report, poster a
+            base64 JPEG shown before the video plays.
+
+        Returns
+        -------
+        Section
+            ``self``.
+
+        Examples
+        --------
+        >>> Section("Stimuli").videos([("original", "stimuli/s1.mp4")]).items[0]["videos"][0]["href"]
+        'stimuli/s1.mp4'
+        """
         videos = []
         for entry in entries:
             label, href, *rest = entry
@@ -125,12 +262,45 @@ class Section:
         return self
 
     def provenance(self, text: str) -> Section:
+        """A note of how the section's results were made (versions, settings), shown in small print.
+
+        Parameters
+        ----------
+        text : str
+            The provenance, plain text.
+
+        Returns
+        -------
+        Section
+            ``self``.
+
+        Examples
+        --------
+        >>> Section("S").provenance("dynmodel 0.1.0, gwddtw").items[0]["kind"]
+        'provenance'
+        """
         self.items.append({"kind": "provenance", "text": text})
         return self
 
 
 class Report:
-    """A self-contained HTML report (see the module docstring)."""
+    """A self-contained HTML report (see the module docstring).
+
+    Parameters
+    ----------
+    title : str
+        The report's title.
+    subtitle : str
+        A line under the title.
+
+    Examples
+    --------
+    >>> report = Report("A run", subtitle="two speakers")
+    >>> section = report.section("Alignment")
+    >>> _ = section.text("Every sequence on one time base.")
+    >>> "Every sequence on one time base." in report.render()
+    True
+    """
 
     def __init__(self, title: str, subtitle: str = ""):
         self.title = title
@@ -138,7 +308,25 @@ class Report:
         self.sections: list[Section] = []
 
     def section(self, title: str) -> Section:
-        """Start a new section and return it."""
+        """Start a new section and return it.
+
+        Parameters
+        ----------
+        title : str
+            The section's heading; a repeated title gets a distinct anchor.
+
+        Returns
+        -------
+        Section
+            The new section.
+
+        Examples
+        --------
+        >>> report = Report("A run", subtitle="two speakers")
+        >>> section = report.section("Alignment")
+        >>> report.section("Alignment").anchor
+        'alignment-2'
+        """
         section = Section(title)
         taken = {s.anchor for s in self.sections}
         while section.anchor in taken:
@@ -147,6 +335,20 @@ class Report:
         return section
 
     def render(self) -> str:
+        """The whole report as one HTML page (figures embedded, no external files but the videos).
+
+        Returns
+        -------
+        str
+            The HTML.
+
+        Examples
+        --------
+        >>> report = Report("A run", subtitle="two speakers")
+        >>> section = report.section("Alignment")
+        >>> report.render().lstrip().lower().startswith("<!doctype html>")
+        True
+        """
         env = jinja2.Environment(autoescape=jinja2.select_autoescape(["html", "j2"]))
         text = (resources.files("dynmodel.report") / "templates" / "report.html.j2").read_text()
         template = env.from_string(text)
@@ -154,7 +356,27 @@ class Report:
                                version=__version__)
 
     def write(self, path: str | os.PathLike) -> Path:
-        """Write the report atomically and return its path."""
+        """Write the report atomically and return its path.
+
+        Parameters
+        ----------
+        path : path-like
+            The ``.html`` file.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> report = Report("A run", subtitle="two speakers")
+        >>> section = report.section("Alignment")
+        >>> path = report.write(pathlib.Path(tempfile.mkdtemp()) / "report.html")
+        >>> "A run" in path.read_text()
+        True
+        """
         path = Path(path)
         html = self.render()
         with atomic_path(path) as tmp:

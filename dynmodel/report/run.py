@@ -46,7 +46,26 @@ def _slug(text: str) -> str:
 
 
 class RunRecord:
-    """Records figures, tables, text and stimulus links for a run folder's report."""
+    """Records figures, tables, text and stimulus links for a run folder's report.
+
+    Every call saves the folder's index at once, so an interrupted run still has a report of
+    what it did; :func:`report_from_folder` turns the folder into HTML.
+
+    Parameters
+    ----------
+    folder : path-like
+        The run folder (created if missing).
+    title, subtitle : str
+        The report's title and the line under it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> record = RunRecord(tempfile.mkdtemp(), title="A run")
+    >>> record.text("Summary", "Eleven speakers aligned.")
+    >>> report_from_folder(record.folder).name
+    'report.html'
+    """
 
     def __init__(self, folder: str | os.PathLike, title: str = "dynmodel report", subtitle: str = ""):
         self.folder = Path(folder)
@@ -63,13 +82,61 @@ class RunRecord:
         self._save()
 
     def text(self, section: str, text: str, link: tuple[str, str | os.PathLike] | None = None) -> None:
-        """A paragraph; ``link=(label, path)`` ends it with a link to a file of the run."""
+        """A paragraph; ``link=(label, path)`` ends it with a link to a file of the run.
+
+        Parameters
+        ----------
+        section : str
+            The section it goes in (sections appear in the order first used).
+        text : str
+            Plain text.
+        link : (str, path-like), optional
+            Label and path of a file to link (stored relative to the run folder).
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> record = RunRecord(tempfile.mkdtemp(), title="A run")
+        >>> record.text("Stimuli", "The plan:", link=("plan.toml", record.folder / "plan.toml"))
+        >>> record.index["items"][-1]["link"]
+        ['plan.toml', 'plan.toml']
+        """
         item = {"section": section, "kind": "text", "text": text}
         if link is not None:
             item["link"] = [link[0], os.path.relpath(Path(link[1]).resolve(), self.folder.resolve())]
         self._add(item)
 
     def figure(self, section: str, fig, caption: str, name: str | None = None, dpi: int = 110) -> Path:
+        """Save a matplotlib figure as ``figures/<name>.png`` (then close it) and record it.
+
+        Parameters
+        ----------
+        section : str
+            The section it goes in.
+        fig : matplotlib.figure.Figure
+            The figure.
+        caption : str
+            Text under the figure.
+        name : str, optional
+            File stem; default ``figure_<n>``.
+        dpi : int
+            Resolution of the PNG.
+
+        Returns
+        -------
+        pathlib.Path
+            The PNG written.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> record = RunRecord(tempfile.mkdtemp(), title="A run")
+        >>> import matplotlib.pyplot as plt
+        >>> fig, ax = plt.subplots(figsize=(2, 2))
+        >>> _ = ax.plot([0, 1], [0, 1])
+        >>> record.figure("Alignment", fig, "A line.", name="line").name
+        'line.png'
+        """
         import matplotlib.pyplot as plt
 
         name = _slug(name or f"figure_{len(self.index['items']) + 1}")
@@ -84,6 +151,34 @@ class RunRecord:
 
     def table(self, section: str, table: pd.DataFrame, caption: str, name: str | None = None,
               flag_column: str | None = None) -> Path:
+        """Save a table as ``tables/<name>.csv`` and record it.
+
+        Parameters
+        ----------
+        section : str
+            The section it goes in.
+        table : pandas.DataFrame
+            The table.
+        caption : str
+            Text above the table.
+        name : str, optional
+            File stem; default ``table_<n>``.
+        flag_column : str, optional
+            A boolean column whose true rows the report highlights.
+
+        Returns
+        -------
+        pathlib.Path
+            The CSV written.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> import tempfile
+        >>> record = RunRecord(tempfile.mkdtemp(), title="A run")
+        >>> record.table("Typicality", pd.DataFrame({"p": [0.5]}), "p-values", name="typicality").name
+        'typicality.csv'
+        """
         name = _slug(name or f"table_{len(self.index['items']) + 1}")
         path = self.folder / "tables" / f"{name}.csv"
         path.parent.mkdir(exist_ok=True)
@@ -94,8 +189,26 @@ class RunRecord:
         return path
 
     def videos(self, section: str, entries) -> None:
-        """Link videos ``(label, path)`` or ``(label, path, poster)``, poster an RGB frame shown
-        before the video plays; paths are stored relative to the run folder."""
+        """Link videos ``(label, path)`` or ``(label, path, poster)``.
+
+        Parameters
+        ----------
+        section : str
+            The section they go in.
+        entries : iterable of tuple
+            ``(label, path)`` or ``(label, path, poster)``, poster an RGB frame shown before the video
+            plays; paths are stored relative to the run folder.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import tempfile
+        >>> record = RunRecord(tempfile.mkdtemp(), title="A run")
+        >>> poster = np.zeros((8, 8, 3), np.uint8)
+        >>> record.videos("Stimuli", [("original", record.folder / "stimuli" / "s1.mp4", poster)])
+        >>> record.index["items"][-1]["videos"][0][1]
+        'stimuli/s1.mp4'
+        """
         import base64
 
         import cv2
@@ -110,6 +223,23 @@ class RunRecord:
         self._add({"section": section, "kind": "videos", "videos": rel})
 
     def provenance(self, section: str, text: str) -> None:
+        """Record how a section's results were made (versions, settings).
+
+        Parameters
+        ----------
+        section : str
+            The section it goes in.
+        text : str
+            The provenance, plain text.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> record = RunRecord(tempfile.mkdtemp(), title="A run")
+        >>> record.provenance("Alignment", "gwddtw, weights auto")
+        >>> record.index["items"][-1]["kind"]
+        'provenance'
+        """
         self._add({"section": section, "kind": "provenance", "text": text})
 
 
@@ -145,7 +275,27 @@ def _alignment_items(folder: Path) -> list[dict]:
 
 
 def report_from_folder(folder: str | os.PathLike, output: str | os.PathLike | None = None) -> Path:
-    """Write the HTML report of a run folder (default ``<folder>/report.html``)."""
+    """Write the HTML report of a run folder (default ``<folder>/report.html``).
+
+    Parameters
+    ----------
+    folder : path-like
+        A run folder (with the index a :class:`RunRecord` wrote, and/or ``aligned.nc``).
+    output : path-like, optional
+        Where to write the report.
+
+    Returns
+    -------
+    pathlib.Path
+        The report written.
+
+    Examples
+    --------
+    >>> report_from_folder("no_such_run")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No such run folder: 'no_such_run'.
+    """
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(f"No such run folder: {str(folder)!r}.")
