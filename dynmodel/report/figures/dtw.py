@@ -25,7 +25,30 @@ __all__ = ["alignment_figure", "projection_for_plot"]
 
 
 def projection_for_plot(x: np.ndarray, y: np.ndarray, feature: int | None = None):
-    """1-d views of two (frames, features) signals: one feature, or their pooled first PC."""
+    """1-d views of two (frames, features) signals: one feature, or their pooled first PC.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        ``(frame, feature)`` (or ``(frame,)``) signals with the same features.
+    feature : int, optional
+        The feature to show (0-based); default the first principal component of both pooled.
+
+    Returns
+    -------
+    x_1d, y_1d : numpy.ndarray
+        ``(frame,)`` views of ``x`` and ``y``.
+    label : str
+        What the views are, for the axis label.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.arange(6.0).reshape(3, 2), np.arange(4.0).reshape(2, 2)
+    >>> a, b, label = projection_for_plot(x, y, feature=1)
+    >>> a.tolist(), b.tolist()
+    ([1.0, 3.0, 5.0], [1.0, 3.0])
+    """
     x = np.asarray(x, dtype=float).reshape(len(x), -1)
     y = np.asarray(y, dtype=float).reshape(len(y), -1)
     if x.shape[1] != y.shape[1]:
@@ -74,6 +97,14 @@ def alignment_figure(x, y, paths, names=("x", "y"), feature: int | None = None,
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from dynmodel.alignment import dtw
+    >>> x, y = [0.0, 1.0, 2.0, 1.0, 0.0], [0.0, 2.0, 1.0, 0.0]
+    >>> fig = alignment_figure(x, y, dtw(x, y, return_path=True).path, names=("a", "b"))
+    >>> type(fig).__name__, len(fig.axes) >= 2
+    ('Figure', True)
     """
     if not isinstance(paths, dict):
         paths = {"path": paths}

@@ -48,6 +48,23 @@ def dynamics_figure(timing_curves, amplitude_curves, typicality=None, face_mode=
         Draw every time map stretched to the reference's duration, so that the panel shows
         *when* things happen (a log-rate mode also changes the overall duration, which would
         otherwise dominate the picture); the title says so.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels (timing, amplitude), three with the typicality table.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> timing = DynamicsModel(part="timing").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
+    >>> amplitude = DynamicsModel(part="amplitude").fit(aligned).mode_curves(sd=(-2.0, 0.0, 2.0))
+    >>> len(dynamics_figure(timing, amplitude, aligned_time_maps=aligned.time_map).axes)
+    2
     """
     from matplotlib import colormaps
     from matplotlib.figure import Figure

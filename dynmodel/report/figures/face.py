@@ -57,6 +57,22 @@ def modes_figure(images: Mapping[int, np.ndarray], kind: str = "appearance", sd:
         ``{mode: frames}`` as :func:`dynmodel.face.synthesis.mode_images` returns.
     kind : str
         ``"shape"`` or ``"appearance"`` (for the labels).
+    sd : float
+        The standard deviations shown (for the labels).
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A grid of one row per mode and three columns.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> images = {1: np.zeros((3, 16, 16, 3), np.uint8), 2: np.full((3, 16, 16, 3), 200, np.uint8)}
+    >>> len(modes_figure(images, kind="shape").axes)
+    6
     """
     if not images:
         raise ValueError("Invalid value for 'images': no modes to show.")
@@ -85,6 +101,32 @@ def appearance_modes_figure(model, modes=(1, 2, 3), sd: float = 2.0, kind: str =
 
     The frames are made by the model itself (``model.mode_images``), so this module still
     imports no pipeline stage.
+
+    Parameters
+    ----------
+    model : dynmodel.face.AppearanceModel
+        A fitted model (anything with ``mode_images``).
+    modes : sequence of int
+        The modes to show.
+    sd : float
+        Standard deviations either side of the mean.
+    kind : {"appearance", "shape"}
+        Which modes.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        As :func:`modes_figure`.
+
+    Examples
+    --------
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> aam = AppearanceModel().fit(load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12)))
+    >>> len(appearance_modes_figure(aam, modes=(1, 2)).axes)
+    6
     """
     if not hasattr(model, "mode_images"):
         raise TypeError(f"'model' must have a 'mode_images' method (a fitted AppearanceModel), got {type(model).__name__}.")
@@ -99,6 +141,32 @@ def shape_modes_figure(model=None, modes=(1, 2, 3), sd: float = 2.0, mean=None, 
     ``explained_variance_``), or the arrays: ``mean`` (landmark, 2), ``components``
     (mode, landmark, 2), ``variances`` (mode,). For a motion space the movement is drawn on the
     common mean shape. Image axes: y points down.
+
+    Parameters
+    ----------
+    model : ShapeModel or MotionSpace, optional
+        A fitted model; or give ``mean``, ``components`` and ``variances``.
+    modes : sequence of int
+        The modes to draw (1-based).
+    sd : float
+        Standard deviations either side of the mean.
+    mean, components, variances : numpy.ndarray, optional
+        ``(landmark, 2)``, ``(mode, landmark, 2)`` and ``(mode,)``, without a model.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per mode.
+
+    Examples
+    --------
+    >>> from dynmodel.face import ShapeModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> model = ShapeModel().fit(load_grid_landmarks(["lbbc2a"]))
+    >>> len(shape_modes_figure(model, modes=(1, 2, 3)).axes)
+    3
     """
     if model is not None:
         mean, components, variances = (np.asarray(getattr(model, a).values) for a in
@@ -135,6 +203,29 @@ def reconstruction_figure(originals: np.ndarray, reconstructions: np.ndarray,
     """Original frames (top row) above their model reconstructions (bottom row).
 
     With more than ``max_frames`` frames, ``max_frames`` evenly spaced ones are shown.
+
+    Parameters
+    ----------
+    originals, reconstructions : numpy.ndarray
+        ``(frame, height, width, 3)`` uint8 frames, the same number of each.
+    labels : sequence of str, optional
+        A title per frame (e.g. its PSNR).
+    title : str, optional
+        The figure's title.
+    max_frames : int
+        Most frames shown.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two rows of frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> frames = np.zeros((10, 16, 16, 3), np.uint8)
+    >>> len(reconstruction_figure(frames, frames, max_frames=4).axes)
+    8
     """
     originals = _check_images(originals, "originals")
     reconstructions = _check_images(reconstructions, "reconstructions")
@@ -162,7 +253,32 @@ def reconstruction_figure(originals: np.ndarray, reconstructions: np.ndarray,
 
 
 def psnr_figure(table, measure: str = "texture", title: str | None = None) -> Figure:
-    """Bars of PSNR per speaker on held-out and training frames (a table of ``heldout_reconstruction``)."""
+    """Bars of PSNR per speaker on held-out and training frames (a table of ``heldout_reconstruction``).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Indexed by speaker, with ``"<measure> PSNR held out (dB)"`` and
+        ``"<measure> PSNR training (dB)"`` columns (see
+        :func:`dynmodel.face.evaluation.heldout_reconstruction`).
+    measure : str
+        Which PSNR (e.g. ``"texture"``).
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One pair of bars per speaker.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> table = pd.DataFrame({"texture PSNR held out (dB)": [30.1], "texture PSNR training (dB)": [33.0]},
+    ...                      index=["lbbc2a"])
+    >>> type(psnr_figure(table)).__name__
+    'Figure'
+    """
     held, train = f"{measure} PSNR held out (dB)", f"{measure} PSNR training (dB)"
     for col in (held, train):
         if col not in table.columns:
@@ -183,7 +299,26 @@ def psnr_figure(table, measure: str = "texture", title: str | None = None) -> Fi
 
 
 def explained_variance_figure(ratios: Mapping[str, Sequence[float]], title: str | None = None) -> Figure:
-    """Cumulative fraction of variance against the number of modes, one line per model."""
+    """Cumulative fraction of variance against the number of modes, one line per model.
+
+    Parameters
+    ----------
+    ratios : mapping of str to sequence of float
+        Model name -> explained variance ratio of each mode.
+    title : str, optional
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One line per model.
+
+    Examples
+    --------
+    >>> fig = explained_variance_figure({"shape": [0.6, 0.2, 0.1], "texture": [0.5, 0.3]})
+    >>> len(fig.axes[0].lines) >= 2
+    True
+    """
     fig = Figure(figsize=(4.6, 3.2), layout="constrained")
     ax = fig.subplots()
     for name, r in ratios.items():

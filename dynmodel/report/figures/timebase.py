@@ -59,6 +59,22 @@ def graph_paths_figure(aligned: xr.Dataset, title: str | None = None) -> Figure:
     ----------
     aligned : xarray.Dataset
         An aligned dataset with ``edge_cost(sequence, peer)`` and ``path``.
+    title : str, optional
+        The figure's title; default one naming the reference.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The graph and, beside it, every sequence's path and cost.
+
+    Examples
+    --------
+    >>> from dynmodel.alignment import align_to_common_time_base
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> trajectories = synthetic_family(n_sequences=4, n_frames=30, seed=0).trajectories
+    >>> aligned = align_to_common_time_base(trajectories, reference="s1")
+    >>> type(graph_paths_figure(aligned)).__name__
+    'Figure'
     """
     if "edge_cost" not in aligned:
         raise ValueError("'aligned' has no 'edge_cost': it was aligned without a graph (method 'linear').")
@@ -115,6 +131,27 @@ def time_maps_figure(aligned: xr.Dataset, columns: int = 4) -> Figure:
     (blue) and by the raw many-to-one path (grey steps); red dots mark the frozen frames, where
     frame-by-frame playback of the raw path would repeat the previous source frame. The diagonal
     of linear stretching is dashed.
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+        An aligned dataset (``time_map`` and ``raw_time_map``).
+    columns : int
+        Panels per row.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per sequence.
+
+    Examples
+    --------
+    >>> from dynmodel.alignment import align_to_common_time_base
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> trajectories = synthetic_family(n_sequences=4, n_frames=30, seed=0).trajectories
+    >>> aligned = align_to_common_time_base(trajectories, reference="s1")
+    >>> len(time_maps_figure(aligned, columns=2).axes)
+    4
     """
     names = _names(aligned)
     n = len(names)
@@ -155,6 +192,20 @@ def mode_before_after_figure(trajectories: xr.Dataset, aligned: xr.Dataset, mode
         Their aligned dataset.
     mode : int
         The ``mode`` coordinate value to show (modes are numbered from 1).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels: the mode on each sequence's own frames, then on the common time base.
+
+    Examples
+    --------
+    >>> from dynmodel.alignment import align_to_common_time_base
+    >>> from dynmodel.alignment.synthetic import synthetic_family
+    >>> trajectories = synthetic_family(n_sequences=4, n_frames=30, seed=0).trajectories
+    >>> aligned = align_to_common_time_base(trajectories, reference="s1")
+    >>> len(mode_before_after_figure(trajectories, aligned, mode=1).axes)
+    2
     """
     modes = [int(v) for v in trajectories[D.MODE].values]
     if mode not in modes:
