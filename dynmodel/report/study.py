@@ -36,7 +36,7 @@ __all__ = ["read_ratings_files", "analyse_ratings_files", "StudyRatings"]
 class StudyRatings:
     """What :func:`analyse_ratings_files` found and wrote.
 
-    Attributes
+    Parameters
     ----------
     table : DataFrame
         The ratings the model saw.
@@ -48,6 +48,16 @@ class StudyRatings:
         The HTML report and the CSV of ``table``.
     excluded : list of str
         Participants left out for failed attention checks.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from dynmodel.ratings import simulate_ratings
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> simulate_ratings(n_participants=6, repeats=1).to_csv(folder / "ratings.csv", index=False)
+    >>> study = analyse_ratings_files(folder / "ratings.csv", folder / "analysis")
+    >>> study.report.name, study.excluded, len(study.table)
+    ('report.html', [], 72)
     """
 
     table: pd.DataFrame

@@ -34,7 +34,24 @@ def _image(mean: np.ndarray) -> np.ndarray:
 
 
 def landmark_array(landmarks) -> np.ndarray:
-    """``(frame, landmark, 2)`` from an array or the first sequence of a landmarks dataset."""
+    """``(frame, landmark, 2)`` from an array or the first sequence of a landmarks dataset.
+
+    Parameters
+    ----------
+    landmarks : numpy.ndarray or xarray.Dataset
+        ``(frame, landmark, 2 or 3)`` positions, or a landmarks dataset.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(frame, landmark, 2)`` float64 (x, y); for a dataset, its first sequence's valid length.
+
+    Examples
+    --------
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmark_array(load_grid_landmarks(["lbbc2a"])).shape
+    (75, 68, 2)
+    """
     if isinstance(landmarks, xr.Dataset):
         one = landmarks["landmarks"].isel(sequence=0)
         n = int(landmarks["n_frames"].values[0])
@@ -55,6 +72,24 @@ def mean_images_figure(registration: xr.Dataset, crop=None) -> Figure:
     crop : (x0, x1, y0, y1), optional
         Region to show; by default the mean landmarks' box grown by 40 % when the dataset has
         ``mean_landmarks``, else the whole image.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The two mean images and the sharpness curve.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import xarray as xr
+    >>> rng = np.random.default_rng(0)
+    >>> registration = xr.Dataset({  # the variables a groupwise registration holds
+    ...     "mean_image": (("iteration", "y", "x"), rng.uniform(0, 255, (3, 24, 32))),
+    ...     "sharpness": ("iteration", [1.0, 1.4, 1.3]),
+    ...     "residual": ("frame", rng.uniform(5, 10, 20)),
+    ...     "flagged": ("frame", np.arange(20) == 7)}, attrs={"residual_threshold": 9.5})
+    >>> len(mean_images_figure(registration).axes)
+    3
     """
     means = registration["mean_image"].values
     sharp = registration["sharpness"].values
@@ -88,7 +123,33 @@ def mean_images_figure(registration: xr.Dataset, crop=None) -> Figure:
 
 
 def residual_figure(registration: xr.Dataset) -> Figure:
-    """Per-frame registration residual, the flagging threshold, and the flagged frames."""
+    """Per-frame registration residual, the flagging threshold, and the flagged frames.
+
+    Parameters
+    ----------
+    registration : xarray.Dataset
+        A registration dataset with ``residual`` and ``flagged`` over ``frame`` (and optionally
+        ``fold`` and the ``residual_threshold`` attribute).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import xarray as xr
+    >>> rng = np.random.default_rng(0)
+    >>> registration = xr.Dataset({  # the variables a groupwise registration holds
+    ...     "mean_image": (("iteration", "y", "x"), rng.uniform(0, 255, (3, 24, 32))),
+    ...     "sharpness": ("iteration", [1.0, 1.4, 1.3]),
+    ...     "residual": ("frame", rng.uniform(5, 10, 20)),
+    ...     "flagged": ("frame", np.arange(20) == 7)}, attrs={"residual_threshold": 9.5})
+    >>> fig = residual_figure(registration)
+    >>> fig.axes[0].get_title()
+    'Registration residual per frame'
+    """
     residual = registration["residual"].values
     flagged = registration["flagged"].values.astype(bool)
     frames = np.arange(len(residual))
@@ -126,6 +187,22 @@ def landmarks_on_frames_figure(frames: np.ndarray, landmarks, registration: xr.D
         The frames to draw; by default the flagged ones, then evenly spaced ones, ``n_show`` in all.
     reference : ndarray (frame, landmark, 2), optional
         Other landmarks (e.g. a tracker's) drawn as crosses.
+    n_show : int
+        Number of frames drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per frame shown.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> frames = np.zeros((10, 32, 32), np.uint8)
+    >>> landmarks = np.tile([[8.0, 8.0], [24.0, 24.0]], (10, 1, 1))
+    >>> fig = landmarks_on_frames_figure(frames, landmarks, n_show=3)
+    >>> len([ax for ax in fig.axes if ax.get_visible()]) >= 3
+    True
     """
     lms = landmark_array(landmarks)
     frames = np.asarray(frames)

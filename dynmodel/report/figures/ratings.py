@@ -14,9 +14,17 @@ def plot_ratings_by_level(table: pd.DataFrame, fitted: pd.DataFrame | None = Non
 
     Parameters
     ----------
-    table : DataFrame with columns participant, speaker, level, rating
-    fitted : DataFrame, optional
+    table : pandas.DataFrame
+        Columns ``participant``, ``speaker``, ``level``, ``rating``.
+    fitted : pandas.DataFrame, optional
         Model predictions per level (columns ``level``, ``prediction``), drawn as a dashed line.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel.
 
     Examples
     --------

@@ -47,10 +47,22 @@ def contact_sheet(rows: Mapping[str, np.ndarray], n_columns: int = 6,
     crop : (slice, slice), optional
         Region (rows, columns) of every frame to show, e.g. around the mouth.
     title : str, optional
+        The figure's title.
+    column_width : float
+        Width in inches of each column.
 
     Returns
     -------
     matplotlib.figure.Figure
+        One row of frames per video.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> video = np.zeros((20, 16, 16, 3), np.uint8)
+    >>> fig = contact_sheet({"original": video, "exaggerated 1.5": video}, n_columns=4)
+    >>> len(fig.axes)
+    8
     """
     if not rows:
         raise ValueError("Invalid value for 'rows': no videos to show.")
@@ -143,6 +155,15 @@ def sync_figure(mouth_before, speech_before, mouth_after, speech_after, fps: flo
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mouth = np.sin(np.arange(50) / 3.0)
+    >>> fig = sync_figure(mouth, mouth, mouth, mouth, fps=25.0, lag_before=0.0, lag_after=0.0,
+    ...                   time_map=np.arange(50.0))
+    >>> len(fig.axes) >= 3
+    True
     """
     n_panels = 3 if time_map is not None else 2
     fig = Figure(figsize=(8.0, 2.2 * n_panels + 0.3))
