@@ -151,6 +151,8 @@ def sync_figure(mouth_before, speech_before, mouth_after, speech_after, fps: flo
         Measured lags (frames, speech after mouth), shown in the panel titles.
     time_map : array (frame,), optional
         Source frame of each output frame; drawn in a third panel.
+    title : str, optional
+        The figure's title.
 
     Returns
     -------
