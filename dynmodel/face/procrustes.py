@@ -145,6 +145,15 @@ def generalized_procrustes(shapes: np.ndarray, tol: float = 1e-10, max_iter: int
     coordinates); its orientation is that of the first shape. Iterates until the mean moves by
     less than ``tol``.
 
+    Parameters
+    ----------
+    shapes : numpy.ndarray
+        ``(shape, landmark, 2)`` shapes to align.
+    tol : float
+        Stop when the mean moves by less than this (root of the sum of squared differences).
+    max_iter : int
+        At most this many iterations.
+
     Returns
     -------
     aligned : ndarray (shape, landmark, 2)
@@ -156,15 +165,6 @@ def generalized_procrustes(shapes: np.ndarray, tol: float = 1e-10, max_iter: int
     References
     ----------
     Gower, J. C. (1975). Generalized Procrustes analysis. Psychometrika 40, 33-51.
-
-    Parameters
-    ----------
-    shapes : numpy.ndarray
-        ``(shape, landmark, 2)`` shapes to align.
-    tol : float
-        Stop when the mean moves by less than this (root of the sum of squared differences).
-    max_iter : int
-        At most this many iterations.
 
     Examples
     --------

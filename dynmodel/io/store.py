@@ -180,6 +180,11 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
     load : bool
         Load into memory and close the file (default). ``False`` keeps it lazy (dask/Zarr).
 
+    Returns
+    -------
+    xarray.Dataset
+        The dataset, checked against its schema.
+
     Raises
     ------
     FileNotFoundError
@@ -189,11 +194,6 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
         another kind than ``kind``.
     dynmodel.schema.SchemaError
         If it does not match its schema; every violation is listed.
-
-    Returns
-    -------
-    xarray.Dataset
-        The dataset, checked against its schema.
 
     Examples
     --------

@@ -104,17 +104,17 @@ def read_landmark_arrays(
     names : sequence of str, optional
         Read only these sequences of an ``.npz`` (in this order).
 
-    Raises
-    ------
-    FileNotFoundError, ValueError
-        No such file; not an array file; arrays of different numbers of points (the message names
-        the sequence); an unknown number of points without ``scheme``.
-
     Returns
     -------
     xarray.Dataset
         A landmarks dataset (``landmarks (sequence, frame, landmark, axis)``, ``valid``,
         ``n_frames``); NaN frames are invalid.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        No such file; not an array file; arrays of different numbers of points (the message names
+        the sequence); an unknown number of points without ``scheme``.
 
     Examples
     --------

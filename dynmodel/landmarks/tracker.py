@@ -72,18 +72,18 @@ def track_video(
     max_frames : int, optional
         Track only the first frames.
 
+    Returns
+    -------
+    xarray.Dataset
+        A ``mediapipe478`` landmarks dataset of one sequence, in pixels; frames without a face are
+        NaN and invalid.
+
     Raises
     ------
     ImportError
         If ``mediapipe`` is not installed (the message says how to install it).
     FileNotFoundError
         If the video or the model file does not exist.
-
-    Returns
-    -------
-    xarray.Dataset
-        A ``mediapipe478`` landmarks dataset of one sequence, in pixels; frames without a face are
-        NaN and invalid.
 
     Examples
     --------

@@ -412,11 +412,6 @@ def balanced_latin_square(n: int) -> np.ndarray:
     For even ``n`` the ``n`` rows balance first-order carry-over (each ordered pair of
     neighbours exactly once); for odd ``n`` that needs ``2n`` rows, the square and its mirror.
 
-    References
-    ----------
-    Williams, E. J. (1949). Experimental designs balanced for the estimation of residual effects
-    of treatments. Australian Journal of Scientific Research A 2(2), 149-168.
-
     Parameters
     ----------
     n : int
@@ -426,6 +421,11 @@ def balanced_latin_square(n: int) -> np.ndarray:
     -------
     numpy.ndarray
         ``(n, n)`` for even ``n``, ``(2n, n)`` for odd ``n``; rows are presentation orders.
+
+    References
+    ----------
+    Williams, E. J. (1949). Experimental designs balanced for the estimation of residual effects
+    of treatments. Australian Journal of Scientific Research A 2(2), 149-168.
 
     Examples
     --------
