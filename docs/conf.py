@@ -118,7 +118,7 @@ plot_rcparams = {"figure.figsize": (7.5, 3.2), "font.size": 9}
 # -- HTML ---------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
 html_title = f"dynmodel {release}"
-html_static_path = ["_static"]
+html_static_path = [p for p in ["_static"] if (HERE / p).is_dir()]  # git keeps no empty folder
 html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,

@@ -291,6 +291,8 @@ def dtw(
         See the module docstring.
     window : {None, "sakoechiba", "itakura"}
         Global constraint; ``window_size`` is the half-width of the Sakoe-Chiba band in frames.
+    window_size : int, optional
+        Half-width in frames of the Sakoe-Chiba band (needed with ``window="sakoechiba"``).
     return_path : bool
         Compute the warping path (memory for one byte per cell); otherwise only the cost, in
         memory linear in ``min(M, N)``.

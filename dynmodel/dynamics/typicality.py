@@ -322,7 +322,9 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     correction : {"holm", "bonferroni", "fdr_bh", "none"}
         Family-wise (Holm, Bonferroni) or false-discovery-rate (Benjamini-Hochberg) correction.
     n_bootstrap : int
+        Draws of the simulated null per sequence (at least 19).
     random_state : int
+        Seed of the simulation.
     modes : "model", "all" or int
         Modes of the distance (see :func:`loo_statistics`); by default the model's. A sequence
         atypical in a direction the kept modes miss shows in the residual instead.
@@ -330,6 +332,17 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     Returns
     -------
     dynmodel.dynamics.results.TypicalityResults
+        One row per sequence: distance, residual, their p-values, the combined and the
+        corrected p-value, and the flag.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=8, n_frames=30, plant=(3, "amplitude", 6.0))
+    >>> result = typicality(DynamicsModel(), aligned, n_bootstrap=199)  # p-values down to 1/200
+    >>> result.atypical()  # the planted outlier, and only it
+    ['s4']
     """
     from .results import TypicalityResults
 
