@@ -102,14 +102,20 @@ def cmd_landmarks(args) -> None:
 
     if args.method == "import":
         if len(args.inputs) != 1:
-            raise SystemExit("dynmodel landmarks --method import: give one tracker-output file.")
-        ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme)
-        if args.videos:
-            names = [str(n) for n in ds["sequence"].values]
-            ds = ds.assign_coords(source=("sequence", [find_videos(args.videos, names)[n] for n in names]))
+            raise ValueError("--method import reads one tracker-output file; give one (or import each "
+                             "separately).")
+        from .landmarks.formats import sequence_names
+
+        sources = None
+        if args.videos:  # the videos give each sequence's frame rate, length and size
+            names = sequence_names(args.inputs[0])
+            found = find_videos(args.videos, names)
+            sources = [found[n] for n in names]
+        ds = api.read_landmarks(args.inputs[0], fps=args.fps, scheme=args.scheme, sources=sources,
+                                variable_rate=args.variable_rate)
     elif args.method == "tracker":
         if not args.model:
-            raise SystemExit("dynmodel landmarks --method tracker needs --model PATH (MediaPipe's "
+            raise ValueError("--method tracker needs --model PATH (MediaPipe's "
                              "face_landmarker.task; dynmodel never downloads it).")
         import xarray as xr
 
@@ -117,7 +123,7 @@ def cmd_landmarks(args) -> None:
         ds = xr.concat(parts, dim="sequence") if len(parts) > 1 else parts[0]
     else:  # groupwise
         if len(args.inputs) != 1:
-            raise SystemExit("dynmodel landmarks --method groupwise: give one video.")
+            raise ValueError("--method groupwise landmarks one video; give one.")
         if not args.mean_landmarks and not args.model:
             _register_only(args)
             return
@@ -187,12 +193,18 @@ def cmd_align(args) -> None:
 
     traj = api.load(args.trajectories, kind="trajectories")
     kwargs = {"step_pattern": args.step_pattern} if args.step_pattern else {}
-    if args.window:
+    if args.window or args.window_size is not None:  # a size without a window is warned about
         kwargs.update(window=args.window, window_size=args.window_size)
+    if args.metric:
+        kwargs["metric"] = args.metric
     aligned = api.align(traj, method=args.method, reference=args.reference, weights=args.weights,
-                        normalized=args.normalized, **kwargs)
+                        normalized=args.normalized, features=args.features, audio_balance=args.audio_balance,
+                        smoothing=args.smoothing, **kwargs)
     path = api.save(aligned, args.output, kind="aligned")
     _say(f"aligned: {path} — reference {aligned.attrs['reference']}, {aligned.sizes['ref_frame']} frames")
+    _say(f"  features: {aligned.attrs.get('features', '')}")
+    _say(f"  frozen frames: raw path {100 * aligned.attrs['frozen_fraction_raw_path']:.1f} %, "
+         f"time map {100 * aligned.attrs['frozen_fraction_time_map']:.1f} %")
     for name, p, c, f in zip(aligned["sequence"].values, aligned["path"].values, aligned["cost"].values,
                              aligned["frozen_fraction"].values):
         _say(f"  {name:>16}: {p:<40} cost {c:10.4g}  frozen {100 * f:4.1f} %")
@@ -316,6 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"dynmodel {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the full traceback of an error (for reporting bugs)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("landmarks", help="landmarks for every frame: import tracker output, run a tracker, or groupwise propagation")
@@ -323,7 +337,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, type=_DATASET, help="landmarks dataset to write (.nc)")
     p.add_argument("--method", choices=["import", "tracker", "groupwise"], default="import",
                    help="import tracker output (default), run MediaPipe on videos, or the paper's groupwise propagation")
-    p.add_argument("--fps", type=float, default=25.0, help="frame rate of the tracked videos (import only; default 25)")
+    p.add_argument("--fps", type=float, help="frame rate of the tracked videos (import only), when neither --videos "
+                   "nor the file's timestamps give it; an --fps that disagrees with them is an error")
+    p.add_argument("--variable-rate", choices=["refuse", "resample"], default="refuse",
+                   help="a variable-frame-rate video: refuse it (default) or resample it to its nominal rate (warned)")
     p.add_argument("--scheme", help="landmark scheme (default: from the number of points)")
     p.add_argument("--model", help="MediaPipe face_landmarker.task file (--method tracker)")
     p.add_argument("--mean-landmarks", help="landmarks of the mean image (.pts/.csv; --method groupwise)")
@@ -367,6 +384,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "(slope-constrained: limits frozen frames)")
     p.add_argument("--window", choices=["sakoechiba", "itakura"], help="global constraint")
     p.add_argument("--window-size", type=int, help="Sakoe-Chiba band half-width in frames")
+    p.add_argument("--metric", choices=["sqeuclidean", "euclidean"], help="frame distance (default sqeuclidean)")
+    p.add_argument("--features", choices=["auto", "audio+face", "face", "audio"],
+                   help="what is compared: auto (default: audio+face when the sources have audio, else face), "
+                        "audio+face, face, audio (MFCCs of each clip's own track)")
+    p.add_argument("--audio-balance", type=float, help="share of the audio for audio+face (default 0.75)")
+    p.add_argument("--smoothing", type=int,
+                   help="Savitzky-Golay window in frames over the features (default 9; 0: none)")
     p.set_defaults(func=cmd_align)
 
     p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")
@@ -463,18 +487,118 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _what_to_do(err: BaseException) -> str:
+    """The hint added to an error message when the error itself does not say what to do."""
+    import zipfile
+
+    if hasattr(err, "problems") and hasattr(err, "kind"):  # a dataset that does not match its schema
+        return (f"fix these, or make the file again with the dynmodel step that writes '{err.kind}' datasets "
+                "(see 'dynmodel --help')")
+    if isinstance(err, PermissionError):
+        return "check that you may read the input and write in the output's folder, or choose another path"
+    if isinstance(err, IsADirectoryError):
+        return "give a file name, not an existing folder"
+    if isinstance(err, NotADirectoryError):
+        return "a part of the path is a file where a folder is expected: choose another path"
+    if isinstance(err, FileNotFoundError):
+        return "check the path"
+    if isinstance(err, zipfile.BadZipFile):
+        return "the file is corrupt or not an .npz archive: export the tracker output again"
+    if isinstance(err, KeyError):
+        return "check the names given against the ones in the input"
+    if isinstance(err, MemoryError):
+        return "the data do not fit in memory: process fewer sequences at a time, or use a .zarr store"
+    if isinstance(err, OSError):
+        return "check the path, the disk space and the file's integrity"
+    if type(err).__module__.startswith("cv2"):
+        return ("an image operation of OpenCV failed: check that the landmarks belong to the video and lie "
+                "inside its frames (re-run with --debug for the details)")
+    return ""
+
+
+def _error_line(command: str, err: BaseException) -> str:
+    """``dynmodel X: error: ...`` for a user error, saying what to do."""
+    text = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)
+    if isinstance(err, KeyError):
+        text = f"no entry {text!r}"
+    if isinstance(err, OSError) and err.filename is not None and str(err.filename) not in text:
+        text = f"{text} ({str(err.filename)!r})"
+    if not hasattr(err, "problems"):  # one line; a schema error lists its problems one per line
+        text = " ".join(text.split())
+    text = text.strip() or type(err).__name__
+    hint = _what_to_do(err)
+    if hint:
+        text = f"{text.rstrip('.')}; {hint}."
+    return f"dynmodel {command}: error: {text}"
+
+
+def _user_errors() -> tuple:
+    """Exception types that mean bad input or environment (shown as one line, no traceback)."""
+    import zipfile
+
+    types = [ValueError, TypeError, KeyError, OSError, zipfile.BadZipFile, MemoryError]
+    try:
+        import cv2
+
+        types.append(cv2.error)
+    except ImportError:  # pragma: no cover - OpenCV is a dependency
+        pass
+    return tuple(types)
+
+
+def _format_warning(command: str):
+    """A ``warnings.formatwarning`` that gives each warning as one line (a recorder still records)."""
+
+    def format(message, category, filename, lineno, line=None):
+        text = " ".join(str(message).split())
+        return f"dynmodel {command}: warning: {category.__name__}: {text}\n"
+
+    return format
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``dynmodel`` command; return its exit status (0 done, 2 an error, 1 interrupted).
+
+    A user error (bad input, missing or corrupt file, unwritable output) is one line
+    ``dynmodel COMMAND: error: ...`` on stderr saying what to do, never a traceback;
+    ``--debug`` shows the traceback. Every dynmodel warning is one line on stderr.
+
+    Examples
+    --------
+    >>> main(["align", "no_such_file.nc", "-o", "out.nc"])
+    2
+    """
+    import warnings
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv  # accepted before or after the subcommand
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args([a for a in argv if a != "--debug"])
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    formatwarning = warnings.formatwarning
+    if not debug:
+        warnings.formatwarning = _format_warning(args.command)
     try:
-        args.func(args)
-    except (ValueError, TypeError, FileNotFoundError, KeyError) as err:
-        # the library's errors already say what was wrong and what is allowed
-        print(f"dynmodel {args.command}: error: {err}", file=sys.stderr)
-        return 2
+        try:
+            args.func(args)
+        except KeyboardInterrupt:
+            print(f"dynmodel {args.command}: interrupted; no output was left half-written.", file=sys.stderr)
+            return 1
+        except _user_errors() as err:
+            if debug:
+                raise
+            print(_error_line(args.command, err), file=sys.stderr)
+            return 2
+        except Exception as err:  # a bug: still one line, with how to report it
+            if debug:
+                raise
+            print(f"dynmodel {args.command}: internal error: {type(err).__name__}: {err}; re-run with "
+                  f"--debug for the traceback and report it at dynmodel's issue tracker.", file=sys.stderr)
+            return 3
+    finally:
+        warnings.formatwarning = formatwarning
     return 0
 
 

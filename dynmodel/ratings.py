@@ -35,47 +35,64 @@ __all__ = ["REQUIRED_COLUMNS", "read_ratings", "validate_ratings", "simulate_rat
 REQUIRED_COLUMNS = ("participant", "speaker", "level", "rating")
 
 
-def validate_ratings(table: pd.DataFrame, where: str = "ratings") -> pd.DataFrame:
+def validate_ratings(table: pd.DataFrame, where: str = "ratings", scale: tuple | None = None,
+                     lines=None) -> pd.DataFrame:
     """Check a ratings table; raise ``ValueError`` listing every problem at once.
 
     Parameters
     ----------
-    table : pandas.DataFrame
-        One row per rating, with the columns ``participant``, ``speaker``, ``level``, ``rating``.
+    table : DataFrame
+        Columns ``participant``, ``speaker``, ``level``, ``rating``.
     where : str
-        What the table is (e.g. its file), named in the error.
+        The input, for the message (e.g. the file's path).
+    scale : (low, high), optional
+        The rating scale (e.g. ``(1, 7)``); ratings outside it are errors.
+    lines : sequence of int, optional
+        The file line number of each row (as :func:`read_ratings` counts them, comment lines
+        included); by default row ``k`` is line ``k + 2`` (one header line).
 
     Returns
     -------
-    pandas.DataFrame
-        A copy with ``rating`` as numbers.
-
-    Raises
-    ------
-    ValueError
-        Missing columns, non-numeric ratings, empty cells, fewer than two participants or levels.
+    DataFrame
+        The table with numeric ratings.
 
     Examples
     --------
-    >>> import pandas as pd
-    >>> validate_ratings(pd.DataFrame({"participant": ["p1"], "rating": [5]}))
+    >>> t = pd.DataFrame({"participant": ["a", "b"], "speaker": ["s", "s"], "level": [1, 2],
+    ...                   "rating": [3, 70]})
+    >>> validate_ratings(t, scale=(1, 7))
     Traceback (most recent call last):
-    ...
     ValueError: ratings: not a valid ratings table:
-      - missing column(s) ['speaker', 'level']; the columns are ['participant', 'rating']
+      - 'rating' outside the scale 1..7 at line(s) [3] (values [70.0]); correct them or give the right scale
     """
     problems = []
+    line_of = (np.asarray(lines, dtype=int) if lines is not None else np.arange(len(table)) + 2)
+    if len(line_of) != len(table):
+        raise ValueError(f"Invalid value for 'lines': {len(line_of)} line numbers for {len(table)} rows.")
     missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
     if missing:
         problems.append(f"missing column(s) {missing}; the columns are {list(table.columns)}")
     else:
         rating = pd.to_numeric(table["rating"], errors="coerce")
-        bad = rating.isna() & table["rating"].notna()
+        bad = (rating.isna() & table["rating"].notna()).to_numpy()
         if bad.any():
-            problems.append(f"'rating' is not a number in row(s) {list(table.index[bad][:5] + 2)} (file line numbers)")
-        if table[list(REQUIRED_COLUMNS)].isna().any().any():
-            counts = table[list(REQUIRED_COLUMNS)].isna().sum()
-            problems.append(f"empty cells: {counts[counts > 0].to_dict()}")
+            problems.append(f"'rating' is not a number in row(s) {line_of[bad][:5].tolist()} (file line numbers)")
+        infinite = np.isinf(rating.to_numpy(float))
+        if infinite.any():
+            problems.append(f"'rating' is infinite at line(s) {line_of[infinite][:5].tolist()}")
+        if scale is not None:
+            low, high = (float(v) for v in scale)
+            values = rating.to_numpy(float)
+            out = np.isfinite(values) & ((values < low) | (values > high))
+            if out.any():
+                problems.append(f"'rating' outside the scale {low:g}..{high:g} at line(s) "
+                                f"{line_of[out][:5].tolist()} (values {values[out][:5].tolist()}); correct them "
+                                "or give the right scale")
+        empty = table[list(REQUIRED_COLUMNS)].isna()
+        if empty.any().any():
+            counts = empty.sum()
+            rows = line_of[empty.any(axis=1).to_numpy()][:5].tolist()
+            problems.append(f"empty cells: {counts[counts > 0].to_dict()} at line(s) {rows}")
         if table["participant"].nunique() < 2:
             problems.append("at least two participants are needed for a participant random effect")
         if table["level"].nunique() < 2:
@@ -87,31 +104,56 @@ def validate_ratings(table: pd.DataFrame, where: str = "ratings") -> pd.DataFram
     return out
 
 
-def read_ratings(path: str | os.PathLike) -> pd.DataFrame:
+def _data_lines(path: Path) -> list[int]:
+    """File line numbers (1-based) of the data rows of a CSV whose ``#`` lines are comments."""
+    numbers, header = [], False
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        for k, line in enumerate(f, start=1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            if not header:
+                header = True
+                continue
+            numbers.append(k)
+    return numbers
+
+
+def read_ratings(path: str | os.PathLike, scale: tuple | None = None) -> pd.DataFrame:
     """Read and validate a ratings CSV (lines starting with ``#`` are comments).
 
     Parameters
     ----------
     path : path-like
-        The CSV (columns as in :func:`validate_ratings`).
+        The CSV.
+    scale : (low, high), optional
+        The rating scale, e.g. ``(1, 7)``: ratings outside it are refused.
 
     Returns
     -------
-    pandas.DataFrame
-        The validated table.
+    DataFrame
+        The validated table; errors name the file's own line numbers (comment lines counted).
 
     Examples
     --------
     >>> import tempfile, pathlib
-    >>> path = pathlib.Path(tempfile.mkdtemp()) / "ratings.csv"
-    >>> simulate_ratings(n_participants=2, repeats=1).to_csv(path, index=False)
-    >>> len(read_ratings(path))
-    24
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "r.csv"
+    >>> _ = p.write_text("# study 1\\nparticipant,speaker,level,rating\\na,s,1,3\\nb,s,2,9\\n")
+    >>> read_ratings(p, scale=(1, 7))
+    Traceback (most recent call last):
+    ValueError: ...: not a valid ratings table:
+      - 'rating' outside the scale 1..7 at line(s) [4] (values [9.0]); correct them or give the right scale
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"No such ratings file: {str(path)!r}.")
-    return validate_ratings(pd.read_csv(path, comment="#"), where=str(path))
+    try:
+        table = pd.read_csv(path, comment="#")
+    except Exception as err:
+        raise ValueError(f"{str(path)!r} is not a readable CSV file ({err}); check the file.") from err
+    lines = _data_lines(path)
+    return validate_ratings(table, where=str(path), scale=scale,
+                            lines=lines if len(lines) == len(table) else None)
 
 
 def simulate_ratings(
@@ -129,35 +171,6 @@ def simulate_ratings(
 
     The rating rises by ``effect_per_level`` per unit of level; it is SIMULATED data, for
     trying the analysis before real ratings exist.
-
-    Parameters
-    ----------
-    n_participants : int
-        Number of simulated participants.
-    speakers : sequence of str
-        The speakers rated.
-    levels : sequence of float
-        The manipulation levels (1 is the original).
-    effect_per_level : float
-        True rise of the rating per unit of level.
-    participant_sd, speaker_sd, noise_sd : float
-        Standard deviations of the participant and speaker random effects and of the noise.
-    repeats : int
-        Ratings of each participant, speaker and level.
-    seed : int
-        Seed of :func:`numpy.random.default_rng`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per rating: ``participant``, ``speaker``, ``manipulation``, ``level``, ``rating``
-        (whole numbers 1-7).
-
-    Examples
-    --------
-    >>> table = simulate_ratings(n_participants=4, repeats=1, seed=1)
-    >>> len(table), bool(table.rating.between(1, 7).all())
-    (48, True)
     """
     rng = np.random.default_rng(seed)
     participants = [f"p{k + 1:02d}" for k in range(n_participants)]
@@ -177,46 +190,14 @@ def simulate_ratings(
 
 @dataclass
 class RatingsResult:
-    """The fitted ratings model, in plain words.
-
-    Parameters
-    ----------
-    fit : statsmodels.regression.mixed_linear_model.MixedLMResults
-        The fitted mixed model.
-    table : pandas.DataFrame
-        The ratings it was fitted on.
-    formula : str
-        The model in R's notation.
-
-    Examples
-    --------
-    >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-    >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-    >>> result = fit_ratings_model(table, level="linear")
-    >>> result.to_dataframe().term.tolist()
-    ['level 1 (original), intercept', 'per unit of level']
-    """
+    """The fitted ratings model, in plain words."""
 
     fit: object
     table: pd.DataFrame
     formula: str
 
     def to_dataframe(self) -> pd.DataFrame:
-        """Fixed effects: estimate, standard error, z, p-value and 95 % interval.
-
-        Returns
-        -------
-        pandas.DataFrame
-            One row per fixed effect, its term in plain words.
-
-        Examples
-        --------
-        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-        >>> result = fit_ratings_model(table, level="linear")
-        >>> result.to_dataframe().columns.tolist()
-        ['term', 'estimate', 'std. error', 'z', 'p-value', 'CI 2.5 %', 'CI 97.5 %']
-        """
+        """Fixed effects: estimate, standard error, z, p-value and 95 % interval."""
         fe = self.fit.fe_params
         ci = self.fit.conf_int().loc[fe.index]
         return pd.DataFrame({
@@ -230,62 +211,17 @@ class RatingsResult:
         })
 
     def variance_components(self) -> pd.DataFrame:
-        """Variance of the participant and speaker random effects and of the residual.
-
-        Returns
-        -------
-        pandas.DataFrame
-            Columns ``grouping`` and ``variance``.
-
-        Examples
-        --------
-        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-        >>> result = fit_ratings_model(table, level="linear")
-        >>> result.variance_components().grouping.tolist()
-        ['participant', 'speaker', 'residual']
-        """
         names = list(self.fit.model.exog_vc.names)
         rows = [{"grouping": n, "variance": float(v)} for n, v in zip(names, self.fit.vcomp)]
         rows.append({"grouping": "residual", "variance": float(self.fit.scale)})
         return pd.DataFrame(rows)
 
     def cell_means(self) -> pd.DataFrame:
-        """Mean, SD and number of ratings at each manipulation level.
-
-        Returns
-        -------
-        pandas.DataFrame
-            Columns ``level``, ``mean rating``, ``SD``, ``ratings``.
-
-        Examples
-        --------
-        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-        >>> result = fit_ratings_model(table, level="linear")
-        >>> result.cell_means().ratings.tolist()
-        [24, 24, 24]
-        """
         return (self.table.groupby("level")["rating"].agg(["mean", "std", "count"])
                 .reset_index().rename(columns={"mean": "mean rating", "std": "SD", "count": "ratings"}))
 
     def summary(self):
-        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``).
-
-        Returns
-        -------
-        statsmodels.iolib.summary2.Summary
-            The model, counts, fixed effects and variance components.
-
-        Examples
-        --------
-        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-        >>> result = fit_ratings_model(table, level="linear")
-        >>> print(result.summary().as_text())  # doctest: +ELLIPSIS
-                    Ratings by manipulation level: linear mixed model
-        ...
-        """
+        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``)."""
         from statsmodels.iolib.summary2 import Summary
 
         s = Summary()
@@ -320,19 +256,6 @@ def fit_ratings_model(table: pd.DataFrame, level: str = "categorical") -> Rating
     level : {"categorical", "linear"}
         Treat the manipulation level as a factor (each level against the lowest) or as a number
         (one slope per unit of level).
-
-    Returns
-    -------
-    RatingsResult
-        The fit, the table and the formula.
-
-    Examples
-    --------
-    >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-    >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-    >>> result = fit_ratings_model(table, level="linear")
-    >>> result.formula
-    'rating ~ I(level - 1) + (1 | participant) + (1 | speaker)'
     """
     import statsmodels.formula.api as smf
 
