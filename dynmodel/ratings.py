@@ -171,6 +171,35 @@ def simulate_ratings(
 
     The rating rises by ``effect_per_level`` per unit of level; it is SIMULATED data, for
     trying the analysis before real ratings exist.
+
+    Parameters
+    ----------
+    n_participants : int
+        Number of simulated participants.
+    speakers : sequence of str
+        The speakers rated.
+    levels : sequence of float
+        The manipulation levels (1 is the original).
+    effect_per_level : float
+        True rise of the rating per unit of level.
+    participant_sd, speaker_sd, noise_sd : float
+        Standard deviations of the participant and speaker random effects and of the noise.
+    repeats : int
+        Ratings of each participant, speaker and level.
+    seed : int
+        Seed of :func:`numpy.random.default_rng`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per rating: ``participant``, ``speaker``, ``manipulation``, ``level``, ``rating``
+        (whole numbers 1-7).
+
+    Examples
+    --------
+    >>> table = simulate_ratings(n_participants=4, repeats=1, seed=1)
+    >>> len(table), bool(table.rating.between(1, 7).all())
+    (48, True)
     """
     rng = np.random.default_rng(seed)
     participants = [f"p{k + 1:02d}" for k in range(n_participants)]
@@ -190,14 +219,46 @@ def simulate_ratings(
 
 @dataclass
 class RatingsResult:
-    """The fitted ratings model, in plain words."""
+    """The fitted ratings model, in plain words.
+
+    Parameters
+    ----------
+    fit : statsmodels.regression.mixed_linear_model.MixedLMResults
+        The fitted mixed model.
+    table : pandas.DataFrame
+        The ratings it was fitted on.
+    formula : str
+        The model in R's notation.
+
+    Examples
+    --------
+    >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+    >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+    >>> result = fit_ratings_model(table, level="linear")
+    >>> result.to_dataframe().term.tolist()
+    ['level 1 (original), intercept', 'per unit of level']
+    """
 
     fit: object
     table: pd.DataFrame
     formula: str
 
     def to_dataframe(self) -> pd.DataFrame:
-        """Fixed effects: estimate, standard error, z, p-value and 95 % interval."""
+        """Fixed effects: estimate, standard error, z, p-value and 95 % interval.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per fixed effect, its term in plain words.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> result.to_dataframe().columns.tolist()
+        ['term', 'estimate', 'std. error', 'z', 'p-value', 'CI 2.5 %', 'CI 97.5 %']
+        """
         fe = self.fit.fe_params
         ci = self.fit.conf_int().loc[fe.index]
         return pd.DataFrame({
@@ -211,17 +272,62 @@ class RatingsResult:
         })
 
     def variance_components(self) -> pd.DataFrame:
+        """Variance of the participant and speaker random effects and of the residual.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``grouping`` and ``variance``.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> result.variance_components().grouping.tolist()
+        ['participant', 'speaker', 'residual']
+        """
         names = list(self.fit.model.exog_vc.names)
         rows = [{"grouping": n, "variance": float(v)} for n, v in zip(names, self.fit.vcomp)]
         rows.append({"grouping": "residual", "variance": float(self.fit.scale)})
         return pd.DataFrame(rows)
 
     def cell_means(self) -> pd.DataFrame:
+        """Mean, SD and number of ratings at each manipulation level.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``level``, ``mean rating``, ``SD``, ``ratings``.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> result.cell_means().ratings.tolist()
+        [24, 24, 24]
+        """
         return (self.table.groupby("level")["rating"].agg(["mean", "std", "count"])
                 .reset_index().rename(columns={"mean": "mean rating", "std": "SD", "count": "ratings"}))
 
     def summary(self):
-        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``)."""
+        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``).
+
+        Returns
+        -------
+        statsmodels.iolib.summary2.Summary
+            The model, counts, fixed effects and variance components.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> print(result.summary().as_text())  # doctest: +ELLIPSIS
+                    Ratings by manipulation level: linear mixed model
+        ...
+        """
         from statsmodels.iolib.summary2 import Summary
 
         s = Summary()
@@ -256,6 +362,19 @@ def fit_ratings_model(table: pd.DataFrame, level: str = "categorical") -> Rating
     level : {"categorical", "linear"}
         Treat the manipulation level as a factor (each level against the lowest) or as a number
         (one slope per unit of level).
+
+    Returns
+    -------
+    RatingsResult
+        The fit, the table and the formula.
+
+    Examples
+    --------
+    >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+    >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+    >>> result = fit_ratings_model(table, level="linear")
+    >>> result.formula
+    'rating ~ I(level - 1) + (1 | participant) + (1 | speaker)'
     """
     import statsmodels.formula.api as smf
 

@@ -124,13 +124,6 @@ class atomic_path:
     IsADirectoryError
         When ``path`` is an existing directory and a file is to be written (nothing is written).
 
-    Parameters
-    ----------
-    path : path-like
-        The file (or folder) to write.
-    directory : bool
-        Give a temporary folder instead of a file (e.g. for a Zarr store or a stimulus set).
-
     Examples
     --------
     >>> import tempfile, pathlib

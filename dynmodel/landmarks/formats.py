@@ -58,7 +58,23 @@ _SCHEME_BY_POINTS = {68: "dlib68", 49: "paper49", 478: "mediapipe478"}
 
 
 def scheme_for_points(n_points: int) -> str:
-    """The landmark scheme with ``n_points`` points (68 -> dlib68, 49 -> paper49, 478 -> mediapipe478)."""
+    """The landmark scheme with ``n_points`` points (68 -> dlib68, 49 -> paper49, 478 -> mediapipe478).
+
+    Parameters
+    ----------
+    n_points : int
+        Number of landmarks per frame.
+
+    Returns
+    -------
+    str
+        The scheme's name; ``"custom"`` for any other number.
+
+    Examples
+    --------
+    >>> scheme_for_points(68), scheme_for_points(478)
+    ('dlib68', 'mediapipe478')
+    """
     if n_points not in _SCHEME_BY_POINTS:
         raise ValueError(
             f"Invalid number of landmarks: known schemes have {sorted(_SCHEME_BY_POINTS)} points, "
@@ -458,6 +474,24 @@ def load_grid_landmarks(names=None, scheme: str = "dlib68") -> xr.Dataset:
 
     ``scheme="paper49"`` gives the paper's 49 points. The one missed detection (a frame of
     ``bbaf2n``) stays NaN and invalid.
+
+    Parameters
+    ----------
+    names : sequence of str, optional
+        The clips to load (default all eleven), e.g. ``["lbbc2a", "bbaf2n"]``.
+    scheme : {"dlib68", "paper49"}
+        All 68 points or the paper's 49.
+
+    Returns
+    -------
+    xarray.Dataset
+        A landmarks dataset at 25 fps, one sequence per clip.
+
+    Examples
+    --------
+    >>> ds = load_grid_landmarks(["lbbc2a", "bbaf2n"], scheme="paper49")
+    >>> ds.sizes["landmark"], int(ds.valid.sum())  # one missed detection in bbaf2n
+    (49, 149)
     """
     from .. import data
 
@@ -660,7 +694,23 @@ def read_openface_csv(
 
 
 def to_paper49(ds: xr.Dataset) -> xr.Dataset:
-    """Keep the paper's 49 points of a dlib68 dataset (no jaw, no inner mouth corners)."""
+    """Keep the paper's 49 points of a dlib68 dataset (no jaw, no inner mouth corners).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``dlib68`` landmarks dataset (a ``paper49`` one is returned as it is).
+
+    Returns
+    -------
+    xarray.Dataset
+        The same frames with 49 landmarks, ``attrs["scheme"] = "paper49"``.
+
+    Examples
+    --------
+    >>> to_paper49(load_grid_landmarks(["lbbc2a"])).attrs["scheme"]
+    'paper49'
+    """
     scheme = ds.attrs.get("scheme")
     if scheme == "paper49":
         return ds
@@ -700,6 +750,28 @@ def interpolate_gaps(ds: xr.Dataset, max_gap: int = 2) -> xr.Dataset:
     and longer gaps stay NaN and invalid. The result has a boolean ``interpolated``
     ``(sequence, frame)`` variable and a ``gap_interpolation`` attribute saying how many frames of
     which sequences were filled.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A landmarks dataset.
+    max_gap : int
+        Longest run of missing frames to fill (at least 1).
+
+    Returns
+    -------
+    xarray.Dataset
+        The landmarks with short gaps filled, an ``interpolated`` variable and a
+        ``gap_interpolation`` attribute.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ds = load_grid_landmarks(["lbbc2a"])
+    >>> ds["landmarks"][0, 30:33] = np.nan  # a gap of three frames
+    >>> ds["valid"][0, 30:33] = False
+    >>> int(interpolate_gaps(ds, max_gap=2).interpolated.sum()), int(interpolate_gaps(ds, max_gap=3).interpolated.sum())
+    (0, 3)
     """
     if not isinstance(max_gap, int | np.integer) or max_gap < 1:
         raise ValueError(f"Invalid value for 'max_gap': a whole number of frames >= 1, got {max_gap!r}.")
