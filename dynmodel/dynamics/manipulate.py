@@ -45,7 +45,7 @@ from ..datasets import frame_rate
 from ..schema import validate
 from .model import PARTS, DynamicsModel, _check_part, _log_rate
 
-__all__ = ["exaggerate", "mean_dynamics", "transfer_timing", "manipulated_dynamics"]
+__all__ = ["exaggerate", "mean_dynamics", "transfer_timing", "manipulated_dynamics", "source_trajectories"]
 
 
 def _check_model(model):
@@ -168,6 +168,45 @@ def _retime(content_map, target_map, content_leads, target_leads, identity=False
     return np.interp(ref, r, H), ref
 
 
+def source_trajectories(aligned, trajectories=None):
+    """The sequences' own trajectories for a manipulation: given, or carried by ``aligned``.
+
+    ``dm.align`` stores every sequence's own trajectory in the aligned dataset
+    (``source_trajectory``), so every path (Python, CLI, stimulus plans) manipulates the same
+    frames. Without either the call refuses: manipulating a resampled trajectory instead of the
+    sequence's own frames loses detail between reference frames (a mouth peak can vanish).
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+        An ``aligned`` dataset.
+    trajectories : xarray.Dataset, optional
+        The ``trajectories`` dataset that was aligned; when given it is used as it is.
+
+    Returns
+    -------
+    xarray.Dataset
+        With ``trajectory(sequence, frame, mode)`` and ``n_frames``.
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, trajectories = simulate_aligned(n_sequences=4, seed=1)
+    >>> source_trajectories(aligned)["trajectory"].dims
+    ('sequence', 'frame', 'mode')
+    """
+    if trajectories is not None:
+        return trajectories
+    if "source_trajectory" not in aligned:
+        raise ValueError(
+            "'aligned' carries no source trajectories (it was made by an older dynmodel or by hand): "
+            "pass trajectories= (the dataset given to dm.align; CLI: --trajectories FILE), or align "
+            "again with dm.align, which stores them."
+        )
+    return xr.Dataset({"trajectory": aligned["source_trajectory"], D.N_FRAMES: aligned[D.N_FRAMES]},
+                      coords={D.SEQUENCE: aligned[D.SEQUENCE].values, D.MODE: aligned[D.MODE].values})
+
+
 def _source_trajectory(trajectories, aligned, sequence):
     if D.SEQUENCE not in trajectories.dims or sequence not in trajectories[D.SEQUENCE].values:
         raise ValueError(f"'trajectories' has no sequence {sequence!r}.")
@@ -187,6 +226,35 @@ def _source_trajectory(trajectories, aligned, sequence):
         f = np.arange(n)
         x[bad] = np.stack([np.interp(f[bad], f[~bad], x[~bad, m]) for m in range(x.shape[1])], 1)
     return x
+
+
+def _with_source_frames(out, trajectories, aligned):
+    """Add the source's own parameters and head pose at every output frame's source time.
+
+    The renderer's real-frame path (``dynmodel.rendering``) warps each real frame from these
+    (its tracked shape, placed by its pose) to the manipulated trajectory. Without
+    ``trajectories`` (or without poses in them) the dataset is returned as it is.
+    """
+    pose_names = ("scale", "rotation", "translation_x", "translation_y")
+    if trajectories is None or not all(name in trajectories for name in pose_names):
+        return out
+    st = np.full(out["trajectory"].shape, np.nan)
+    poses = np.full((*out["time_map"].shape, 4), np.nan)
+    for i, name in enumerate(out["source_sequence"].values):
+        n = int(out[D.N_FRAMES].values[i])
+        tau = out["time_map"].values[i, :n]
+        st[i, :n] = resample(_source_trajectory(trajectories, aligned, str(name)), tau)
+        m = int(trajectories[D.N_FRAMES].sel({D.SEQUENCE: str(name)}))
+        p = np.stack([trajectories[v].sel({D.SEQUENCE: str(name)}).values[:m] for v in pose_names], 1).astype(float)
+        ok = np.isfinite(p).all(1)
+        if ok.any():
+            f = np.arange(m, dtype=float)
+            poses[i, :n] = np.stack([np.interp(tau, f[ok], p[ok, j]) for j in range(4)], 1)
+    out = out.assign(source_trajectory=((D.SEQUENCE, D.FRAME, D.MODE), st),
+                     **{v: ((D.SEQUENCE, D.FRAME), poses[..., j]) for j, v in enumerate(pose_names)})
+    out["source_trajectory"].attrs["description"] = "the source's own parameters at time_map (the real frame's)"
+    out["scale"].attrs["description"] = "head pose of the source frame at time_map (image = scale R(rotation) x + translation)"
+    return out
 
 
 def _leads(h, n):
@@ -278,9 +346,10 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
     modes : list of int, optional
         Scale only the deviation along these modes of the model (default: all of it).
     trajectories : xarray.Dataset, optional
-        The original ``trajectories``; when given, the output trajectory is the source's own
-        resampled at the new source times (plus the amplitude change), exact at ``α = 1``.
-        Otherwise it is interpolated from the common time base.
+        The original ``trajectories``. By default the ones ``dm.align`` stored in ``aligned``
+        (:func:`source_trajectories`; the call refuses when there are none). The output
+        trajectory is the source's own resampled at the new source times (plus the amplitude
+        change), exact at ``α = 1``.
     keep_duration : bool
         Rescale the manipulated timing so that the sequence lasts as long as before (only *when*
         things happen changes, not the overall speed): the stimulus keeps its audio length.
@@ -303,6 +372,7 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
     _check_model(model)
     _check_part(part)
     alpha = _check_alpha(alpha)
+    trajectories = source_trajectories(aligned, trajectories)
     rows, names, desc, amp = [], [], [], []
     chosen = _sequences(aligned, sequence)
     for s in chosen:
@@ -315,7 +385,8 @@ def exaggerate(model, aligned, sequence, alpha, part="both", modes=None, traject
         desc.append(f"exaggerate {'timing+amplitude' if part == 'both' else part} alpha={alpha:g} ({on})"
                     + (", duration kept" if keep_duration and t_changed else ""))
         amp.append(a_changed)
-    return _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
+    out = _assemble(aligned, rows, names, chosen, desc, amp, aligned.attrs.get("space", "unknown"))
+    return validate(_with_source_frames(out, trajectories, aligned), "manipulated")
 
 
 def mean_dynamics(model, aligned, sequence=None, part="both", trajectories=None, keep_duration=False):
@@ -379,7 +450,8 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     content, timing : str
         Sequence names in ``aligned``.
     trajectories : xarray.Dataset, optional
-        Original trajectories (exact source values at the new source times).
+        Original trajectories (exact source values at the new source times); by default the
+        ones stored in ``aligned`` (:func:`source_trajectories`; refuses when there are none).
 
     Returns
     -------
@@ -401,6 +473,7 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     validate(aligned, "aligned")
     # the warp h_content ∘ h_timing⁻¹ through the common time base is dynmodel.alignment's
     out = _transfer_on_common_time_base(aligned, content=content, timing=timing)
+    trajectories = source_trajectories(aligned, trajectories)
     if trajectories is not None:
         n = int(out[D.N_FRAMES].values[0])
         tau = out["time_map"].values[0, :n]
@@ -411,4 +484,4 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     out["amplitude_changed"].attrs["description"] = "True: render by synthesis from the trajectory; False: retime the real frames at time_map"
     out = out.assign_coords({D.SEQUENCE: [f"{content}_timing_of_{timing}"]})
     out.attrs["reference"] = str(aligned.attrs.get("reference", ""))
-    return validate(out, "manipulated")
+    return validate(_with_source_frames(out, trajectories, aligned), "manipulated")

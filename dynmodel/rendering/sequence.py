@@ -1,21 +1,28 @@
 """Render a sequence of a manipulated dataset: video by retiming or synthesis, speech warped in sync.
 
 A ``manipulated`` dataset (``data_schema/manipulated.toml``) gives, for each sequence, the
-trajectory of every output frame and the time map (source time of every output frame). Two ways
-to turn it into pictures:
+trajectory of every output frame and the time map (source time of every output frame); datasets
+made by :mod:`dynmodel.dynamics` from the projected trajectories also carry the source's own
+parameters (``source_trajectory``) and head pose (``scale``, ``rotation``, ``translation_x``,
+``translation_y``) at each output frame's source time. Three ways to turn it into pictures:
 
-- ``"retime"``: the speaker's real frames shown at the mapped source times, interpolated with
-  optical flow (:mod:`dynmodel.rendering.retime`). Photorealistic; right when only the timing
-  changed.
+- ``"warp"`` (the default whenever face models are given): the speaker's real frames at the mapped
+  source times (optical-flow retiming, :mod:`dynmodel.rendering.retime`), each warped from its
+  tracked shape to the manipulated shape with the appearance model's texture *change* added
+  (:mod:`dynmodel.rendering.realframe`). Every condition — reduced, exaggerated, timing
+  transfers and the α = 1 "processed original" control — goes through this one path, so the
+  conditions differ only in their dynamics.
+- ``"retime"``: the real frames at the mapped source times, nothing else (what ``"warp"`` gives
+  when the shape does not change; the path when no face models are given).
 - ``"synthesis"``: every frame drawn from its parameters by the face model
-  (:mod:`dynmodel.rendering.synthesis`), on the retimed real frame as background. Needed when the
-  amplitude changed.
+  (:mod:`dynmodel.rendering.synthesis`), on the retimed real frame as background, at each
+  frame's own head pose. Kept for comparison; the face is the model's, not the speaker's.
 
-``mode="auto"`` (the default) follows what was manipulated: the ``amplitude_changed`` variable
-that :mod:`dynmodel.dynamics` writes, or else the ``manipulation`` text (if it names
-``amplitude``, the frames are synthesised; otherwise retimed). The speech is
-always warped by the same time map (:mod:`dynmodel.rendering.audio`), so audio and video stay in
-sync whichever mode draws the frames.
+``mode="auto"`` (the default) takes ``"warp"`` when a face model is given and the dataset carries
+the source parameters and poses; ``"retime"`` when no face model is given and the amplitude is
+unchanged (``amplitude_changed``, else the ``manipulation`` text). The speech is always warped by
+the same time map (:mod:`dynmodel.rendering.audio`), so audio and video stay in sync whichever
+mode draws the frames.
 
 Examples
 --------
@@ -54,11 +61,13 @@ from ..schema import validate
 from .audio import warp_audio
 from .retime import FrameInterpolator
 from .synthesis import POSE_NAMES, aam_synthesiser, synthesise_frames
+from .sync import mouth_opening
 
 __all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence",
            "render_dataset"]
 
-MODES = ("auto", "retime", "synthesis")
+MODES = ("auto", "warp", "retime", "synthesis")
+SOURCE_VARIABLES = ("source_trajectory", *POSE_NAMES)  #: what the warp path reads from the dataset
 
 
 @dataclass
@@ -133,7 +142,7 @@ class RenderedSequence:
         """
         return self.n_frames / self.fps
 
-    def write(self, folder, stem: str | None = None, crf: int = 18) -> dict[str, Path | None]:
+    def write(self, folder, stem: str | None = None, crf: int = 14) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
         Parameters
@@ -195,7 +204,8 @@ def choose_mode(manipulation: str) -> str:
 def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mapping[str, np.ndarray],
                         fps: float, sources: Mapping[str, str], manipulation="",
                         speakers=None, utterances=None, space: str = "shape",
-                        attrs: dict | None = None) -> xr.Dataset:
+                        attrs: dict | None = None, source_trajectories: Mapping[str, np.ndarray] | None = None,
+                        poses: Mapping[str, np.ndarray] | None = None) -> xr.Dataset:
     """Build a valid ``manipulated`` dataset from per-sequence arrays (for tests, scripts, plans).
 
     Parameters
@@ -211,7 +221,13 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
     space : str
         The face space of the trajectories.
     attrs : dict, optional
-        Further attributes of the dataset (provenance).
+        More attributes of the dataset.
+    source_trajectories : mapping name -> array (frame, mode), optional
+        The source's own (tracked) parameters at each output frame's source time, for the warp
+        path (:mod:`dynmodel.rendering.realframe`); give them with ``poses``.
+    poses : mapping name -> array (frame, 4), optional
+        Head pose (scale, rotation, translation x, y) of the source frame at each output frame's
+        source time.
 
     Returns
     -------
@@ -248,6 +264,23 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
         time_map=((D.SEQUENCE, D.FRAME), tm),
         manipulation=((D.SEQUENCE,), np.array(text, dtype=str)),
     )
+    if (source_trajectories is None) != (poses is None):
+        raise ValueError("give 'source_trajectories' and 'poses' together (the warp path needs both).")
+    if source_trajectories is not None:
+        st = np.full(ds["trajectory"].shape, np.nan)
+        ps = np.full((len(names), base.sizes[D.FRAME], 4), np.nan)
+        for k, name in enumerate(names):
+            n = int(base[D.N_FRAMES][k])
+            for what, given, out, width in (("source_trajectories", source_trajectories, st, st.shape[2]),
+                                            ("poses", poses, ps, 4)):
+                row = np.asarray(given[name], dtype=float) if name in given else None
+                if row is None or row.shape != (n, width):
+                    raise ValueError(f"Invalid value for {what!r}: {name!r} needs shape {(n, width)}, got "
+                                     f"{None if row is None else row.shape}.")
+                out[k, :n] = row
+        ds["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), st)
+        for j, name in enumerate(POSE_NAMES):
+            ds[name] = ((D.SEQUENCE, D.FRAME), ps[..., j])
     ds.attrs["dynmodel_version"] = __version__
     validate(ds, "manipulated")
     return ds
@@ -258,11 +291,67 @@ def _row(ds: xr.Dataset, sequence: str, var: str) -> np.ndarray:
     return np.asarray(ds[var].sel({D.SEQUENCE: sequence}).values)[:n]
 
 
+def _face_warp(synth):
+    """The :class:`~dynmodel.rendering.realframe.FaceWarp` a synthesiser carries (None if it has none)."""
+    return getattr(synth, "face_warp", None)
+
+
+def _pick_synthesiser(synthesiser, speaker: str, space: str):
+    if isinstance(synthesiser, Mapping) and speaker not in synthesiser:
+        raise ValueError(f"the face models have no appearance model of speaker {speaker!r} (they have "
+                         f"{sorted(map(str, synthesiser))}); fit the models on landmarks that include this "
+                         "speaker, or render with mode='retime'.")
+    synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
+    if type(synth).__name__ == "AppearanceModel":
+        synth = aam_synthesiser(synth, space=space)
+    return synth
+
+
+def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, source=None):
+    """Warn (and with ``clamp`` clip) where the trajectory goes further from the model's mean than
+    ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
+    import warnings
+
+    from .._validation import check_range
+    from ..exceptions import ExtrapolationWarning
+
+    max_sd = check_range("max_sd", max_sd, 0.0, None, low_inclusive=False)
+    if face is None:
+        return trajectory
+    sd = face.parameter_sd()
+    m = min(len(sd), trajectory.shape[1])
+    sd = np.maximum(sd[:m], 1e-12)
+    limit = np.full(m, max_sd)
+    if source is not None:  # the source's own frames were in the training set: never beyond the range
+        limit = np.maximum(limit, np.nanmax(np.abs(source[:, :m]) / sd, axis=0))
+    z = np.abs(trajectory[:, :m]) / sd
+    beyond = z > limit
+    worst = float(np.nanmax(z)) if z.size else 0.0
+    attrs["largest_sd_from_mean"] = worst
+    if not beyond.any():
+        return trajectory
+    frames = int(beyond.any(axis=1).sum())
+    what = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean, beyond "
+            f"max_sd={max_sd:g} SD and beyond every frame of the source")
+    if clamp:
+        trajectory = trajectory.copy()
+        trajectory[:, :m] = np.clip(trajectory[:, :m], -limit * sd, limit * sd)
+        text = f"{what}; clamped there (per parameter)."
+    else:
+        text = (f"{what}: the face model has seen no such face and draws an extrapolation; use a smaller "
+                "level, or clamp=True to clip the parameters there.")
+    warnings.warn(ExtrapolationWarning(text), stacklevel=3)
+    attrs["dynmodel_warnings"] = (attrs.get("dynmodel_warnings", "") + "\n" if attrs.get("dynmodel_warnings")
+                                  else "") + f"ExtrapolationWarning: {text}"
+    return trajectory
+
+
 def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
                     source_frames: np.ndarray | None = None, source_audio: media.Audio | None = None,
                     interpolator: FrameInterpolator | None = None, flow: str = "dis",
                     flow_preset: str = "fast", audio: bool = True,
-                    source_poses: np.ndarray | None = None) -> RenderedSequence:
+                    source_poses: np.ndarray | None = None, max_sd: float = 4.0,
+                    clamp: bool = False) -> RenderedSequence:
     """Render one sequence of a manipulated dataset: frames and the speech warped in sync.
 
     Parameters
@@ -271,15 +360,15 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         A ``manipulated`` dataset.
     sequence : str
         Which sequence.
-    mode : {'auto', 'retime', 'synthesis'}
-        How the frames are drawn (see the module docstring); ``'auto'`` follows the
-        ``manipulation`` text.
+    mode : {'auto', 'warp', 'retime', 'synthesis'}
+        How the frames are drawn (see the module docstring); ``'auto'`` takes ``'warp'`` when a
+        face model is given and the dataset has the source parameters and poses.
     synthesiser : callable, AppearanceModel, or mapping speaker -> either, optional
-        Needed for ``'synthesis'``; see :func:`dynmodel.rendering.synthesis.as_synthesiser`. A
+        The face model(s): :func:`dynmodel.synthesiser` (``dm.synthesiser(models)``) gives, per
+        speaker, a synthesiser that also carries the speaker's
+        :class:`~dynmodel.rendering.realframe.FaceWarp` (needed for ``'warp'``). A
         :class:`dynmodel.face.AppearanceModel` is used through
-        :func:`~dynmodel.rendering.synthesis.aam_synthesiser` with the dataset's ``space``; head
-        poses are taken from the dataset's ``scale``, ``rotation``, ``translation_x`` and
-        ``translation_y`` variables when it has them, else the model's typical pose.
+        :func:`~dynmodel.rendering.synthesis.aam_synthesiser` with the dataset's ``space``.
     source_frames, source_audio : optional
         The source video's frames and audio if already decoded (default: read from the
         sequence's ``source``).
@@ -290,13 +379,26 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     audio : bool
         Warp and keep the audio (when the source has any).
     source_poses : ndarray (source frame, 4), optional
-        Head pose (scale, rotation, translation x, y) of every source frame (e.g. from the
-        trajectories the face models projected); for synthesis without pose variables in ``ds``,
-        the pose of output frame ``k`` is interpolated at ``time_map[k]``.
+        Head pose (scale, rotation, translation x, y) of every source frame, for datasets without
+        pose variables; the pose of output frame ``k`` is interpolated at ``time_map[k]``.
+    max_sd : float
+        How far the manipulated trajectory may go from the face model's mean, in standard
+        deviations of each parameter over the model's training frames, where the source's own
+        frames do not go further (they were in the training set, so α = 1 never warns). A
+        frame beyond it raises an :class:`~dynmodel.exceptions.ExtrapolationWarning` (the face
+        model has seen no such face; e.g. ``α = 10`` reaches ~27 SD), recorded in
+        ``attrs["dynmodel_warnings"]``.
+    clamp : bool
+        Clip every parameter at that limit (``max_sd`` SD, or the source's own extreme if further)
+        before drawing, and say so in the warning, instead of drawing the extrapolated face.
 
     Returns
     -------
     RenderedSequence
+        ``attrs`` hold ``largest_mouth_change_px`` (largest change of the inner-lip opening from
+        the source frame's, warp mode, 68-point landmarks) and ``largest_timing_change_ms`` (largest shift of an output
+        frame from its source time), and ``control`` (``"processed original"`` when the frames went
+        through the warp path with no change of shape or timing).
 
     Examples
     --------
@@ -322,17 +424,34 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     manipulation = str(one["manipulation"].values)
     source = str(one[D.SOURCE].values)
     speaker = str(one[D.SPEAKER].values)
+    space = str(ds.attrs.get("space", "appearance"))
     fps = float(ds.attrs["fps"])
     tm = _row(ds, sequence, "time_map")
+    if "amplitude_changed" in ds:  # said by dynmodel.dynamics
+        amplitude_changed = bool(one["amplitude_changed"].values)
+    else:
+        amplitude_changed = choose_mode(manipulation) == "synthesis"
+    synth = _pick_synthesiser(synthesiser, speaker, space) if synthesiser is not None else None
+    has_source = all(name in ds for name in SOURCE_VARIABLES)
     if mode == "auto":
-        if "amplitude_changed" in ds:  # said by dynmodel.dynamics
-            mode = "synthesis" if bool(one["amplitude_changed"].values) else "retime"
+        if synth is not None and _face_warp(synth) is not None and has_source:
+            mode = "warp"
+        elif amplitude_changed:
+            mode = "synthesis"
         else:
-            mode = choose_mode(manipulation)
-    if mode == "synthesis" and synthesiser is None:
+            mode = "retime"
+    if mode == "synthesis" and synth is None:
         raise ValueError(f"sequence {sequence!r} needs mode 'synthesis' ({manipulation!r} changes "
-                         "amplitude) but no 'synthesiser' was given; pass a face model, or "
-                         "mode='retime' to show only the timing change.")
+                         "amplitude) but no 'synthesiser' was given; pass the face models "
+                         "(dm.render(..., models=models)), or mode='retime' to show only the timing change.")
+    if mode == "warp":
+        if synth is None or _face_warp(synth) is None:
+            raise ValueError(f"mode 'warp' of sequence {sequence!r} needs the face models: pass "
+                             "synthesiser=dm.synthesiser(models) (or models= to dm.render).")
+        if not has_source:
+            raise ValueError(f"mode 'warp' of sequence {sequence!r} needs the source parameters and head poses "
+                             f"in the dataset ({', '.join(SOURCE_VARIABLES)}); make it with the projected "
+                             "trajectories (dm.exaggerate(..., trajectories=trajectories)).")
     if interpolator is None:
         if source_frames is None:
             source_frames = media.read_video(source).frames
@@ -352,16 +471,32 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         raise ValueError(f"time map of {sequence!r} reaches source frame {video_tm[-1]:.2f}, but "
                          f"{source!r} has {len(interpolator)} frames.")
     video_tm = np.minimum(video_tm, len(interpolator) - 1)
+    attrs = {"speaker": speaker, "dynmodel_version": __version__,
+             "largest_timing_change_ms": float(np.max(np.abs(tm - np.arange(len(tm))))) * 1000.0 / fps}
+    trajectory = _row(ds, sequence, "trajectory")
+    if mode in ("warp", "synthesis"):
+        own = _row(ds, sequence, "source_trajectory") if "source_trajectory" in ds else None
+        trajectory = _check_extrapolation(trajectory, _face_warp(synth), max_sd, clamp, sequence, attrs, own)
     if mode == "retime":
         frames = np.stack([interpolator.frame_at(t) for t in video_tm])
+    elif mode == "warp":
+        face = _face_warp(synth)
+        source_params = _row(ds, sequence, "source_trajectory")
+        poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
+        bad = ~(np.isfinite(trajectory).all(1) & np.isfinite(source_params).all(1) & np.isfinite(poses).all(1))
+        if bad.any():
+            raise ValueError(f"sequence {sequence!r}: output frames {np.flatnonzero(bad).tolist()[:10]} have NaN "
+                             "parameters or pose; fill the tracking gaps first (dm.interpolate_gaps).")
+        frames = np.stack([face.warp(interpolator.frame_at(t), source_params[k], trajectory[k], poses[k])
+                           for k, t in enumerate(video_tm)])
+        shapes = [np.stack([face.image_shape(p[k], poses[k]) for k in range(len(tm))])
+                  for p in (source_params, trajectory)]
+        if shapes[0].shape[1] == 68:  # inner lips 62-66 of dlib's 68 points (dynmodel.rendering.sync)
+            opening = [mouth_opening(s) for s in shapes]
+            attrs["largest_mouth_change_px"] = float(np.max(np.abs(opening[1] - opening[0])))
+        if np.allclose(trajectory, source_params, rtol=0, atol=1e-9) and attrs["largest_timing_change_ms"] < 1e-6:
+            attrs["control"] = "processed original"  # same frames, same times, through the same warp
     else:
-        if isinstance(synthesiser, Mapping) and speaker not in synthesiser:
-            raise ValueError(f"sequence {sequence!r}: the face models have no appearance model of speaker "
-                             f"{speaker!r} (they have {sorted(map(str, synthesiser))}); fit the models on landmarks "
-                             "that include this speaker, or render with mode='retime'.")
-        synth = synthesiser[speaker] if isinstance(synthesiser, Mapping) else synthesiser
-        if type(synth).__name__ == "AppearanceModel":
-            synth = aam_synthesiser(synth, space=str(ds.attrs.get("space", "appearance")))
         poses = None
         if all(name in ds for name in POSE_NAMES):
             poses = np.stack([_row(ds, sequence, name) for name in POSE_NAMES], axis=1)
@@ -372,7 +507,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
             grid = np.arange(len(src))
             ok = np.isfinite(src).all(axis=1)
             poses = np.stack([np.interp(video_tm, grid[ok], src[ok, j]) for j in range(4)], axis=1)
-        frames = synthesise_frames(_row(ds, sequence, "trajectory"), synth,
+        frames = synthesise_frames(trajectory, synth,
                                    backgrounds=lambda k: interpolator.frame_at(video_tm[k]), poses=poses)
     warped = None
     if audio:
@@ -381,12 +516,11 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         if source_audio is not None:
             warped = warp_audio(source_audio, tm, fps)
     return RenderedSequence(name=sequence, frames=frames, audio=warped, fps=fps, mode=mode,
-                            time_map=tm, source=source, manipulation=manipulation,
-                            attrs={"speaker": speaker, "dynmodel_version": __version__})
+                            time_map=tm, source=source, manipulation=manipulation, attrs=attrs)
 
 
 def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
-                   flow: str = "dis") -> dict[str, dict[str, Path | None]]:
+                   flow: str = "dis", max_sd: float = 4.0, clamp: bool = False) -> dict[str, dict[str, Path | None]]:
     """Render and write every sequence of a manipulated dataset as ``<sequence>.mp4`` and ``.wav``.
 
     Frames of a source used by several sequences are decoded, and their flows computed, once.
@@ -430,6 +564,6 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
         if source not in cache:
             cache[source] = FrameInterpolator(media.read_video(source).frames, method=flow)
         out = render_sequence(ds, name, mode=mode, synthesiser=synthesiser,
-                              interpolator=cache[source])
+                              interpolator=cache[source], max_sd=max_sd, clamp=clamp)
         written[name] = out.write(folder, name)
     return written
