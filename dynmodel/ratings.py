@@ -502,19 +502,6 @@ def fit_ratings_model(table: pd.DataFrame, level: str = "categorical", random_ef
     >>> table = simulate_ratings(n_participants=10, speakers=["a", "b", "c"], seed=3)
     >>> fit_ratings_model(table, level="linear").formula
     'rating ~ I(level - 1) + (1 + level || participant) + (1 + level || speaker)'
-
-    Returns
-    -------
-    RatingsResult
-        The fit, the table and the formula.
-
-    Examples
-    --------
-    >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
-    >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
-    >>> result = fit_ratings_model(table, level="linear")
-    >>> result.formula
-    'rating ~ I(level - 1) + (1 + level || participant) + (1 + level || speaker)'
     """
     check_option("level", level, ("categorical", "linear"))
     check_option("random_effects", random_effects, RANDOM_EFFECTS)
