@@ -249,6 +249,10 @@ class TypicalityResults:
         Parameters of the dynamics model refitted for each sequence.
     reference : str
         The reference sequence of the common time base.
+    realigned : bool
+        Whether each sequence was judged on a common time base made without it.
+    tails : str
+        Tails of the simulated null (``"gaussian"`` or a multivariate t's degrees of freedom).
 
     Examples
     --------
@@ -604,6 +608,10 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         Seed of the simulation.
     typicality : bool
         Judge the typicality (False: only fit and score).
+    realign, tails, null_scale, rate_floor
+        The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
+        each sequence on a time base made without it, the null's tails, whether the null is
+        widened to the data's spread, and the floor of frozen time maps' rates.
 
     Returns
     -------

@@ -537,6 +537,11 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
         Needed for ``"synthesis"`` (see :func:`render_sequence`).
     flow : {"dis", "farneback"}
         Optical flow method for retiming.
+    max_sd : float
+        How far, in standard deviations of each face-model parameter, a synthesised face may go
+        from the model's mean before a warning (see :func:`render_sequence`).
+    clamp : bool
+        Clip the parameters at that limit instead of drawing the extrapolated face.
 
     Returns
     -------
