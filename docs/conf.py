@@ -72,7 +72,7 @@ numpydoc_validation_exclude = {
     r"^dynmodel\.dynamics\.NotFittedError$",  # the same class, as the dynamics module names it
     # constants in __all__: numpydoc reads the docstring of their type (tuple), not theirs
     r"^dynmodel\.dynamics\.PARTS$", r"^dynmodel\.landmarks\.DLIB68_TO_PAPER49$",
-    r"^dynmodel\.ratings\.REQUIRED_COLUMNS$", r"^dynmodel\.exceptions\.ATTR$",
+    r"^dynmodel\.ratings\.REQUIRED_COLUMNS$", r"^dynmodel\.ratings\.RANDOM_EFFECTS$", r"^dynmodel\.exceptions\.ATTR$",
 }
 # properties and attributes have no Parameters/Returns; numpydoc skips them for PR01/RT01 itself
 

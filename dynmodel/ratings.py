@@ -264,12 +264,18 @@ class RatingsResult:
 
     Parameters
     ----------
-    fit : statsmodels.regression.mixed_linear_model.MixedLMResults
-        The fitted mixed model.
+    fit : object
+        The fitted mixed model (statsmodels; fixed effects ``beta`` with covariance ``cov_beta``).
     table : pandas.DataFrame
         The ratings it was fitted on.
     formula : str
         The model in R's notation.
+    terms : list of str
+        The fixed-effect terms, as patsy names them.
+    df : pandas.Series
+        Satterthwaite-type degrees of freedom of each fixed effect (see the module docstring).
+    simplified : list of str
+        Random slopes dropped because the maximal model did not converge (empty if none).
 
     Examples
     --------
@@ -289,12 +295,28 @@ class RatingsResult:
 
     @property
     def fe_params(self) -> pd.Series:
-        """Fixed-effect estimates, named as patsy/statsmodels name them (``C(level)[T.1.5]``)."""
+        """Fixed-effect estimates, named as patsy/statsmodels name them (``C(level)[T.1.5]``).
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> result = fit_ratings_model(simulate_ratings(n_participants=8, repeats=1, seed=0))
+        >>> result.fe_params.index.tolist()
+        ['Intercept', 'C(level)[T.1.0]', 'C(level)[T.1.5]']
+        """
         return pd.Series(self.fit.beta, index=self.terms)
 
     @property
     def bse_fe(self) -> pd.Series:
-        """Standard errors of the fixed effects."""
+        """Standard errors of the fixed effects.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> result = fit_ratings_model(simulate_ratings(n_participants=8, repeats=1, seed=0))
+        >>> bool((result.bse_fe > 0).all())
+        True
+        """
         return pd.Series(np.sqrt(np.diag(self.fit.cov_beta)), index=self.terms)
 
     def to_dataframe(self) -> pd.DataFrame:
