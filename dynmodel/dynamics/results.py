@@ -403,7 +403,22 @@ class TypicalityResults:
         )
 
     def explanations(self) -> pd.Series:
-        """Each sequence's result in plain words (:func:`explain_typicality`)."""
+        """Each sequence's result in plain words (:func:`explain_typicality`).
+
+        Returns
+        -------
+        pandas.Series
+            One sentence per sequence, indexed by sequence.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import fit_dynamics
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> explanations = fit_dynamics(aligned, n_bootstrap=19).typicality.explanations()
+        >>> explanations.index.tolist() == aligned.sequence.values.tolist()
+        True
+        """
         return explain_typicality(self.table, self.level)
 
     def summary(self) -> Summary:

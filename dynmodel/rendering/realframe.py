@@ -105,6 +105,15 @@ def warp_frame(frame: np.ndarray, source_shape: np.ndarray, target_shape: np.nda
     Returns
     -------
     ndarray uint8 (height, width, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> frame = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)
+    >>> shape = np.array([[20.0, 20.0], [44.0, 20.0], [44.0, 44.0], [20.0, 44.0], [32.0, 32.0]])
+    >>> moved = warp_frame(frame, shape, shape + [0.0, 2.0])  # the face two pixels lower
+    >>> moved.shape, moved.dtype
+    ((64, 64, 3), dtype('uint8'))
     """
     from .._validation import check_option
 
@@ -219,7 +228,25 @@ class FaceWarp:
             self._weight = (self._weight * fade[frame.pixel_rows, frame.pixel_cols]).astype(np.float32)
 
     def parameter_sd(self) -> np.ndarray:
-        """Standard deviation of each parameter over the training frames ``(mode,)`` (their mean is 0)."""
+        """Standard deviation of each parameter over the training frames ``(mode,)`` (their mean is 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            One standard deviation per parameter, in the parameters' units.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> face = FaceWarp(aam, space="appearance")
+        >>> c = np.zeros(aam.n_modes_)
+        >>> face.parameter_sd().shape == (aam.n_modes_,)
+        True
+        """
         if self.space == "motion":
             return np.sqrt(np.asarray(self.motion.explained_variance_.values, dtype=float))
         if self.space == "appearance":
@@ -227,7 +254,32 @@ class FaceWarp:
         return np.sqrt(np.asarray(self.model.shape_model_.explained_variance_.values, dtype=float))
 
     def image_shape(self, params: np.ndarray, pose: np.ndarray) -> np.ndarray:
-        """Landmarks ``(landmark, 2)`` in image pixels of parameters placed by a head pose."""
+        """Landmarks ``(landmark, 2)`` in image pixels of parameters placed by a head pose.
+
+        Parameters
+        ----------
+        params : numpy.ndarray
+            ``(mode,)`` parameters of this face's space.
+        pose : numpy.ndarray
+            ``(4,)`` head pose (scale, rotation, translation x, y).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(landmark, 2)`` landmarks in pixels.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> face = FaceWarp(aam, space="appearance")
+        >>> c = np.zeros(aam.n_modes_)
+        >>> face.image_shape(c, aam.background_pose_).shape
+        (68, 2)
+        """
         from ..face.procrustes import apply_pose
 
         params = np.asarray(params, dtype=np.float64)
@@ -255,6 +307,39 @@ class FaceWarp:
         the real face's mean brightness over the model's at ``source_params`` (a change learnt
         on brightly lit frames is made proportionally smaller on a dim one). With ``boxed`` only
         the box of the target shape comes back, as ``(patch (h, w, 3), (row, column) of its corner)``.
+
+        Parameters
+        ----------
+        source_params, params : numpy.ndarray
+            The frame's own parameters and the manipulated ones, ``(mode,)``.
+        source_shape, target_shape : numpy.ndarray
+            ``(landmark, 2)`` landmarks of the frame and of the manipulated face, in pixels.
+        height, width : int
+            Size of the frame.
+        real_frame : numpy.ndarray, optional
+            The frame being warped, to scale the change to its brightness.
+        boxed : bool
+            Return only the target shape's box and its corner.
+
+        Returns
+        -------
+        numpy.ndarray or tuple
+            ``(height, width, 3)`` float32 change; with ``boxed``, ``(patch, (row, column))``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> face = FaceWarp(aam, space="appearance")
+        >>> c = np.zeros(aam.n_modes_)
+        >>> shape = face.image_shape(c, aam.background_pose_)
+        >>> h, w = aam.background_.shape[:2]
+        >>> change = face.texture_change(c, c, shape, shape, h, w)  # no change of parameters
+        >>> change.shape == (h, w, 3), float(np.abs(change).max())
+        (True, 0.0)
         """
         from ..face.warp import sample_texture
 
@@ -295,6 +380,19 @@ class FaceWarp:
         Returns
         -------
         ndarray uint8 (height, width, 3)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> face = FaceWarp(aam, space="appearance")
+        >>> c = np.zeros(aam.n_modes_)
+        >>> frame = aam.background_.copy()
+        >>> face.warp(frame, c, c, aam.background_pose_).shape == frame.shape
+        True
         """
         src = self.image_shape(source_params, pose)
         dst = self.image_shape(params, pose)
