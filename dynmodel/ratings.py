@@ -514,6 +514,8 @@ def fit_ratings_model(table: pd.DataFrame, level: str = "categorical", random_ef
         (with a :class:`~dynmodel.exceptions.ModelSimplifiedWarning`) when it does not converge.
         ``"intercepts"``: ``(1 | participant) + (1 | speaker)`` only -- anti-conservative when
         the level's effect varies between participants or speakers (the module docstring).
+    _maxiter : int
+        Iteration limit of each MixedLM fit (private: the tests lower it to force non-convergence).
 
     Returns
     -------
