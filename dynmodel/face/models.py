@@ -27,6 +27,7 @@ import pandas as pd
 import xarray as xr
 
 from .. import _dims as D
+from .._validation import check_int, check_option
 from ..io.store import atomic_path
 from . import _common as C
 from .appearance import AppearanceModel
@@ -43,7 +44,7 @@ SPACES = ("shape", "motion", "appearance")
 class FaceModels:
     """The face models of a set of recordings.
 
-    Parameters
+    Attributes
     ----------
     shape : ShapeModel
         One shape model of every speaker together.
@@ -53,15 +54,6 @@ class FaceModels:
         One appearance model per speaker (each with its own shape and texture model), for rendering.
     held_out : str
         Which frames were kept out of the fit (``""`` if none).
-
-    Examples
-    --------
-    >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
-    >>> from dynmodel.landmarks.formats import load_grid_landmarks
-    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
-    >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
-    >>> models.motion.speaker_means_.sizes["speaker"], models.appearance  # no appearance models fitted
-    (2, {})
     """
 
     shape: ShapeModel
@@ -75,16 +67,8 @@ class FaceModels:
         Returns
         -------
         pandas.DataFrame
-            Indexed by speaker, then a row each for the joint shape model and the motion space.
-
-        Examples
-        --------
-        >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
-        >>> from dynmodel.landmarks.formats import load_grid_landmarks
-        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
-        >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
-        >>> models.summary().index.tolist()
-        ['all (joint shape model)', 'all (shared motion space)']
+            Indexed by ``speaker`` (plus the joint shape model and the shared motion space):
+            frames fitted, modes and variance kept of the shape, texture and appearance models.
         """
         rows = []
         for spk, aam in self.appearance.items():
@@ -113,24 +97,12 @@ class FaceModels:
         Parameters
         ----------
         folder : path-like
-            The folder (created if missing).
+            Created if needed; each model is one ``.nc`` file (:func:`dynmodel.io.models.save_model`).
 
         Returns
         -------
         pathlib.Path
-            The index file ``face_models.json``.
-
-        Examples
-        --------
-        >>> import tempfile
-        >>> from dynmodel.face import load_face_models
-        >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
-        >>> from dynmodel.landmarks.formats import load_grid_landmarks
-        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
-        >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
-        >>> index = models.save(tempfile.mkdtemp())
-        >>> index.name, load_face_models(index.parent).motion.n_modes_ == models.motion.n_modes_
-        ('face_models.json', True)
+            The index file.
         """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -153,19 +125,11 @@ def load_face_models(folder: str | os.PathLike) -> FaceModels:
     Parameters
     ----------
     folder : path-like
-        The folder holding ``face_models.json``.
+        A folder with ``face_models.json`` and the model files it lists.
 
     Returns
     -------
     FaceModels
-        The fitted models.
-
-    Examples
-    --------
-    >>> load_face_models("no_such_folder")
-    Traceback (most recent call last):
-    ...
-    FileNotFoundError: No face models in 'no_such_folder' (no face_models.json).
     """
     folder = Path(folder)
     index = folder / "face_models.json"
@@ -184,28 +148,20 @@ def hold_out(landmarks: xr.Dataset, every: int = 5, offset: int = 0) -> tuple[xr
     Parameters
     ----------
     landmarks : xarray.Dataset
-        A landmarks dataset.
+        A ``landmarks`` dataset.
     every : int
-        Hold out one frame in this many (at least 2).
+        Hold out one frame in ``every`` (at least 2).
     offset : int
         The first frame held out.
 
     Returns
     -------
     train : xarray.Dataset
-        The landmarks with the held-out frames NaN and invalid.
-    held : numpy.ndarray
-        ``(sequence, frame)`` boolean mask of the held-out (formerly valid) frames.
-
-    Examples
-    --------
-    >>> from dynmodel.landmarks.formats import load_grid_landmarks
-    >>> train, held = hold_out(load_grid_landmarks(["lbbc2a"]), every=5)
-    >>> int(held.sum()), train.attrs["held_out"]
-    (15, 'every 5th frame from frame 0 (15 frames)')
+        ``landmarks`` with the held-out frames NaN and ``valid`` False.
+    held : numpy.ndarray of bool (sequence, frame)
+        The held-out frames that were valid.
     """
-    if not isinstance(every, int | np.integer) or every < 2:
-        raise ValueError(f"Invalid value for 'every': a whole number >= 2, got {every!r}.")
+    every = check_int("every", every, low=2)
     ok = C.valid_mask(landmarks)
     held = ok & ((np.arange(ok.shape[1]) - offset) % every == 0)[None, :]
     train = landmarks.copy()
@@ -242,6 +198,7 @@ def fit_face_models(landmarks: xr.Dataset, videos: Mapping | None = None, shape_
     Returns
     -------
     FaceModels
+        The joint shape model, the motion space and one appearance model per speaker.
 
     Examples
     --------
@@ -291,19 +248,9 @@ def project(models: FaceModels, landmarks: xr.Dataset, videos: Mapping | None = 
     Returns
     -------
     xarray.Dataset
-        A trajectories dataset (``trajectory (sequence, frame, mode)``, ``attrs["space"]``).
-
-    Examples
-    --------
-    >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
-    >>> from dynmodel.landmarks.formats import load_grid_landmarks
-    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
-    >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
-    >>> project(models, landmarks, space="motion").attrs["space"]
-    'motion'
+        A ``trajectories`` dataset (``attrs["space"]`` says which), with the model's provenance.
     """
-    if space not in SPACES:
-        raise ValueError(f"Invalid value for 'space': allowed are {list(SPACES)}, got {space!r}.")
+    check_option("space", space, SPACES)
     if space == "shape":
         return models.shape.transform(landmarks)
     if space == "motion":

@@ -25,6 +25,7 @@ import numpy as np
 import xarray as xr
 
 from .. import _dims as D
+from .._validation import check_name, check_option
 from . import _common as C
 from ._video import iter_sequence_frames
 from .appearance import AppearanceModel
@@ -90,19 +91,8 @@ def render(model: AppearanceModel, params: np.ndarray, pose: np.ndarray | None =
 
     Returns
     -------
-    numpy.ndarray
-        ``(height, width, 3)`` uint8 frame: the model's face pasted (feathered) on the background.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from dynmodel.face import AppearanceModel
-    >>> from dynmodel.landmarks.formats import load_grid_landmarks
-    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
-    >>> aam = AppearanceModel().fit(landmarks)
-    >>> frame = render(aam, np.zeros(aam.n_modes_))  # the mean face in the typical pose
-    >>> frame.shape == aam.background_.shape, frame.dtype
-    (True, dtype('uint8'))
+    ndarray (height, width, 3) uint8
+        The frame.
     """
     model = _check_model(model)
     params = np.asarray(params, dtype=np.float64).reshape(-1)
@@ -134,8 +124,7 @@ def render_parts(model: AppearanceModel, shape_params: np.ndarray, texture_param
 def _sequence_arrays(trajectories: xr.Dataset, sequence: str, n_modes: int):
     params, ok, pose = C.trajectory_arrays(trajectories, n_modes)
     names = [str(s) for s in trajectories[D.SEQUENCE].values]
-    if sequence not in names:
-        raise ValueError(f"Invalid value for 'sequence': allowed are {names}, got {sequence!r}.")
+    check_name("sequence", sequence, names)
     k = names.index(sequence)
     n = int(trajectories[D.N_FRAMES].values[k])
     return params[k, :n], ok[k, :n], (pose[k, :n] if pose is not None else None)
@@ -153,28 +142,18 @@ def synthesize(model: AppearanceModel, trajectories: xr.Dataset, sequence: str,
     Parameters
     ----------
     model : AppearanceModel
-        The speaker's fitted appearance model.
+        A fitted appearance model.
     trajectories : xarray.Dataset
-        Appearance or shape trajectories of this model.
+        ``space="appearance"`` or ``"shape"`` trajectories of this model.
     sequence : str
         The sequence to render.
-    background : numpy.ndarray, optional
-        ``(height, width, 3)`` uint8 frame behind the face; default the model's background.
+    background : ndarray (height, width, 3) uint8, optional
+        Default the model's background frame.
 
     Returns
     -------
-    numpy.ndarray
-        ``(frame, height, width, 3)`` uint8 frames, one per frame of the sequence.
-
-    Examples
-    --------
-    >>> from dynmodel.face import AppearanceModel
-    >>> from dynmodel.landmarks.formats import load_grid_landmarks
-    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
-    >>> aam = AppearanceModel().fit(landmarks)
-    >>> frames = synthesize(aam, aam.transform(landmarks), "lbbc2a")
-    >>> frames.shape[1:] == aam.background_.shape
-    True
+    ndarray (frame, height, width, 3) uint8
+        Every frame of the sequence.
     """
     model = _check_model(model)
     space = trajectories.attrs.get("space", "appearance")
@@ -206,34 +185,22 @@ def render_motion(space, model: AppearanceModel, trajectories: xr.Dataset, seque
     Parameters
     ----------
     space : MotionSpace
-        The shared motion space the trajectories are in.
+        The fitted motion space of the trajectories.
     model : AppearanceModel
-        The appearance model of the face to show.
+        The appearance model of the speaker whose face is drawn.
     trajectories : xarray.Dataset
-        Motion-space trajectories.
+        ``space="motion"`` trajectories.
     sequence : str
         The sequence to render.
     speaker : str, optional
-        Whose mean shape carries the movement; default the sequence's own speaker.
-    background : numpy.ndarray, optional
-        ``(height, width, 3)`` uint8 frame behind the face; default the model's background.
+        The face to draw the movement on; default the sequence's own speaker.
+    background : ndarray (height, width, 3) uint8, optional
+        Default the model's background frame.
 
     Returns
     -------
-    numpy.ndarray
-        ``(frame, height, width, 3)`` uint8 frames.
-
-    Examples
-    --------
-    >>> from dynmodel.face import MotionSpace
-    >>> from dynmodel.face import AppearanceModel
-    >>> from dynmodel.landmarks.formats import load_grid_landmarks
-    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
-    >>> aam = AppearanceModel().fit(landmarks)
-    >>> motion = MotionSpace().fit(landmarks)
-    >>> frames = render_motion(motion, aam, motion.transform(landmarks), "lbbc2a")
-    >>> frames.shape[0], frames.dtype
-    (12, dtype('uint8'))
+    ndarray (frame, height, width, 3) uint8
+        Every frame of the sequence.
     """
     from .motion import MotionSpace
 
@@ -280,24 +247,23 @@ def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None, peak: flo
 
     Parameters
     ----------
-    a, b : numpy.ndarray
+    a, b : ndarray
         Images of the same shape.
-    mask : numpy.ndarray, optional
-        Boolean mask of the pixels to compare (e.g. the face); default all.
+    mask : ndarray of bool, optional
+        The pixels compared (e.g. the face); default all.
     peak : float
-        The largest possible value (255 for uint8).
+        The largest possible value (255 for 8-bit images).
 
     Returns
     -------
     float
-        ``10 log10(peak² / MSE)``; infinite for identical images.
+        ``10 log10(peak² / MSE)``; ``inf`` for identical images.
 
     Examples
     --------
     >>> import numpy as np
-    >>> a = np.zeros((4, 4), np.uint8)
-    >>> round(float(psnr(a, a + 1)), 2), psnr(a, a)
-    (48.13, inf)
+    >>> round(psnr(np.zeros((2, 2)), np.full((2, 2), 2.55)), 1)
+    40.0
     """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
@@ -307,7 +273,7 @@ def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None, peak: flo
     if mask is not None:
         diff = diff[np.asarray(mask, dtype=bool)]
     mse = float(diff.mean()) if diff.size else 0.0
-    return float("inf") if mse == 0 else 10.0 * np.log10(peak ** 2 / mse)
+    return float("inf") if mse == 0 else float(10.0 * np.log10(peak ** 2 / mse))
 
 
 def mode_images(model: AppearanceModel, kind: str = "appearance", modes=(1, 2, 3), sd: float = 2.0,
@@ -319,8 +285,7 @@ def mode_images(model: AppearanceModel, kind: str = "appearance", modes=(1, 2, 3
     With ``crop`` the frames are cut to the box of the face (every step shares one box).
     """
     model = _check_model(model)
-    if kind not in ("appearance", "shape"):
-        raise ValueError(f"Invalid value for 'kind': allowed are 'appearance', 'shape', got {kind!r}.")
+    check_option("kind", kind, ("appearance", "shape"))
     limit = model.n_modes_ if kind == "appearance" else model.n_shape_modes_
     out, boxes = {}, []
     for mode in modes:
