@@ -147,6 +147,15 @@ class DynamicsModel(BaseEstimator):
     References
     ----------
     Cootes, Edwards & Taylor (2001), Active appearance models (PCA of stacked, scaled blocks).
+
+    Examples
+    --------
+    >>> from dynmodel.dynamics import DynamicsModel
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+    >>> model = DynamicsModel(variance=0.95).fit(aligned)
+    >>> model.components_.dims[0], bool(model.explained_variance_ratio_.sum() >= 0.95)
+    ('dynamics_mode', True)
     """
 
     def __init__(self, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None):
@@ -240,15 +249,23 @@ class DynamicsModel(BaseEstimator):
         Parameters
         ----------
         aligned : xarray.Dataset
-            An ``aligned`` dataset (``data_schema/aligned.toml``): ``trajectory (sequence,
-            ref_frame, mode)`` and ``time_map (sequence, ref_frame)``, at least 3 sequences.
+            An ``aligned`` dataset (time maps and trajectories on a common time base).
         y : None
-            Ignored (scikit-learn's signature).
+            Ignored (scikit-learn's contract).
 
         Returns
         -------
         DynamicsModel
             ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> model.n_sequences_, model.n_modes_ >= 1
+        (6, True)
         """
         x, h = self._check_aligned(aligned)
         self._check_params(len(x))
@@ -366,18 +383,26 @@ class DynamicsModel(BaseEstimator):
         return x, h
 
     def transform(self, aligned):
-        """Scores of every sequence on the kept modes.
+        """Scores of every sequence on the kept modes, ``(sequence, dynamics_mode)``.
 
         Parameters
         ----------
         aligned : xarray.Dataset
-            An ``aligned`` dataset on the reference frames and face modes seen in ``fit``
-            (other coordinates are refused).
+            An ``aligned`` dataset on the model's common time base.
 
         Returns
         -------
-        xarray.DataArray (sequence, dynamics_mode)
-            The scores, named ``score``, with the model's provenance in ``attrs``.
+        xarray.DataArray
+            ``score`` over ``(sequence, dynamics_mode)``.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> model.transform(aligned).dims
+        ('sequence', 'dynamics_mode')
         """
         self._check_fitted("transform")
         x, h = self._check_same_base(aligned)
@@ -389,20 +414,28 @@ class DynamicsModel(BaseEstimator):
                                    **provenance(self)})
 
     def fit_transform(self, aligned, y=None):
-        """Fit on ``aligned`` and return its scores.
+        """Fit the model and return the scores of the sequences it was fitted on.
 
         Parameters
         ----------
         aligned : xarray.Dataset
-            An ``aligned`` dataset (``data_schema/aligned.toml``): ``trajectory (sequence,
-            ref_frame, mode)`` and ``time_map (sequence, ref_frame)``, at least 3 sequences.
+            An ``aligned`` dataset.
         y : None
-            Ignored.
+            Ignored (scikit-learn's contract).
 
         Returns
         -------
-        xarray.DataArray (sequence, dynamics_mode)
-            As :meth:`transform`.
+        xarray.DataArray
+            ``score`` over ``(sequence, dynamics_mode)``.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> scores = DynamicsModel(n_modes=2).fit_transform(aligned)
+        >>> dict(scores.sizes)
+        {'sequence': 6, 'dynamics_mode': 2}
         """
         return self.fit(aligned).transform(aligned)
 
@@ -412,12 +445,21 @@ class DynamicsModel(BaseEstimator):
         Parameters
         ----------
         aligned : xarray.Dataset
-            An ``aligned`` dataset on the reference frames and face modes seen in ``fit``.
+            An ``aligned`` dataset on the model's common time base.
 
         Returns
         -------
-        xarray.DataArray (sequence,)
-            The residual of each sequence, named ``residual``, with provenance in ``attrs``.
+        xarray.DataArray
+            ``residual`` over ``sequence`` (0 when the modes explain a sequence fully).
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> bool((model.residual(aligned) >= 0).all())
+        True
         """
         self._check_fitted("residual")
         x, h = self._check_same_base(aligned)
@@ -441,6 +483,16 @@ class DynamicsModel(BaseEstimator):
         xarray.Dataset
             ``time_map (..., ref_frame)`` when the model describes timing and
             ``trajectory (..., ref_frame, mode)`` when it describes amplitude.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> back = model.inverse_transform(model.transform(aligned))
+        >>> sorted(back.data_vars)
+        ['time_map', 'trajectory']
         """
         self._check_fitted("inverse_transform")
         if not isinstance(scores, xr.DataArray) or D.DYNAMICS_MODE not in scores.dims:
@@ -510,8 +562,16 @@ class DynamicsModel(BaseEstimator):
         Returns
         -------
         pandas.DataFrame
-            Indexed by ``mode``; columns ``variance explained (%)``, ``cumulative (%)`` and
-            ``share from timing (%)``.
+            Indexed by mode; columns in percent.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import DynamicsModel
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> model = DynamicsModel(variance=0.95).fit(aligned)
+        >>> list(model.modes_table().columns)
+        ['variance explained (%)', 'cumulative (%)', 'share from timing (%)']
         """
         import pandas as pd
 

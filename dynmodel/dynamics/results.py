@@ -540,8 +540,8 @@ class DynamicsResults:
         >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
         >>> results = fit_dynamics(aligned, n_bootstrap=19)
         >>> ds = results.to_dataset()
-        >>> ds.score.dims, ds.attrs["model"]
-        (('sequence', 'dynamics_mode'), 'dynmodel.dynamics.DynamicsModel')
+        >>> ds.score.dims, ds.attrs["model"].startswith("DynamicsModel(")
+        (('sequence', 'dynamics_mode'), True)
         """
         from .storage import model_to_dataset
 

@@ -78,6 +78,15 @@ class AppearanceModel(BaseEstimator):
     ----------
     Cootes, T. F., Edwards, G. J. & Taylor, C. J. (2001). Active appearance models. IEEE
     Transactions on Pattern Analysis and Machine Intelligence 23(6), 681-685.
+
+    Examples
+    --------
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> aam.components_.dims[0], aam.background_.ndim
+    ('mode', 3)
     """
 
     def __init__(self, variance: float = 0.98, n_modes: int | None = None, shape_variance: float = 0.95,
@@ -95,14 +104,24 @@ class AppearanceModel(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset of one speaker (one camera set-up: one frame size).
+            Landmarks of one speaker's sequences.
         videos : mapping, optional
-            Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
+            Sequence name -> video path, ``media.Video`` or frames (as in :class:`TextureModel`);
+            default the ``source`` coordinate.
 
         Returns
         -------
         AppearanceModel
             ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> aam.n_samples_, aam.shape_model_.n_modes_ >= 1
+        (12, True)
         """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
@@ -176,10 +195,32 @@ class AppearanceModel(BaseEstimator):
 
     @property
     def shape_components_(self) -> xr.DataArray:
+        """The shape block of the combined components, ``(mode, shape_mode)``.
+
+        Examples
+        --------
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> aam.shape_components_.dims
+        ('mode', 'shape_mode')
+        """
         return xr.DataArray(self._Qs, dims=(D.MODE, SHAPE_MODE), coords={D.MODE: self.components_[D.MODE].values})
 
     @property
     def texture_components_(self) -> xr.DataArray:
+        """The texture block of the combined components, ``(mode, texture_mode)``.
+
+        Examples
+        --------
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> aam.texture_components_.dims
+        ('mode', 'texture_mode')
+        """
         return xr.DataArray(self._Qg, dims=(D.MODE, TEXTURE_MODE), coords={D.MODE: self.components_[D.MODE].values})
 
     # -- numpy kernels -----------------------------------------------------------------------
@@ -197,6 +238,27 @@ class AppearanceModel(BaseEstimator):
 
         This is how a shape trajectory alone (e.g. from the shared motion space, or retimed)
         drives the whole appearance: the texture follows the shape as the model learnt it.
+
+        Parameters
+        ----------
+        b_s : numpy.ndarray
+            ``(n, shape_mode)`` (or ``(shape_mode,)``) shape parameters of this model's shape model.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, mode)`` appearance parameters.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> c = aam.appearance_from_shape(np.zeros(aam.n_shape_modes_))
+        >>> c.shape == (1, aam.n_modes_), bool(np.allclose(c, 0))  # the mean shape gives the mean face
+        (True, True)
         """
         C.check_fitted(self)
         b_s = np.atleast_2d(np.asarray(b_s, dtype=np.float64))
@@ -209,7 +271,30 @@ class AppearanceModel(BaseEstimator):
         return self._combine(b_s, b_g)[0], pose[0]
 
     def image_shape(self, b_s: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray:
-        """Landmarks in image pixels ``(landmark, 2)`` of shape parameters and a pose (default the typical one)."""
+        """Landmarks in image pixels of shape parameters and a pose.
+
+        Parameters
+        ----------
+        b_s : numpy.ndarray
+            ``(shape_mode,)`` shape parameters.
+        pose : numpy.ndarray, optional
+            ``(4,)`` pose ``(scale, rotation, translation_x, translation_y)``; default the typical one.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(landmark, 2)`` landmarks in pixels.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> aam.image_shape(np.zeros(aam.n_shape_modes_)).shape
+        (68, 2)
+        """
         pose = self.background_pose_ if pose is None else np.asarray(pose, dtype=np.float64)
         return apply_pose(self.shape_model_._shapes(b_s)[0], pose)
 
@@ -220,14 +305,24 @@ class AppearanceModel(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset with the landmarks seen in ``fit``.
+            Landmarks of this speaker's sequences.
         videos : mapping, optional
             Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
 
         Returns
         -------
         xarray.Dataset
-            ``trajectory (sequence, frame, mode)`` and the pose variables, with provenance.
+            A trajectories dataset (``trajectory (sequence, frame, mode)``) with the pose variables.
+
+        Examples
+        --------
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> trajectories = aam.transform(landmarks)
+        >>> trajectories.attrs["space"], trajectories.sizes["mode"] == aam.n_modes_
+        ('appearance', True)
         """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
@@ -246,12 +341,23 @@ class AppearanceModel(BaseEstimator):
         Parameters
         ----------
         trajectories : xarray.Dataset
-            A ``trajectories`` dataset of this model's parameters (fewer modes are padded with 0).
+            A trajectories dataset in this model's appearance space.
 
         Returns
         -------
         xarray.Dataset
-            A ``landmarks`` dataset (x, y, image pixels), with provenance.
+            A landmarks dataset.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> back = aam.inverse_transform(aam.transform(landmarks))
+        >>> bool(np.abs(back.landmarks - landmarks.landmarks).max() < 5.0)  # pixels
+        True
         """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)
@@ -266,13 +372,65 @@ class AppearanceModel(BaseEstimator):
                               C.provenance(self))
 
     def mode_images(self, kind: str = "appearance", modes=(1, 2, 3), sd: float = 2.0, crop: bool = True):
-        """Frames of each mode at -sd, 0, +sd (see :func:`dynmodel.face.synthesis.mode_images`)."""
+        """Frames of each mode at -sd, 0, +sd (see :func:`dynmodel.face.synthesis.mode_images`).
+
+        Parameters
+        ----------
+        kind : {"appearance", "shape"}
+            ``"appearance"`` varies one combined mode; ``"shape"`` one shape mode with the mean texture.
+        modes : sequence of int
+            The modes (1-based).
+        sd : float
+            Standard deviations either side of the mean.
+        crop : bool
+            Crop the frames to the face.
+
+        Returns
+        -------
+        dict of int to numpy.ndarray
+            ``{mode: (3, height, width, 3) uint8}``: the frames at ``-sd``, 0 and ``+sd``.
+
+        Examples
+        --------
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> images = aam.mode_images(modes=(1,), sd=2.0)
+        >>> list(images), images[1].shape[0], images[1].dtype
+        ([1], 3, dtype('uint8'))
+        """
         from .synthesis import mode_images
 
         return mode_images(self, kind=kind, modes=modes, sd=sd, crop=crop)
 
     def mode_parameters(self, mode: int = 1, sd: float = 2.0, steps: int = 3) -> np.ndarray:
-        """Appearance parameters ``(steps, mode)`` along one mode from -sd to +sd standard deviations."""
+        """Appearance parameters along one mode from -sd to +sd standard deviations.
+
+        Parameters
+        ----------
+        mode : int
+            The mode (1-based).
+        sd : float
+            Standard deviations either side of the mean.
+        steps : int
+            Number of parameter vectors from ``-sd`` to ``+sd``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(steps, mode)`` parameters, zero except in column ``mode - 1``.
+
+        Examples
+        --------
+        >>> from dynmodel.face import AppearanceModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> aam = AppearanceModel().fit(landmarks)
+        >>> c = aam.mode_parameters(mode=2, steps=3)
+        >>> c.shape == (3, aam.n_modes_), float(c[1, 1])
+        (True, 0.0)
+        """
         C.check_fitted(self)
         if not 1 <= mode <= self.n_modes_:
             raise ValueError(f"Invalid value for 'mode': 1..{self.n_modes_}, got {mode!r}.")

@@ -44,7 +44,7 @@ SPACES = ("shape", "motion", "appearance")
 class FaceModels:
     """The face models of a set of recordings.
 
-    Attributes
+    Parameters
     ----------
     shape : ShapeModel
         One shape model of every speaker together.
@@ -54,6 +54,15 @@ class FaceModels:
         One appearance model per speaker (each with its own shape and texture model), for rendering.
     held_out : str
         Which frames were kept out of the fit (``""`` if none).
+
+    Examples
+    --------
+    >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+    >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+    >>> models.motion.speaker_means_.sizes["speaker"], models.appearance  # no appearance models fitted
+    (2, {})
     """
 
     shape: ShapeModel
@@ -67,8 +76,16 @@ class FaceModels:
         Returns
         -------
         pandas.DataFrame
-            Indexed by ``speaker`` (plus the joint shape model and the shared motion space):
-            frames fitted, modes and variance kept of the shape, texture and appearance models.
+            Indexed by speaker, then a row each for the joint shape model and the motion space.
+
+        Examples
+        --------
+        >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+        >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+        >>> models.summary().index.tolist()
+        ['all (joint shape model)', 'all (shared motion space)']
         """
         rows = []
         for spk, aam in self.appearance.items():
@@ -97,12 +114,24 @@ class FaceModels:
         Parameters
         ----------
         folder : path-like
-            Created if needed; each model is one ``.nc`` file (:func:`dynmodel.io.models.save_model`).
+            The folder (created if missing).
 
         Returns
         -------
         pathlib.Path
-            The index file.
+            The index file ``face_models.json``.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> from dynmodel.face import load_face_models
+        >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+        >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+        >>> index = models.save(tempfile.mkdtemp())
+        >>> index.name, load_face_models(index.parent).motion.n_modes_ == models.motion.n_modes_
+        ('face_models.json', True)
         """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -125,11 +154,19 @@ def load_face_models(folder: str | os.PathLike) -> FaceModels:
     Parameters
     ----------
     folder : path-like
-        A folder with ``face_models.json`` and the model files it lists.
+        The folder holding ``face_models.json``.
 
     Returns
     -------
     FaceModels
+        The fitted models.
+
+    Examples
+    --------
+    >>> load_face_models("no_such_folder")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No face models in 'no_such_folder' (no face_models.json).
     """
     folder = Path(folder)
     index = folder / "face_models.json"
@@ -148,18 +185,25 @@ def hold_out(landmarks: xr.Dataset, every: int = 5, offset: int = 0) -> tuple[xr
     Parameters
     ----------
     landmarks : xarray.Dataset
-        A ``landmarks`` dataset.
+        A landmarks dataset.
     every : int
-        Hold out one frame in ``every`` (at least 2).
+        Hold out one frame in this many (at least 2).
     offset : int
         The first frame held out.
 
     Returns
     -------
     train : xarray.Dataset
-        ``landmarks`` with the held-out frames NaN and ``valid`` False.
-    held : numpy.ndarray of bool (sequence, frame)
-        The held-out frames that were valid.
+        The landmarks with the held-out frames NaN and invalid.
+    held : numpy.ndarray
+        ``(sequence, frame)`` boolean mask of the held-out (formerly valid) frames.
+
+    Examples
+    --------
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> train, held = hold_out(load_grid_landmarks(["lbbc2a"]), every=5)
+    >>> int(held.sum()), train.attrs["held_out"]
+    (15, 'every 5th frame from frame 0 (15 frames)')
     """
     every = check_int("every", every, low=2)
     ok = C.valid_mask(landmarks)
@@ -249,6 +293,15 @@ def project(models: FaceModels, landmarks: xr.Dataset, videos: Mapping | None = 
     -------
     xarray.Dataset
         A ``trajectories`` dataset (``attrs["space"]`` says which), with the model's provenance.
+
+    Examples
+    --------
+    >>> from dynmodel.face import FaceModels, ShapeModel, MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"]).isel(frame=slice(0, 25))
+    >>> models = FaceModels(shape=ShapeModel().fit(landmarks), motion=MotionSpace().fit(landmarks))
+    >>> project(models, landmarks, space="motion").attrs["space"]
+    'motion'
     """
     check_option("space", space, SPACES)
     if space == "shape":

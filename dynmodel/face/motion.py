@@ -56,6 +56,15 @@ class MotionSpace(BaseEstimator):
     speakers_ : list of str
     mean_scale_ : float
     landmark_names_, regions_ : list of str
+
+    Examples
+    --------
+    >>> from dynmodel.face import MotionSpace
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+    >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+    >>> motion.speaker_means_.dims
+    ('speaker', 'landmark', 'axis')
     """
 
     def __init__(self, variance: float = 0.95, n_modes: int | None = None):
@@ -68,15 +77,23 @@ class MotionSpace(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset (``data_schema/landmarks.toml``); frames with a missing
-            landmark or ``valid`` False are left out.
+            A landmarks dataset of one or more speakers.
         y : None
-            Ignored (scikit-learn's signature).
+            Ignored (scikit-learn's contract).
 
         Returns
         -------
         MotionSpace
             ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> motion.n_samples_ == int(landmarks.valid.sum()), bool(motion.explained_variance_ratio_.sum() >= 0.95)
+        (True, True)
         """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
@@ -125,7 +142,31 @@ class MotionSpace(BaseEstimator):
         return dev.reshape(len(dev), -1) @ P.T, pose
 
     def shapes_for(self, params: np.ndarray, speaker: str) -> np.ndarray:
-        """Common-frame shapes ``(n, landmark, 2)`` of motion parameters ``(n, mode)`` on ``speaker``'s face."""
+        """Common-frame shapes of motion parameters on one speaker's face.
+
+        Parameters
+        ----------
+        params : numpy.ndarray
+            ``(n, mode)`` motion parameters.
+        speaker : str
+            A speaker the space was fitted on (their mean shape carries the movement).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, landmark, 2)`` shapes in the common (unit-size) frame.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> shapes = motion.shapes_for(np.zeros((1, motion.n_modes_)), "bbaf2n")
+        >>> bool(np.allclose(shapes[0], motion.speaker_means_.sel(speaker="bbaf2n").values))
+        True
+        """
         C.check_fitted(self)
         base = self.speaker_means_.values[self._speaker_index([speaker])[0]]
         P = self.components_.values.reshape(self.n_modes_, -1)
@@ -137,13 +178,22 @@ class MotionSpace(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset with the landmarks seen in ``fit`` and a ``speaker``
-            coordinate naming speakers seen in ``fit``.
+            A landmarks dataset of speakers the space was fitted on.
 
         Returns
         -------
         xarray.Dataset
-            ``trajectory (sequence, frame, mode)`` and the pose variables, with provenance.
+            A trajectories dataset (``trajectory (sequence, frame, mode)``) with the pose variables.
+
+        Examples
+        --------
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> trajectories = motion.transform(landmarks)
+        >>> trajectories.attrs["space"], trajectories.sizes["sequence"]
+        ('motion', 2)
         """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
@@ -168,15 +218,24 @@ class MotionSpace(BaseEstimator):
         Parameters
         ----------
         trajectories : xarray.Dataset
-            A ``trajectories`` dataset of this model's parameters (fewer modes are padded
-            with 0, the mean); pose variables, if present, place the shapes in the image.
+            A trajectories dataset in this motion space.
         speaker : str, optional
-            A speaker seen in ``fit`` whose face every sequence is drawn on.
+            Show every sequence on this speaker's face; default each sequence's own speaker.
 
         Returns
         -------
         xarray.Dataset
-            A ``landmarks`` dataset (x, y), with provenance.
+            A landmarks dataset.
+
+        Examples
+        --------
+        >>> from dynmodel.face import MotionSpace
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a", "bbaf2n"])
+        >>> motion = MotionSpace(variance=0.95).fit(landmarks)
+        >>> on_one_face = motion.inverse_transform(motion.transform(landmarks), speaker="lbbc2a")
+        >>> on_one_face.landmarks.dims
+        ('sequence', 'frame', 'landmark', 'axis')
         """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)

@@ -64,6 +64,15 @@ class ShapeModel(BaseEstimator):
     ----------
     Cootes, T. F., Taylor, C. J., Cooper, D. H. & Graham, J. (1995). Active shape models - their
     training and application. Computer Vision and Image Understanding 61(1), 38-59.
+
+    Examples
+    --------
+    >>> from dynmodel.face import ShapeModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"])
+    >>> model = ShapeModel(variance=0.95).fit(landmarks)
+    >>> model.components_.dims, model.n_modes_ == model.components_.sizes["mode"]
+    (('mode', 'landmark', 'axis'), True)
     """
 
     def __init__(self, variance: float = 0.95, n_modes: int | None = None):
@@ -77,15 +86,23 @@ class ShapeModel(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset (``data_schema/landmarks.toml``); frames with a missing
-            landmark or ``valid`` False are left out.
+            A landmarks dataset (frames without a face are skipped).
         y : None
-            Ignored (scikit-learn's signature).
+            Ignored (scikit-learn's contract).
 
         Returns
         -------
         ShapeModel
             ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"])
+        >>> model = ShapeModel(variance=0.95).fit(landmarks)
+        >>> model.n_samples_, bool(model.explained_variance_ratio_.sum() >= 0.95)
+        (75, True)
         """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
@@ -118,7 +135,30 @@ class ShapeModel(BaseEstimator):
 
     # -- per-frame numpy API (for renderers that work one frame at a time) --------------------
     def project_shapes(self, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Shape parameters ``(n, mode)`` and poses ``(n, 4)`` of image shapes ``(n, landmark, 2)`` or ``(landmark, 2)``."""
+        """Shape parameters and poses of shapes in image pixels.
+
+        Parameters
+        ----------
+        shapes : numpy.ndarray
+            ``(n, landmark, 2)`` or ``(landmark, 2)`` landmarks in image pixels.
+
+        Returns
+        -------
+        params : numpy.ndarray
+            ``(n, mode)`` shape parameters.
+        pose : numpy.ndarray
+            ``(n, 4)`` poses ``(scale, rotation, translation_x, translation_y)``.
+
+        Examples
+        --------
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"])
+        >>> model = ShapeModel(variance=0.95).fit(landmarks)
+        >>> params, pose = model.project_shapes(landmarks.landmarks.values[0, 5])
+        >>> params.shape == (1, model.n_modes_), pose.shape
+        (True, (1, 4))
+        """
         C.check_fitted(self)
         shapes = np.asarray(shapes, dtype=np.float64)
         if shapes.shape[-2:] != self.mean_.shape:
@@ -127,7 +167,33 @@ class ShapeModel(BaseEstimator):
         return self._project(shapes.reshape(-1, *self.mean_.shape))
 
     def shapes_from_parameters(self, params: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray:
-        """Shapes ``(n, landmark, 2)`` of parameters ``(n, mode)``: in the image with poses ``(n, 4)``, else the model frame."""
+        """Shapes of shape parameters: in the image with poses, else in the model frame.
+
+        Parameters
+        ----------
+        params : numpy.ndarray
+            ``(n, mode)`` shape parameters.
+        pose : numpy.ndarray, optional
+            ``(n, 4)`` poses; without them the shapes are in the (unit-size) model frame.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, landmark, 2)`` shapes.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"])
+        >>> model = ShapeModel(variance=0.95).fit(landmarks)
+        >>> frame = landmarks.landmarks.values[0, 5]
+        >>> params, pose = model.project_shapes(frame)
+        >>> back = model.shapes_from_parameters(params, pose)
+        >>> bool(np.abs(back[0] - frame).max() < 3.0)  # pixels: what the kept modes miss
+        True
+        """
         C.check_fitted(self)
         shapes = self._shapes(np.atleast_2d(np.asarray(params, dtype=np.float64)))
         return shapes if pose is None else apply_pose(shapes, np.broadcast_to(pose, (len(shapes), 4)))
@@ -153,12 +219,23 @@ class ShapeModel(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset with the landmarks seen in ``fit`` (others are refused).
+            A landmarks dataset with the model's landmarks.
 
         Returns
         -------
         xarray.Dataset
-            ``trajectory (sequence, frame, mode)`` and the pose variables, with provenance.
+            A trajectories dataset: ``trajectory (sequence, frame, mode)``, ``valid`` and the pose
+            variables ``scale``, ``rotation``, ``translation_x``, ``translation_y``.
+
+        Examples
+        --------
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"])
+        >>> model = ShapeModel(variance=0.95).fit(landmarks)
+        >>> trajectories = model.transform(landmarks)
+        >>> trajectories.attrs["space"], "scale" in trajectories
+        ('shape', True)
         """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
@@ -179,13 +256,24 @@ class ShapeModel(BaseEstimator):
         Parameters
         ----------
         trajectories : xarray.Dataset
-            A ``trajectories`` dataset of this model's parameters (fewer modes are padded
-            with 0, the mean); pose variables, if present, place the shapes in the image.
+            A trajectories dataset in this model's shape space.
 
         Returns
         -------
         xarray.Dataset
-            A ``landmarks`` dataset (x, y), with provenance.
+            A landmarks dataset.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"])
+        >>> model = ShapeModel(variance=0.95).fit(landmarks)
+        >>> back = model.inverse_transform(model.transform(landmarks))
+        >>> error = np.abs(back.landmarks - landmarks.landmarks).max()
+        >>> bool(error < 3.0)  # pixels
+        True
         """
         C.check_fitted(self)
         params, ok, pose = C.trajectory_arrays(trajectories, self.n_modes_)
@@ -206,20 +294,53 @@ class ShapeModel(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset (``data_schema/landmarks.toml``); frames with a missing
-            landmark or ``valid`` False are left out.
+            A landmarks dataset.
         y : None
-            Ignored.
+            Ignored (scikit-learn's contract).
 
         Returns
         -------
         xarray.Dataset
-            As :meth:`transform`.
+            A trajectories dataset (``space="shape"``), as :meth:`transform`.
+
+        Examples
+        --------
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> trajectories = ShapeModel(n_modes=3).fit_transform(load_grid_landmarks(["lbbc2a"]))
+        >>> trajectories.sizes["mode"]
+        3
         """
         return self.fit(landmarks).transform(landmarks)
 
     def mode_shapes(self, mode: int = 1, sd: float = 2.0, steps: int = 3) -> np.ndarray:
-        """Model-frame shapes ``(steps, landmark, 2)`` along one mode from -sd to +sd standard deviations."""
+        """Model-frame shapes along one mode from -sd to +sd standard deviations.
+
+        Parameters
+        ----------
+        mode : int
+            The mode (1-based).
+        sd : float
+            How many standard deviations to go either side of the mean.
+        steps : int
+            Number of shapes from ``-sd`` to ``+sd`` (the middle one is the mean when odd).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(steps, landmark, 2)`` shapes in the model frame.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from dynmodel.face import ShapeModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"])
+        >>> model = ShapeModel(variance=0.95).fit(landmarks)
+        >>> shapes = model.mode_shapes(mode=1, sd=2.0, steps=3)
+        >>> shapes.shape, bool(np.allclose(shapes[1], model.mean_.values))
+        ((3, 68, 2), True)
+        """
         C.check_fitted(self)
         if not 1 <= mode <= self.n_modes_:
             raise ValueError(f"Invalid value for 'mode': 1..{self.n_modes_}, got {mode!r}.")

@@ -93,6 +93,17 @@ def render(model: AppearanceModel, params: np.ndarray, pose: np.ndarray | None =
     -------
     ndarray (height, width, 3) uint8
         The frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> frame = render(aam, np.zeros(aam.n_modes_))  # the mean face in the typical pose
+    >>> frame.shape == aam.background_.shape, frame.dtype
+    (True, dtype('uint8'))
     """
     model = _check_model(model)
     params = np.asarray(params, dtype=np.float64).reshape(-1)
@@ -154,6 +165,16 @@ def synthesize(model: AppearanceModel, trajectories: xr.Dataset, sequence: str,
     -------
     ndarray (frame, height, width, 3) uint8
         Every frame of the sequence.
+
+    Examples
+    --------
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> frames = synthesize(aam, aam.transform(landmarks), "lbbc2a")
+    >>> frames.shape[1:] == aam.background_.shape
+    True
     """
     model = _check_model(model)
     space = trajectories.attrs.get("space", "appearance")
@@ -201,6 +222,18 @@ def render_motion(space, model: AppearanceModel, trajectories: xr.Dataset, seque
     -------
     ndarray (frame, height, width, 3) uint8
         Every frame of the sequence.
+
+    Examples
+    --------
+    >>> from dynmodel.face import MotionSpace
+    >>> from dynmodel.face import AppearanceModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> aam = AppearanceModel().fit(landmarks)
+    >>> motion = MotionSpace().fit(landmarks)
+    >>> frames = render_motion(motion, aam, motion.transform(landmarks), "lbbc2a")
+    >>> frames.shape[0], frames.dtype
+    (12, dtype('uint8'))
     """
     from .motion import MotionSpace
 

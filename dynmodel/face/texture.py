@@ -76,6 +76,15 @@ class TextureModel(BaseEstimator):
     explained_variance_, explained_variance_ratio_ : xarray.DataArray (mode,)
     n_modes_ : int
     landmark_names_ : list of str
+
+    Examples
+    --------
+    >>> from dynmodel.face import TextureModel
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+    >>> model = TextureModel(variance=0.99).fit(landmarks)
+    >>> model.components_.dims
+    ('mode', 'pixel', 'channel')
     """
 
     def __init__(self, variance: float = 0.99, n_modes: int | None = None, scale: float | None = None):
@@ -103,6 +112,15 @@ class TextureModel(BaseEstimator):
         -------
         TextureModel
             ``self``, fitted.
+
+        Examples
+        --------
+        >>> from dynmodel.face import TextureModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> model = TextureModel(variance=0.99).fit(landmarks)
+        >>> model.n_modes_ <= 11, model.mean_.shape[1]  # at most n - 1 modes; RGB
+        (True, 3)
         """
         C.check_mode_params(self)
         C.check_landmarks_ds(landmarks)
@@ -170,7 +188,32 @@ class TextureModel(BaseEstimator):
 
     # -- numpy kernels -----------------------------------------------------------------------
     def sample(self, image: np.ndarray, shape: np.ndarray) -> np.ndarray:
-        """Texture ``(pixel, channel)`` of one image inside one ``(landmark, 2)`` shape (pixels)."""
+        """Texture of one image inside one shape, warped into the reference frame.
+
+        Parameters
+        ----------
+        image : numpy.ndarray
+            ``(height, width, 3)`` frame.
+        shape : numpy.ndarray
+            ``(landmark, 2)`` landmarks of the face in that frame (pixels).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(pixel, channel)`` float32 texture, one row per pixel of the reference frame.
+
+        Examples
+        --------
+        >>> from dynmodel.io.media import read_video
+        >>> from dynmodel.face import TextureModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> model = TextureModel(variance=0.99).fit(landmarks)
+        >>> frame = read_video(str(landmarks.source.values[0]), max_frames=1).frames[0]
+        >>> texture = model.sample(frame, landmarks.landmarks.values[0, 0])
+        >>> texture.shape == (model.reference_frame_.n_pixels, 3)
+        True
+        """
         C.check_fitted(self)
         return sample_texture(image, shape, self.frame_)
 
@@ -196,14 +239,24 @@ class TextureModel(BaseEstimator):
         Parameters
         ----------
         landmarks : xarray.Dataset
-            A ``landmarks`` dataset with the landmarks seen in ``fit``.
+            A landmarks dataset with the model's landmarks.
         videos : mapping, optional
             Sequence name -> video path, ``media.Video`` or frames; default the ``source`` coordinate.
 
         Returns
         -------
         xarray.Dataset
-            ``trajectory (sequence, frame, mode)``, with provenance.
+            A trajectories dataset (``trajectory (sequence, frame, mode)``), without poses.
+
+        Examples
+        --------
+        >>> from dynmodel.face import TextureModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> model = TextureModel(variance=0.99).fit(landmarks)
+        >>> trajectories = model.transform(landmarks)
+        >>> trajectories.attrs["space"], trajectories.sizes["mode"] == model.n_modes_
+        ('texture', True)
         """
         C.check_fitted(self)
         C.check_landmarks_ds(landmarks)
@@ -216,5 +269,16 @@ class TextureModel(BaseEstimator):
 
     @property
     def reference_frame_(self) -> ReferenceFrame:
+        """The reference frame textures are sampled into (the mean shape in pixels, its triangles, its mask).
+
+        Examples
+        --------
+        >>> from dynmodel.face import TextureModel
+        >>> from dynmodel.landmarks.formats import load_grid_landmarks
+        >>> landmarks = load_grid_landmarks(["lbbc2a"]).isel(frame=slice(0, 12))  # 12 frames: quick
+        >>> model = TextureModel(variance=0.99).fit(landmarks)
+        >>> model.reference_frame_.n_pixels == model.mean_.shape[0]
+        True
+        """
         C.check_fitted(self)
         return self.frame_
