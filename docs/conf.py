@@ -53,7 +53,10 @@ autodoc_default_options = {
     "show-inheritance": False,
     # scikit-learn adds metadata-routing setters to every estimator class; they are sklearn's API
     "exclude-members": "set_fit_request, set_transform_request, set_inverse_transform_request, "
-                       "set_score_request, set_partial_fit_request, set_output",
+                       "set_score_request, set_partial_fit_request, set_output, "
+                       # scikit-learn's own class, re-exported by dynmodel.exceptions and .dynamics:
+                       # documented by scikit-learn (autodoc would describe it twice)
+                       "NotFittedError",
 }
 autodoc_typehints = "none"  # numpydoc sections say the types
 autosummary_generate = False
