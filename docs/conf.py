@@ -53,7 +53,10 @@ autodoc_default_options = {
     "show-inheritance": False,
     # scikit-learn adds metadata-routing setters to every estimator class; they are sklearn's API
     "exclude-members": "set_fit_request, set_transform_request, set_inverse_transform_request, "
-                       "set_score_request, set_partial_fit_request, set_output",
+                       "set_score_request, set_partial_fit_request, set_output, "
+                       # scikit-learn's own class, re-exported by dynmodel.exceptions and .dynamics:
+                       # documented by scikit-learn (autodoc would describe it twice)
+                       "NotFittedError",
 }
 autodoc_typehints = "none"  # numpydoc sections say the types
 autosummary_generate = False
@@ -69,6 +72,10 @@ numpydoc_validation_exclude = {
     # dynmodel.exceptions' module docstring show how they are raised and filtered
     r"^dynmodel\.exceptions\.(?!DynmodelWarning$)\w+Warning$",
     r"^dynmodel\.exceptions\.NotFittedError$",  # scikit-learn's own class, re-exported
+    r"^dynmodel\.dynamics\.NotFittedError$",  # the same class, as the dynamics module names it
+    # constants in __all__: numpydoc reads the docstring of their type (tuple), not theirs
+    r"^dynmodel\.dynamics\.PARTS$", r"^dynmodel\.landmarks\.DLIB68_TO_PAPER49$",
+    r"^dynmodel\.ratings\.REQUIRED_COLUMNS$", r"^dynmodel\.ratings\.RANDOM_EFFECTS$", r"^dynmodel\.exceptions\.ATTR$",
 }
 # properties and attributes have no Parameters/Returns; numpydoc skips them for PR01/RT01 itself
 
@@ -114,7 +121,7 @@ plot_rcparams = {"figure.figsize": (7.5, 3.2), "font.size": 9}
 # -- HTML ---------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
 html_title = f"dynmodel {release}"
-html_static_path = ["_static"]
+html_static_path = [p for p in ["_static"] if (HERE / p).is_dir()]  # git keeps no empty folder
 html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,

@@ -262,23 +262,28 @@ def simulate_ratings(
 class RatingsResult:
     """The fitted ratings model, in plain words.
 
-    Attributes
+    Parameters
     ----------
-    fit : dynmodel.mixed_model.CrossedFit
+    fit : object
+        The fitted mixed model (statsmodels; fixed effects ``beta`` with covariance ``cov_beta``).
     table : pandas.DataFrame
-        The ratings fitted.
+        The ratings it was fitted on.
     formula : str
-        The model in lme4 notation (what was actually fitted, after any simplification).
+        The model in R's notation.
+    terms : list of str
+        The fixed-effect terms, as patsy names them.
     df : pandas.Series
         Satterthwaite-type degrees of freedom of each fixed effect (see the module docstring).
     simplified : list of str
-        The random effects dropped because the maximal model did not converge (empty if none).
+        Random slopes dropped because the maximal model did not converge (empty if none).
 
     Examples
     --------
-    >>> result = fit_ratings_model(simulate_ratings(n_participants=6, speakers=["a", "b", "c"], seed=2))
-    >>> result.simplified, list(result.variance_components()["grouping"])[-1]
-    ([], 'residual')
+    >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+    >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+    >>> result = fit_ratings_model(table, level="linear")
+    >>> result.to_dataframe().term.tolist()
+    ['level 1 (original), intercept', 'per unit of level']
     """
 
     fit: object
@@ -290,16 +295,46 @@ class RatingsResult:
 
     @property
     def fe_params(self) -> pd.Series:
-        """Fixed-effect estimates, named as patsy/statsmodels name them (``C(level)[T.1.5]``)."""
+        """Fixed-effect estimates, named as patsy/statsmodels name them (``C(level)[T.1.5]``).
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> result = fit_ratings_model(simulate_ratings(n_participants=8, repeats=1, seed=0))
+        >>> result.fe_params.index.tolist()
+        ['Intercept', 'C(level)[T.1.0]', 'C(level)[T.1.5]']
+        """
         return pd.Series(self.fit.beta, index=self.terms)
 
     @property
     def bse_fe(self) -> pd.Series:
-        """Standard errors of the fixed effects."""
+        """Standard errors of the fixed effects.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> result = fit_ratings_model(simulate_ratings(n_participants=8, repeats=1, seed=0))
+        >>> bool((result.bse_fe > 0).all())
+        True
+        """
         return pd.Series(np.sqrt(np.diag(self.fit.cov_beta)), index=self.terms)
 
     def to_dataframe(self) -> pd.DataFrame:
-        """Fixed effects: estimate, standard error, t, df, p-value and 95 % interval."""
+        """Fixed effects: estimate, standard error, z, p-value and 95 % interval.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per fixed effect, its term in plain words.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> result.to_dataframe().columns.tolist()
+        ['term', 'estimate', 'std. error', 't', 'df', 'p-value', 'CI 2.5 %', 'CI 97.5 %']
+        """
         fe, se = self.fe_params, self.bse_fe
         df = self.df.loc[fe.index].values
         t = fe.values / se.values
@@ -316,17 +351,61 @@ class RatingsResult:
         })
 
     def variance_components(self) -> pd.DataFrame:
-        """The variance of each random effect and of the residual."""
+        """Variance of the participant and speaker random effects and of the residual.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``grouping`` and ``variance``.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> result.variance_components().grouping.tolist()
+        ['participant', 'speaker', 'participant slope of level', 'speaker slope of level', 'residual']
+        """
         rows = [{"grouping": n, "variance": float(v)} for n, v in self.fit.variances.items()]
         rows.append({"grouping": "residual", "variance": float(self.fit.scale)})
         return pd.DataFrame(rows)
 
     def cell_means(self) -> pd.DataFrame:
+        """Mean, SD and number of ratings at each manipulation level.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``level``, ``mean rating``, ``SD``, ``ratings``.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> result.cell_means().ratings.tolist()
+        [24, 24, 24]
+        """
         return (self.table.groupby("level")["rating"].agg(["mean", "std", "count"])
                 .reset_index().rename(columns={"mean": "mean rating", "std": "SD", "count": "ratings"}))
 
     def summary(self):
-        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``)."""
+        """A statsmodels ``Summary`` (``as_text()``, ``as_html()``).
+
+        Returns
+        -------
+        statsmodels.iolib.summary2.Summary
+            The model, counts, fixed effects and variance components.
+
+        Examples
+        --------
+        >>> from dynmodel.ratings import simulate_ratings, fit_ratings_model
+        >>> table = simulate_ratings(n_participants=8, speakers=("s1", "s2", "s3"), repeats=1, seed=0)
+        >>> result = fit_ratings_model(table, level="linear")
+        >>> print(result.summary().as_text())  # doctest: +ELLIPSIS
+                    Ratings by manipulation level: linear mixed model
+        ...
+        """
         from statsmodels.iolib.summary2 import Summary
 
         s = Summary()
@@ -435,6 +514,8 @@ def fit_ratings_model(table: pd.DataFrame, level: str = "categorical", random_ef
         (with a :class:`~dynmodel.exceptions.ModelSimplifiedWarning`) when it does not converge.
         ``"intercepts"``: ``(1 | participant) + (1 | speaker)`` only -- anti-conservative when
         the level's effect varies between participants or speakers (the module docstring).
+    _maxiter : int
+        Iteration limit of each MixedLM fit (private: the tests lower it to force non-convergence).
 
     Returns
     -------

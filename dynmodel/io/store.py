@@ -307,6 +307,15 @@ def save_dataset(ds: xr.Dataset, path: str | os.PathLike, kind: str | None = Non
     -------
     pathlib.Path
         The path written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from dynmodel.landmarks.formats import load_grid_landmarks
+    >>> ds = load_grid_landmarks(["lbbc2a"])
+    >>> path = save_dataset(ds, pathlib.Path(tempfile.mkdtemp()) / "landmarks.nc", kind="landmarks")
+    >>> open_dataset(path).attrs["dynmodel_kind"]
+    'landmarks'
     """
     path = Path(path)
     engine = _engine_for(path)
@@ -334,6 +343,11 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
     load : bool
         Load into memory and close the file (default). ``False`` keeps it lazy (dask/Zarr).
 
+    Returns
+    -------
+    xarray.Dataset
+        The dataset, checked against its schema.
+
     Raises
     ------
     FileNotFoundError
@@ -343,6 +357,13 @@ def open_dataset(path: str | os.PathLike, kind: str | None = None, load: bool = 
         another kind than ``kind``.
     dynmodel.schema.SchemaError
         If it does not match its schema; every violation is listed.
+
+    Examples
+    --------
+    >>> open_dataset("no_such.nc")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: No such dataset: 'no_such.nc'.
     """
     path = Path(path)
     engine = _engine_for(path)

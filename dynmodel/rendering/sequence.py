@@ -73,7 +73,41 @@ SOURCE_VARIABLES = ("source_trajectory", *POSE_NAMES)  #: what the warp path rea
 
 @dataclass
 class RenderedSequence:
-    """The frames and warped speech of one stimulus, ready to be written."""
+    """The frames and warped speech of one stimulus, ready to be written.
+
+    Parameters
+    ----------
+    name : str
+        The sequence's name (the default file stem).
+    frames : numpy.ndarray
+        ``(frame, height, width, 3)`` uint8 output frames.
+    audio : dynmodel.io.media.Audio or None
+        The warped speech, or None.
+    fps : float
+        Frame rate of the output.
+    mode : {"retime", "synthesis"}
+        How the frames were drawn.
+    time_map : numpy.ndarray
+        Source time (fractional source frames) of every output frame.
+    source : str
+        The source video.
+    manipulation : str
+        What was done, in words.
+    attrs : dict
+        Provenance carried over from the manipulated dataset.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> ds = manipulated_dataset({"s1": np.zeros((5, 2))}, {"s1": np.linspace(0.0, 2.0, 5)}, fps=25.0,
+    ...                          sources={"s1": "s1.mp4"}, manipulation="timing slowed")
+    >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+    >>> frames[:, :, :16] = 200
+    >>> rendered = render_sequence(ds, "s1", source_frames=frames, audio=False)
+    >>> rendered.mode, rendered.n_frames, rendered.duration
+    ('retime', 5, 0.2)
+    """
 
     name: str
     frames: np.ndarray
@@ -87,21 +121,55 @@ class RenderedSequence:
 
     @property
     def n_frames(self) -> int:
-        """Number of output frames."""
+        """Number of output frames.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> RenderedSequence("s1", np.zeros((4, 8, 8, 3), np.uint8), None, 25.0, "retime", np.arange(4.0)).n_frames
+        4
+        """
         return int(len(self.frames))
 
     @property
     def duration(self) -> float:
-        """Length in seconds (``n_frames / fps``)."""
+        """Length in seconds (``n_frames / fps``).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> RenderedSequence("s1", np.zeros((50, 8, 8, 3), np.uint8), None, 25.0, "retime", np.arange(50.0)).duration
+        2.0
+        """
         return self.n_frames / self.fps
 
     def write(self, folder, stem: str | None = None, crf: int = 14) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
-        ``crf`` is H.264's quality (lower: better, larger). 14 keeps a GRID face's sharpness
-        (variance of the Laplacian) at 0.98 of the decoded source's (18: 0.93, files half the size).
+        Parameters
+        ----------
+        folder : path-like
+            Where the files go.
+        stem : str, optional
+            File name without suffix; default the sequence's name.
+        crf : int
+            H.264 constant rate factor (lower is better quality; 18 is visually lossless).
 
-        Returns ``{"video": path, "audio": path or None}`` (no WAV when there is no audio).
+        Returns
+        -------
+        dict
+            ``{"video": path, "audio": path or None}`` (no WAV when there is no audio).
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> import numpy as np
+        >>> from dynmodel.io.media import probe
+        >>> frames = np.full((10, 32, 32, 3), 128, np.uint8)
+        >>> rendered = RenderedSequence("grey", frames, None, 25.0, "retime", np.arange(10.0))
+        >>> paths = rendered.write(tempfile.mkdtemp())
+        >>> paths["video"].name, paths["audio"], probe(paths["video"]).n_frames
+        ('grey.mp4', None, 10)
         """
         folder = Path(folder)
         stem = stem or self.name
@@ -112,7 +180,23 @@ class RenderedSequence:
 
 
 def choose_mode(manipulation: str) -> str:
-    """The rendering mode a manipulation needs: ``"synthesis"`` if it names amplitude, else ``"retime"``."""
+    """The rendering mode a manipulation needs: ``"synthesis"`` if it names amplitude, else ``"retime"``.
+
+    Parameters
+    ----------
+    manipulation : str
+        The manipulation in words (a manipulated dataset's ``manipulation`` variable).
+
+    Returns
+    -------
+    str
+        ``"synthesis"`` when the words mention amplitude, shape or appearance; else ``"retime"``.
+
+    Examples
+    --------
+    >>> choose_mode("timing exaggerated x1.5"), choose_mode("amplitude exaggerated x1.5")
+    ('retime', 'synthesis')
+    """
     if not isinstance(manipulation, str):
         raise TypeError(f"'manipulation' must be a str, got {type(manipulation).__name__}.")
     return "synthesis" if re.search(r"amplitude|shape|appearance", manipulation, re.I) else "retime"
@@ -150,6 +234,15 @@ def manipulated_dataset(trajectories: Mapping[str, np.ndarray], time_maps: Mappi
     -------
     xarray.Dataset
         Validated against ``data_schema/manipulated.toml``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> ds = manipulated_dataset({"s1": np.zeros((5, 2))}, {"s1": np.linspace(0.0, 2.0, 5)}, fps=25.0,
+    ...                          sources={"s1": "s1.mp4"}, manipulation="timing slowed")
+    >>> ds.time_map.dims, str(ds.manipulation.values[0])
+    (('sequence', 'frame'), 'timing slowed')
     """
     from ..datasets import trajectories_dataset
 
@@ -307,6 +400,18 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         the source frame's, warp mode, 68-point landmarks) and ``largest_timing_change_ms`` (largest shift of an output
         frame from its source time), and ``control`` (``"processed original"`` when the frames went
         through the warp path with no change of shape or timing).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> ds = manipulated_dataset({"s1": np.zeros((5, 2))}, {"s1": np.linspace(0.0, 2.0, 5)}, fps=25.0,
+    ...                          sources={"s1": "s1.mp4"}, manipulation="timing slowed")
+    >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+    >>> frames[:, :, :16] = 200
+    >>> rendered = render_sequence(ds, "s1", source_frames=frames, audio=False)
+    >>> rendered.frames.shape, rendered.mode
+    ((5, 32, 32, 3), 'retime')
     """
     if not isinstance(ds, xr.Dataset):
         raise TypeError(f"'ds' must be an xarray.Dataset, got {type(ds).__name__}.")
@@ -422,18 +527,38 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
     Parameters
     ----------
     ds : xarray.Dataset
-        A ``manipulated`` dataset.
+        A ``manipulated`` dataset (checked against its schema).
     folder : path-like
         Where the files are written.
-    mode, synthesiser, max_sd, clamp
-        As for :func:`render_sequence`.
-    flow : str
-        Optical flow method of the retiming.
+    mode : {"auto", "retime", "synthesis"}
+        How the frames are drawn; ``"auto"`` follows each sequence's ``manipulation``.
+    synthesiser : callable, AppearanceModel, or mapping speaker -> either, optional
+        Needed for ``"synthesis"`` (see :func:`render_sequence`).
+    flow : {"dis", "farneback"}
+        Optical flow method for retiming.
+    max_sd : float
+        How far, in standard deviations of each face-model parameter, a synthesised face may go
+        from the model's mean before a warning (see :func:`render_sequence`).
+    clamp : bool
+        Clip the parameters at that limit instead of drawing the extrapolated face.
 
     Returns
     -------
     dict
         ``{sequence: {"video": path, "audio": path or None}}``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from dynmodel import data
+    >>> from dynmodel.rendering import manipulated_dataset
+    >>> source = str(data.grid_video_path("lbbc2a"))
+    >>> ds = manipulated_dataset({"slow": np.zeros((8, 2))}, {"slow": np.linspace(0.0, 3.5, 8)}, fps=25.0,
+    ...                          sources={"slow": source}, manipulation="timing slowed x2")
+    >>> written = render_dataset(ds, tempfile.mkdtemp())
+    >>> written["slow"]["video"].name, written["slow"]["audio"].name
+    ('slow.mp4', 'slow.wav')
     """
     validate(ds, "manipulated")
     cache: dict[str, FrameInterpolator] = {}
