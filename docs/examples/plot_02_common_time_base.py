@@ -16,7 +16,8 @@ landmarks = dm.interpolate_gaps(load_grid_landmarks(), max_gap=2)
 models = dm.fit_face_models(landmarks, progress=False)
 trajectories = dm.project(models, landmarks, space="motion")
 aligned = dm.align(trajectories)
-print(aligned.attrs["reference"], list(aligned["path"].values)[:3])
+print("reference:", aligned.attrs["reference"])
+print("\n".join(str(p) for p in aligned["path"].values[:4]))
 
 # %%
 # The graph and the paths taken
