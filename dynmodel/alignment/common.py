@@ -39,8 +39,8 @@ Examples
 >>> from dynmodel.alignment.synthetic import synthetic_family
 >>> fam = synthetic_family(n_sequences=4, n_frames=30, seed=0)
 >>> aligned = align_to_common_time_base(fam.trajectories, reference="s1", method="linear")
->>> dict(aligned.sizes)
-{'sequence': 4, 'ref_frame': 23, 'mode': 3}
+>>> dict(aligned.sizes)  # 'frame': the sequences' own frames (source_trajectory)
+{'sequence': 4, 'ref_frame': 23, 'mode': 3, 'frame': 38}
 >>> aligned["path"].values.tolist()
 ['s1', 's2 → s1', 's3 → s1', 's4 → s1']
 """

@@ -81,7 +81,9 @@ def test_scripted_participants_rate_every_video_and_the_level_effect_is_recovere
 
     fit = ratings.fit_ratings_model(analysed, level="linear").to_dataframe().set_index("term").loc["per unit of level"]
     assert fit["CI 2.5 %"] < SLOPE < fit["CI 97.5 %"]
-    assert fit["CI 2.5 %"] > 0.5  # and the effect is clearly there
+    # and the estimate is close to the scripted effect (three participants and the maximal model's
+    # random slopes by participant and speaker: the interval is honest and wide, the estimate is not)
+    assert abs(fit["estimate"] - SLOPE) < 0.25 * SLOPE, fit
     html = (out / "report.html").read_text()
     assert "per unit of level" in html and "Ratings change by" in html
 
