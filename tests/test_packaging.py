@@ -79,3 +79,19 @@ def test_wheel_builds_without_warnings(tmp_path, setuptools_pin):
             "dynmodel/experiment/static/index.html", "dynmodel/experiment/vendor/jspsych.min.js"} <= names
     meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
     assert "License-Expression: BSD-3-Clause" in zipfile.ZipFile(wheel).read(meta).decode()
+
+
+def test_every_data_folder_is_installed():
+    """A folder of data files under dynmodel/ that pyproject does not declare is left out of the
+    wheel (the demo then fails on a fresh install: it happened to the word boundaries)."""
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed, data = set(cfg["packages"]), cfg.get("package-data", {})
+    missing = []
+    for folder in sorted(p for p in (ROOT / "dynmodel").rglob("*") if p.is_dir() and p.name != "__pycache__"):
+        files = [f for f in folder.iterdir() if f.is_file() and f.suffix not in (".py", ".pyc")]
+        if not files:
+            continue
+        name = ".".join(folder.relative_to(ROOT).parts)
+        if name not in listed or name not in data and not (folder / "__init__.py").exists():
+            missing.append(name)
+    assert missing == [], f"declare these data folders in pyproject's packages and package-data: {missing}"
