@@ -87,12 +87,12 @@ def track_video(
 
     Examples
     --------
-    Without ``mediapipe`` the error says how to install it; with it, a missing video is named:
+    Without ``mediapipe`` the error says how to install it; with it, a missing file is named:
 
     >>> try:
-    ...     track_video("no_such.mp4", model_path="face_landmarker.task")
+    ...     track_video("no_such.mp4", model_path="no_such_model.task")
     ... except (ImportError, FileNotFoundError) as error:
-    ...     print("mediapipe" in str(error) or "no_such.mp4" in str(error))
+    ...     print("mediapipe" in str(error) or "no_such" in str(error))
     True
 
     With the model bundle downloaded from MediaPipe::
