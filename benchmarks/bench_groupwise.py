@@ -72,7 +72,7 @@ def one_clip(name, tracker, figures=None):
     valid = np.isfinite(truth).all(axis=(1, 2))
     ref = int(np.flatnonzero(valid)[0])
     t = time.perf_counter()
-    reg = R.register_groupwise(video.frames, progress=False)
+    reg = R.register_groupwise(video.frames, fps=video.fps, progress=False)
     seconds = time.perf_counter() - t
     disp = reg["displacement"].values
     p_ref = G.landmarks_to_mean_space(disp[ref], truth[ref])

@@ -39,7 +39,7 @@ Examples
 >>> from dynmodel.landmarks import registration
 >>> rng = np.random.default_rng(0)
 >>> base = (rng.random((48, 64)) * 255).astype(np.uint8)
->>> ds = registration.register_groupwise(np.stack([base] * 3), n_iterations=2, progress=False)
+>>> ds = registration.register_groupwise(np.stack([base] * 3), n_iterations=2, fps=25.0, progress=False)
 >>> dict(ds["displacement"].sizes)
 {'frame': 3, 'y': 48, 'x': 64, 'axis': 2}
 >>> float(abs(ds["displacement"]).max()) < 1e-3  # identical frames: nothing to move
@@ -55,7 +55,7 @@ from tqdm.auto import tqdm
 
 from .. import __version__
 from .. import _dims as D
-from .._validation import check_option
+from .._validation import check_option, check_range
 
 __all__ = [
     "register_groupwise",
@@ -294,7 +294,7 @@ def register_groupwise(
     smoothing: float = 2.0,
     tol: float = 0.005,
     mask: np.ndarray | None = None,
-    fps: float = 25.0,
+    fps: float | None = None,
     progress: bool = True,
 ) -> xr.Dataset:
     """Register every frame of one sequence to the group's mean image.
@@ -317,7 +317,8 @@ def register_groupwise(
     mask : ndarray of bool (height, width), optional
         Pixels over which sharpness and residual are measured (default: all).
     fps : float
-        Frame rate, for the ``time`` coordinate.
+        Frame rate of ``frames``, for the ``time`` coordinate (required: plain frames carry none;
+        :func:`dynmodel.io.media.read_video` gives it as ``video.fps``).
     progress : bool
         Show tqdm progress bars.
 
@@ -335,11 +336,15 @@ def register_groupwise(
     >>> import numpy as np
     >>> rng = np.random.default_rng(1)
     >>> frames = (rng.random((4, 32, 40)) * 255).astype(np.uint8)
-    >>> ds = register_groupwise(frames, n_iterations=1, progress=False)
+    >>> ds = register_groupwise(frames, n_iterations=1, fps=25.0, progress=False)
     >>> ds["sharpness"].sizes["iteration"] >= 1, ds["residual"].shape
     (True, (4,))
     """
     frames = _check_frames(frames)
+    if fps is None:
+        raise ValueError("register_groupwise needs 'fps', the frame rate of the frames (plain frames carry "
+                         "none; read_video(path).fps gives it): it is never guessed.")
+    fps = check_range("fps", fps, low=0.0, low_inclusive=False)
     if not (isinstance(n_iterations, int | np.integer) and n_iterations >= 1):
         raise ValueError(f"Invalid value for 'n_iterations': must be an integer >= 1, got {n_iterations!r}.")
     if mask is not None:

@@ -54,7 +54,7 @@ def synthetic():
     u = _smooth_fields(np.random.default_rng(0), N_FRAMES, h, w, amplitude=1.5)
     frames = _frames_from(image, u)
     landmarks = np.load(data.grid_landmarks_path())["lbbc2a"][0] * SCALE
-    reg = R.register_groupwise(frames, n_iterations=6, progress=False)
+    reg = R.register_groupwise(frames, n_iterations=6, fps=25.0, progress=False)
     face = np.zeros((h, w), bool)
     face[int(0.15 * h): int(0.85 * h), int(0.25 * w): int(0.75 * w)] = True
     return dict(image=image, u=u, frames=frames, landmarks=landmarks, reg=reg, face=face)
@@ -148,7 +148,7 @@ def test_a_blink_is_flagged(synthetic):
     lm = synthetic["landmarks"]
     eye = lm[36:42].mean(axis=0).astype(int)
     frames[3, eye[1] - 3: eye[1] + 4, eye[0] - 6: eye[0] + 7] = frames[3, eye[1] - 8, eye[0]]  # eyelid shut
-    reg = R.register_groupwise(frames, n_iterations=3, progress=False)
+    reg = R.register_groupwise(frames, n_iterations=3, fps=25.0, progress=False)
     reg = G.flag_frames(reg, frames, lm)
     assert reg["flagged"].values[3]
     assert reg["residual"].values[3] == reg["residual"].values.max()
@@ -212,7 +212,7 @@ def test_a_one_frame_video_is_refused(tmp_path, clip):
     with pytest.raises(ValueError, match="at least 2"):
         G.landmark_video(path, mean_landmarks=clip["csv"], progress=False)
     with pytest.raises(ValueError, match="at least 2"):
-        R.register_groupwise(one.frames, progress=False)
+        R.register_groupwise(one.frames, fps=one.fps, progress=False)
 
 
 def test_landmarks_outside_the_image_are_refused(clip):
@@ -243,11 +243,13 @@ def test_mismatched_landmark_counts_are_refused(clip):
 def test_bad_parameters_name_themselves(synthetic):
     frames = synthetic["frames"]
     with pytest.raises(ValueError, match="'flow'"):
-        R.register_groupwise(frames, flow="lucas", progress=False)
+        R.register_groupwise(frames, flow="lucas", fps=25.0, progress=False)
     with pytest.raises(ValueError, match="'n_iterations'"):
-        R.register_groupwise(frames, n_iterations=0, progress=False)
+        R.register_groupwise(frames, n_iterations=0, fps=25.0, progress=False)
+    with pytest.raises(ValueError, match="needs 'fps'.*never guessed"):  # plain frames carry no rate
+        R.register_groupwise(frames, progress=False)
     with pytest.raises(ValueError, match="'frames'"):
-        R.register_groupwise(frames[..., :2], progress=False)
+        R.register_groupwise(frames[..., :2], fps=25.0, progress=False)
     with pytest.raises(ValueError, match="'method'"):
         G.landmark_video("x.mp4", method="aam")
 
