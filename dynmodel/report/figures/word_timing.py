@@ -109,7 +109,7 @@ def word_timing_figure(waveforms: dict, rate: int, boundaries: dict, words: dict
     return fig
 
 
-def waveforms_figure(waveforms: dict, rate: int, boundaries: dict, words: dict, fps: float = 25.0) -> Figure:
+def waveforms_figure(waveforms: dict, rate: int, boundaries: dict, words: dict, fps: float) -> Figure:
     """Every clip's waveform with its word boundaries, one row each (to check a forced alignment).
 
     Parameters
@@ -117,7 +117,7 @@ def waveforms_figure(waveforms: dict, rate: int, boundaries: dict, words: dict, 
     waveforms, rate, boundaries, words
         As for :func:`word_timing_figure`.
     fps : float
-        Video frame rate (the x axis is in video frames).
+        Video frame rate of the clips (the x axis is in their frames; the boundaries are in frames).
 
     Returns
     -------
@@ -126,7 +126,7 @@ def waveforms_figure(waveforms: dict, rate: int, boundaries: dict, words: dict, 
     Examples
     --------
     >>> import numpy as np
-    >>> fig = waveforms_figure({"a": np.zeros(800)}, 800, {"a": np.array([5.0, 10.0])}, {"a": ["x"]})
+    >>> fig = waveforms_figure({"a": np.zeros(800)}, 800, {"a": np.array([5.0, 10.0])}, {"a": ["x"]}, fps=25.0)
     >>> len(fig.axes)
     1
     """
