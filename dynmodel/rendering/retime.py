@@ -2,12 +2,16 @@
 
 When only the timing of a sequence changes, the most realistic stimulus is the speaker's own
 frames shown at new times. A time map asks for source times between frames; the picture at
-``i + a`` (``0 < a < 1``) is made from frames ``i`` and ``i + 1`` and the dense optical flow between
-them in both directions (OpenCV's DIS by default, Farnebäck as an alternative): each neighbour is
-warped part of the way along its flow (Lanczos resampling) and the two are blended with weights
-``1 - w`` and ``w``, ``w = clip(2a - 0.5, 0, 1)``: within a quarter frame of a neighbour only that
-neighbour is shown (a blend of two slightly misregistered frames is blurred; this keeps the
-variance of the Laplacian within a few per cent of the source's). At integer
+``i + a`` (``0 < a < 1``) is made from the dense optical flow between frames ``i`` and ``i + 1``
+(OpenCV's DIS by default, Farnebäck as an alternative) by warping ONE real frame part of the way
+along its flow (Lanczos resampling): frame ``i`` by ``a`` of the forward flow when ``a < 0.5``,
+frame ``i + 1`` by ``1 - a`` of the backward flow otherwise (``blend="nearer"``, the default).
+A blend of the two warped neighbours (``blend="linear"``, weights ``1 - a`` and ``a``, the textbook
+interpolation) is smoother where the flow cannot explain a change (a lighting change, teeth
+appearing) but blurred wherever the two are misregistered by a pixel: on the moving 1080p head of
+``tests/data/obama2s.mp4`` its frames at ``a = 0.5`` keep only ~0.7 of the source's variance of
+the Laplacian inside the face, the nearer frame's warp 0.93-1.0 (``benchmarks/bench_render.py``).
+A stimulus must not let raters judge blur, so the default shows a real frame, moved. At integer
 times the source frame comes back unchanged. The flow of each source frame pair is computed once
 and cached, so a slow-down that visits a pair many times pays for it once.
 
@@ -19,7 +23,9 @@ Examples
 >>> frames[:, 10:20] = np.array([0, 120, 240])[:, None, None, None]  # a band brightening
 >>> out = retime_frames(frames, [0.0, 0.5, 1.0, 2.0])
 >>> out.shape, int(out[1, 15, 15, 0]), bool((out[2] == frames[1]).all())
-((4, 32, 32, 3), 60, True)
+((4, 32, 32, 3), 120, True)
+>>> int(retime_frames(frames, [0.5], blend="linear")[0, 15, 15, 0])   # a cross-fade of the two
+60
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from .._validation import check_option
 __all__ = ["FrameInterpolator", "retime_frames"]
 
 _METHODS = ("dis", "farneback")
+BLENDS = ("nearer", "linear")
 _DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
                 "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
                 "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
@@ -49,6 +56,9 @@ class FrameInterpolator:
     preset : {'ultrafast', 'fast', 'medium'}
         DIS quality preset (ignored by Farnebäck). ``'fast'`` is as good as ``'medium'`` on the
         GRID clips' held-out frames and 3.5 times faster (``benchmarks/bench_render.py``).
+    blend : {'nearer', 'linear'}
+        Between two frames: warp only the nearer one along the flow (sharp; the default), or
+        blend both warped neighbours with weights ``1 - a`` and ``a`` (see the module docstring).
 
     Attributes
     ----------
@@ -67,7 +77,7 @@ class FrameInterpolator:
     ((32, 32, 3), 1)
     """
 
-    def __init__(self, frames: np.ndarray, method: str = "dis", preset: str = "fast"):
+    def __init__(self, frames: np.ndarray, method: str = "dis", preset: str = "fast", blend: str = "nearer"):
         frames = np.asarray(frames)
         if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
             raise ValueError("Invalid value for 'frames': expected uint8 (frame, height, width, 3), "
@@ -76,7 +86,9 @@ class FrameInterpolator:
             raise ValueError("Invalid value for 'frames': no frames.")
         check_option("method", method, _METHODS)
         check_option("preset", preset, _DIS_PRESETS)
+        check_option("blend", blend, BLENDS)
         self.frames = frames
+        self.blend = blend
         self.method = method
         self.preset = preset
         self._gray = None
@@ -141,7 +153,8 @@ class FrameInterpolator:
     def frame_at(self, t: float) -> np.ndarray:
         """The picture at source time ``t`` (fractional frames, clipped to the video).
 
-        Between two frames, each is warped part of the way along its flow and the two are blended.
+        Between two frames, the nearer one is warped part of the way along its flow (or, with
+        ``blend='linear'``, both are and the two are blended).
 
         Parameters
         ----------
@@ -173,21 +186,17 @@ class FrameInterpolator:
         if a > 1 - 1e-6:
             return self.frames[i + 1].copy()
         fwd, bwd = self.flows(i)
-        # each neighbour warped along its flow is sharp; blending two slightly misregistered
-        # pictures is not. Within a quarter frame of a neighbour only that neighbour is shown,
-        # between them the weight goes linearly from one to the other (continuous, no jump).
-        w = min(max(2.0 * a - 0.5, 0.0), 1.0)
-        if w == 0.0:
-            return self._warp(self.frames[i], fwd, a)
-        if w == 1.0:
+        if self.blend == "nearer":  # one real frame, moved: as sharp as the source
+            if a < 0.5:
+                return self._warp(self.frames[i], fwd, a)
             return self._warp(self.frames[i + 1], bwd, 1.0 - a)
         w0 = self._warp(self.frames[i], fwd, a)
         w1 = self._warp(self.frames[i + 1], bwd, 1.0 - a)
-        return cv2.addWeighted(w0, 1.0 - w, w1, w, 0.0)
+        return cv2.addWeighted(w0, 1.0 - a, w1, a, 0.0)
 
 
 def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast",
-                  interpolator: FrameInterpolator | None = None) -> np.ndarray:
+                  interpolator: FrameInterpolator | None = None, blend: str = "nearer") -> np.ndarray:
     """Render a video at fractional source times by optical-flow frame interpolation.
 
     Parameters
@@ -201,6 +210,8 @@ def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast
         See :class:`FrameInterpolator`.
     interpolator : FrameInterpolator, optional
         Reuse one (and its flow cache) across several time maps of the same source.
+    blend : {'nearer', 'linear'}
+        See :class:`FrameInterpolator` (ignored when ``interpolator`` is given).
 
     Returns
     -------
@@ -223,5 +234,5 @@ def retime_frames(frames, source_times, method: str = "dis", preset: str = "fast
         raise ValueError("Invalid value for 'source_times': no finite times.")
     if not finite[:n].all():
         raise ValueError("Invalid value for 'source_times': NaN is allowed only as padding at the end.")
-    interp = interpolator if interpolator is not None else FrameInterpolator(frames, method, preset)
+    interp = interpolator if interpolator is not None else FrameInterpolator(frames, method, preset, blend)
     return np.stack([interp.frame_at(t) for t in times[:n]])

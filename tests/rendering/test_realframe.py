@@ -55,7 +55,7 @@ def _check(out, frames, face, ds, name, label):
     pose = np.stack([ds[v].values[0, :n] for v in POSES], 1)
     ratios, worst_edges, psnrs = [], 0.0, []
     for k in range(0, n, 3):
-        j = int(round(tm[k]))  # between frames (retimed by optical flow): against the nearest one
+        j = int(np.floor(tm[k] + 0.5))  # between frames: against the one frame moved there (the nearer; halves up)
         mask = face_mask(face.image_shape(src_p[k], pose[k]), frames.shape[1:3])
         ratios.append(sharpness(out.frames[k], mask) / sharpness(frames[j], mask))
         worst_edges = max(worst_edges, excess_edges(out.frames[k], frames[j], mask))
@@ -64,9 +64,9 @@ def _check(out, frames, face, ds, name, label):
     ratios = np.array(ratios)
     assert len(ratios) >= 5, label
     print(label, "sharpness / source: mean", ratios.mean().round(3), "min", ratios.min().round(3))
-    # the condition's sharpness within 10 % of its source frames'; a frame between two source frames
-    # (optical-flow interpolation, a blend of two warped frames) may lose up to a quarter of it
-    assert 0.9 <= ratios.mean() <= 1.1 and ratios.min() > 0.75, (label, ratios.round(3))
+    # every frame within 10 % of its source frame's sharpness, also between two source frames (the
+    # nearer one moved along the optical flow; a blend of two warped frames lost up to 0.3 here)
+    assert 0.9 <= ratios.min() and ratios.max() <= 1.1, (label, ratios.round(3))
     return worst_edges, min(psnrs)
 
 

@@ -32,6 +32,36 @@ def test_in_between_frames_match_the_true_motion_better_than_a_cross_fade(rng, m
     assert err < 4.0  # grey levels out of 255
 
 
+def test_between_two_frames_one_real_frame_is_moved_not_two_blended(rng):
+    """The default shows the nearer frame warped along the flow (checked against an independent remap);
+    the linear blend of two warped neighbours (the peer) is softer. Real video: test_realframe.py."""
+    import cv2
+
+    from dynmodel.rendering.quality import sharpness
+
+    big = texture(rng)
+    frames = translated(big, [0.0, 3.0, 6.0])
+    grain = rng.normal(0.0, 8.0, frames.shape)  # each frame's own fine detail (sensor grain, pores)
+    frames = np.clip(frames + grain, 0, 255).astype(np.uint8)  # that no flow can register
+    interp = FrameInterpolator(frames)
+    fwd, bwd = interp.flows(1)
+    h, w = frames.shape[1:3]
+    gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    for a, src, flow, s in ((0.3, 1, fwd, 0.3), (0.5, 2, bwd, 0.5), (0.8, 2, bwd, 0.2)):
+        expected = cv2.remap(frames[src], gx - s * flow[..., 0], gy - s * flow[..., 1], cv2.INTER_LANCZOS4,
+                             borderMode=cv2.BORDER_REPLICATE)
+        np.testing.assert_array_equal(interp.frame_at(1 + a), expected)
+    inner = np.zeros((h, w), bool)
+    inner[8:-8, 12:-12] = True
+    near = sharpness(interp.frame_at(1.5), inner) / sharpness(frames[2], inner)
+    linear = FrameInterpolator(frames, blend="linear")
+    soft = sharpness(linear.frame_at(1.5), inner) / sharpness(frames[2], inner)
+    # white grain loses some to any half-pixel resampling (0.77 here); averaging two grains loses half
+    assert soft < 0.8 * near, (near, soft)
+    with pytest.raises(ValueError, match="'blend'"):
+        FrameInterpolator(frames, blend="cubic")
+
+
 def test_flow_of_a_frame_pair_is_computed_once(rng):
     frames = textured_frames(rng, n=5)
     interp = FrameInterpolator(frames)
