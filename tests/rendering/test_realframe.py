@@ -65,8 +65,10 @@ def _check(out, frames, face, ds, name, label):
     assert len(ratios) >= 5, label
     print(label, "sharpness / source: mean", ratios.mean().round(3), "min", ratios.min().round(3))
     # every frame within 10 % of its source frame's sharpness, also between two source frames (the
-    # nearer one moved along the optical flow; a blend of two warped frames lost up to 0.3 here)
-    assert 0.9 <= ratios.min() and ratios.max() <= 1.1, (label, ratios.round(3))
+    # nearer one moved along the optical flow; a blend of two warped frames lost up to 0.3 here), and
+    # the condition on average; a mouth squeezed to 0.5x packs its detail closer, which raises the
+    # measure (up to 1.10 on obama2s): not blur, so one frame may go to 1.15
+    assert 0.9 <= ratios.min() and ratios.mean() <= 1.1 and ratios.max() <= 1.15, (label, ratios.round(3))
     return worst_edges, min(psnrs)
 
 
