@@ -253,12 +253,23 @@ def cmd_manipulate(args) -> None:
         _say(f"manipulated: {path} — {name}: {text} ({int(n)} frames)")
 
 
+def _extrapolation_options(p) -> None:
+    """``--max-sd`` and ``--clamp`` of the commands that draw manipulated faces."""
+    p.add_argument("--max-sd", type=float, default=4.0, metavar="SD",
+                   help="warn where a face parameter goes further than SD standard deviations from the face "
+                        "model's mean and beyond the source's own frames (default 4)")
+    p.add_argument("--clamp", action="store_true",
+                   help="clip the parameters there instead of drawing an extrapolated face (recorded in the "
+                        "manifest's 'clamped' column)")
+
+
 def cmd_render(args) -> None:
     from . import api
 
     manipulated = api.load(args.manipulated, kind="manipulated")
     models = api.load_face_models(args.models) if args.models else None
-    written = api.render(manipulated, args.output, models=models, mode=args.mode)
+    written = api.render(manipulated, args.output, models=models, mode=args.mode, max_sd=args.max_sd,
+                         clamp=args.clamp)
     for name, files in written.items():
         _say(f"{name}: {files['video']}" + (f" + {files['audio']}" if files.get("audio") else ""))
 
@@ -273,7 +284,7 @@ def cmd_stimuli(args) -> None:
     models = api.load_face_models(args.models) if args.models else None
     plan = read_plan(args.plan)
     manipulator = api.stimulus_manipulator(aligned, model=model, trajectories=traj)
-    result = api.make_stimuli(plan, manipulator, args.output, models=models)
+    result = api.make_stimuli(plan, manipulator, args.output, models=models, max_sd=args.max_sd, clamp=args.clamp)
     _say(f"stimulus set: {result.folder} — {len(result.manifest)} stimuli; manifest {result.folder / 'manifest.csv'}, "
          f"PsychoPy conditions files in {result.folder / 'conditions'}")
 
@@ -433,6 +444,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=["auto", "warp", "retime", "synthesis"], default="auto",
                    help="warp the real frames (the default with --models), retime them only, or full AAM "
                         "synthesis; auto (default) picks warp with models, retime without")
+    _extrapolation_options(p)
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("stimuli", help="a stimulus set from a plan: videos, manifest, counterbalanced orders")
@@ -443,6 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models", help="face models folder (needed for amplitude manipulations)")
     p.add_argument("-o", "--output", required=True, type=_new_folder,
                    help="folder for the stimulus set (new, empty, or an earlier set, replaced whole)")
+    _extrapolation_options(p)
     p.set_defaults(func=cmd_stimuli)
 
     p = sub.add_parser("experiment", help="a stimulus set as an online rating study (self-contained jsPsych folder)",

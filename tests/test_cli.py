@@ -45,7 +45,7 @@ def pipeline(tmp_path_factory):
         'levels = [0.5, 1.5]\npart = "amplitude"\n'
     )
     run("stimuli", d / "plan.toml", "--aligned", d / "aligned.nc", "--dynamics", d / "dynamics.nc",
-        "--trajectories", d / "trajectories.nc", "--models", d / "models", "-o", d / "set")
+        "--trajectories", d / "trajectories.nc", "--models", d / "models", "--max-sd", 4, "--clamp", "-o", d / "set")
     run("report", d, "-o", d / "report.html")
     return d
 
@@ -106,6 +106,7 @@ def test_stimuli(pipeline):
     assert manifest["stimulus_id"].tolist() == ["pwij3p_exaggerate_0p5", "pwij3p_exaggerate_1p5"]
     assert set(manifest["render_mode"]) == {"warp"}  # real frames warped to the manipulated shape
     assert (manifest["largest_mouth_change_px"] > 0).all() and manifest["control"].isna().all()
+    assert "clamped" in manifest and (manifest["largest_sd_from_mean"] > 0).all()  # --clamp, --max-sd reach it
     for _, row in manifest.iterrows():
         assert media.probe(pipeline / "set" / row["video_file"]).n_frames == row["n_frames"]
         schema.validate(store.open_dataset(pipeline / "set" / row["dataset_file"]), "manipulated")

@@ -309,14 +309,15 @@ def _pick_synthesiser(synthesiser, speaker: str, space: str):
 
 
 def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, source=None):
-    """Warn (and with ``clamp`` clip) where the trajectory goes further from the model's mean than
-    ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
+    """Warn (or, asked to ``clamp``, clip and record) where the trajectory goes further from the model's
+    mean than ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
     import warnings
 
-    from .._validation import check_range
+    from .._validation import check_range, check_type
     from ..exceptions import ExtrapolationWarning
 
     max_sd = check_range("max_sd", max_sd, 0.0, None, low_inclusive=False)
+    check_type("clamp", clamp, (bool, np.bool_))
     if face is None:
         return trajectory
     sd = face.parameter_sd()
@@ -334,13 +335,15 @@ def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, sourc
     frames = int(beyond.any(axis=1).sum())
     what = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean, beyond "
             f"max_sd={max_sd:g} SD and beyond every frame of the source")
-    if clamp:
+    if clamp:  # asked for: done and recorded (attrs, the stimulus manifest), not a fallback to warn about
         trajectory = trajectory.copy()
         trajectory[:, :m] = np.clip(trajectory[:, :m], -limit * sd, limit * sd)
-        text = f"{what}; clamped there (per parameter)."
-    else:
-        text = (f"{what}: the face model has seen no such face and draws an extrapolation; use a smaller "
-                "level, or clamp=True to clip the parameters there.")
+        attrs["clamped"] = (f"{frames} frame(s), {int(beyond.sum())} parameter value(s) clipped at "
+                            f"max_sd={max_sd:g} SD (or the source's own extreme), from up to {worst:.1f} SD")
+        attrs["largest_sd_from_mean"] = float(np.nanmax(np.abs(trajectory[:, :m]) / sd))
+        return trajectory
+    text = (f"{what}: the face model has seen no such face and draws an extrapolation; use a smaller "
+            "level, or clamp=True to clip the parameters there.")
     warnings.warn(ExtrapolationWarning(text), stacklevel=3)
     attrs["dynmodel_warnings"] = (attrs.get("dynmodel_warnings", "") + "\n" if attrs.get("dynmodel_warnings")
                                   else "") + f"ExtrapolationWarning: {text}"
@@ -388,17 +391,25 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         frames do not go further (they were in the training set, so α = 1 never warns). A
         frame beyond it raises an :class:`~dynmodel.exceptions.ExtrapolationWarning` (the face
         model has seen no such face; e.g. ``α = 10`` reaches ~27 SD), recorded in
-        ``attrs["dynmodel_warnings"]``.
+        ``attrs["dynmodel_warnings"]``. The check is per parameter, against the source's own
+        extreme in that parameter, because that is where a face leaves what the model has seen:
+        exaggerating the demo's least typical GRID speakers by 1.5 takes one shape mode to 5.4 and
+        5.7 SD where no frame of the eleven training clips goes beyond 4.1 and 4.0 (each clip's own
+        frames stay within 4.6), and the whole face beyond 99 % of the training faces (Mahalanobis
+        distance 13-15 against 10.4). That is a real extrapolation, not an artefact of the measure,
+        so the warning stays; ``clamp`` is the documented way to stay inside the range.
     clamp : bool
         Clip every parameter at that limit (``max_sd`` SD, or the source's own extreme if further)
-        before drawing, and say so in the warning, instead of drawing the extrapolated face.
+        before drawing. What was clipped is recorded in ``attrs["clamped"]`` (and, for a stimulus
+        set, in its manifest) instead of warning: it was asked for.
 
     Returns
     -------
     RenderedSequence
         ``attrs`` hold ``largest_mouth_change_px`` (largest change of the inner-lip opening from
         the source frame's, warp mode, 68-point landmarks) and ``largest_timing_change_ms`` (largest shift of an output
-        frame from its source time), and ``control`` (``"processed original"`` when the frames went
+        frame from its source time), ``largest_sd_from_mean`` (of the parameters drawn), ``clamped``
+        (what ``clamp`` clipped, when it did), and ``control`` (``"processed original"`` when the frames went
         through the warp path with no change of shape or timing).
 
     Examples
@@ -540,7 +551,8 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
         How far, in standard deviations of each face-model parameter, a synthesised face may go
         from the model's mean before a warning (see :func:`render_sequence`).
     clamp : bool
-        Clip the parameters at that limit instead of drawing the extrapolated face.
+        Clip the parameters at that limit instead of drawing the extrapolated face (see
+        :func:`render_sequence`).
 
     Returns
     -------

@@ -568,7 +568,7 @@ def _one_sequence(ds: xr.Dataset, spec: StimulusSpec) -> str:
 
 def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], folder,
                       synthesiser=None, mode: str | None = None, flow: str = "dis",
-                      progress: bool = True) -> StimulusSet:
+                      progress: bool = True, max_sd: float = 4.0, clamp: bool = False) -> StimulusSet:
     """Make every stimulus of a plan, with its manifest and counterbalanced orders.
 
     Parameters
@@ -590,6 +590,15 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
         Optical flow method for retiming.
     progress : bool
         Show a progress bar over the stimuli.
+    max_sd : float
+        How far, in standard deviations of each face-model parameter, a stimulus's face may go
+        from the model's mean (and beyond its source's own frames) before an
+        :class:`~dynmodel.exceptions.ExtrapolationWarning` (see
+        :func:`~dynmodel.rendering.render_sequence`). Each stimulus's largest distance is in the
+        manifest's ``largest_sd_from_mean`` column.
+    clamp : bool
+        Clip the parameters at that limit instead of drawing an extrapolated face; what was
+        clipped is in the manifest's ``clamped`` column (empty where nothing was).
 
     Returns
     -------
@@ -613,7 +622,11 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
     """
     from tqdm.auto import tqdm
 
+    from .._validation import check_range, check_type
+
     plan = read_plan(plan)
+    max_sd = check_range("max_sd", max_sd, 0.0, None, low_inclusive=False)
+    check_type("clamp", clamp, (bool, np.bool_))
     if not callable(manipulator):
         raise TypeError(f"'manipulator' must be callable spec -> dataset, got {type(manipulator).__name__}.")
     folder = Path(folder)
@@ -632,7 +645,8 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
             name = _one_sequence(ds, spec)
             one = ds.sel({D.SEQUENCE: [name]})
             store.save_dataset(one, tmp / "datasets" / f"{spec.stimulus_id}.nc", kind="manipulated")
-            out = render_sequence(one, name, mode=mode, synthesiser=synthesiser, flow=flow)
+            out = render_sequence(one, name, mode=mode, synthesiser=synthesiser, flow=flow, max_sd=max_sd,
+                                  clamp=bool(clamp))
             paths = out.write(tmp / "videos", spec.stimulus_id)
             rel_video = f"videos/{spec.stimulus_id}.mp4"
             rel_audio = f"videos/{spec.stimulus_id}.wav" if paths["audio"] else ""
@@ -650,6 +664,9 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
                 "largest_mouth_change_px": round(out.attrs["largest_mouth_change_px"], 3)
                 if "largest_mouth_change_px" in out.attrs else "",
                 "largest_timing_change_ms": round(out.attrs["largest_timing_change_ms"], 3),
+                "largest_sd_from_mean": round(out.attrs["largest_sd_from_mean"], 3)
+                if "largest_sd_from_mean" in out.attrs else "",
+                "clamped": out.attrs.get("clamped", ""),
                 "n_frames": out.n_frames,
                 "fps": out.fps,
                 "duration_s": round(out.duration, 6),

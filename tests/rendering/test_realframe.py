@@ -188,14 +188,60 @@ def test_levels_the_model_has_not_seen_warn_and_can_be_clamped(grid_models):
     with pytest.warns(ExtrapolationWarning, match="beyond every frame of the source"):
         wild = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False)
     assert wild.attrs["largest_sd_from_mean"] > 4 and "ExtrapolationWarning" in wild.attrs["dynmodel_warnings"]
-    with pytest.warns(ExtrapolationWarning, match="clamped"):
-        tame = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp=True)
-    assert tame.attrs["largest_mouth_change_px"] < wild.attrs["largest_mouth_change_px"]
     import warnings
 
+    with warnings.catch_warnings():  # clamping was asked for: done and recorded, no warning
+        warnings.simplefilter("error", ExtrapolationWarning)
+        tame = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp=True)
+    assert tame.attrs["largest_mouth_change_px"] < wild.attrs["largest_mouth_change_px"]
+    assert "clipped at max_sd=4 SD" in tame.attrs["clamped"] and "dynmodel_warnings" not in tame.attrs
+    own = np.nanmax(np.abs(ten["source_trajectory"].values[0]) / synth[name].face_warp.parameter_sd(), axis=0)
+    assert tame.attrs["largest_sd_from_mean"] <= max(4.0, own.max()) + 1e-9 < wild.attrs["largest_sd_from_mean"]
     with warnings.catch_warnings():  # the source's own frames never count as unseen (α = 1)
         warnings.simplefilter("error", ExtrapolationWarning)
         render_sequence(ten.assign(trajectory=ten["source_trajectory"]), name, synthesiser=synth,
                         source_frames=frames, audio=False, max_sd=0.5)
     with pytest.raises(ValueError, match="'max_sd'"):
         render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, max_sd=-1)
+    with pytest.raises(TypeError, match="'clamp'"):
+        render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp="yes")
+
+
+def test_stimulus_set_passes_max_sd_and_clamp_and_records_them(grid_models, tmp_path):
+    """make_stimulus_set: α = 10 warns at the default max_sd, not with a wide max_sd; clamp=True clips
+    without a warning and the manifest says what was clipped (and how far each face went)."""
+    import warnings
+
+    import pandas as pd
+
+    from dynmodel.exceptions import ExtrapolationWarning
+    from dynmodel.rendering import make_stimulus_set
+
+    models, traj = grid_models
+    name = "lbbc2a"
+    source = str(traj.source.sel(sequence=name).values)
+    base = _conditions(traj, name, 25.0, source)["1.0"].isel(frame=slice(10, 22))
+    base["n_frames"][:] = 12
+    base["time_map"].values[:] = np.arange(10.0, 22.0)
+    x = base["source_trajectory"].values
+    levels = {"ten": 10.0, "one": 1.0}
+
+    def manipulator(spec):
+        mean = x.mean(axis=1, keepdims=True)
+        return base.assign(trajectory=(base["trajectory"].dims, mean + levels[spec.manipulation] * (x - mean)))
+
+    plan = {"participants": 1, "stimulus": [{"sequence": name, "manipulation": m} for m in levels]}
+    synth = dm.synthesiser(models)
+    with pytest.warns(ExtrapolationWarning, match="beyond every frame of the source"):
+        make_stimulus_set(plan, manipulator, tmp_path / "a", synthesiser=synth, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ExtrapolationWarning)
+        wide = make_stimulus_set(plan, manipulator, tmp_path / "b", synthesiser=synth, progress=False, max_sd=1e3)
+        tame = make_stimulus_set(plan, manipulator, tmp_path / "c", synthesiser=synth, progress=False, clamp=True)
+    man = pd.read_csv(tmp_path / "c" / "manifest.csv", keep_default_na=False).set_index("manipulation")
+    assert "clipped at max_sd=4 SD" in man.loc["ten", "clamped"] and man.loc["one", "clamped"] == ""
+    far = wide.manifest.set_index("manipulation")["largest_sd_from_mean"]
+    assert far["ten"] > 10 > man.loc["ten", "largest_sd_from_mean"] and man.loc["one", "largest_sd_from_mean"] == far["one"]
+    assert (tame.manifest["largest_mouth_change_px"] <= wide.manifest["largest_mouth_change_px"]).all()
+    with pytest.raises(ValueError, match="'max_sd'"):
+        make_stimulus_set(plan, manipulator, tmp_path / "d", synthesiser=synth, progress=False, max_sd=0)
