@@ -23,8 +23,11 @@ Real-frame warp path (the default renderer of every condition, :mod:`dynmodel.re
 the clip and the 1080p ``tests/data/obama2s.mp4`` (frames 23-59, after its cross-fade; face models
 at ``texture_scale=0.5``) rendered at amplitude 0.5 / 1.0 / 1.5 and 1.5 slowed 1.3x, each through
 ``render_sequence`` in modes warp, retime and synthesis interleaved with equal repeats: output frames
-per second, and the mean (min) ratio of the variance of the Laplacian inside the face to the source
-frame's. ``--sheets DIR`` also writes contact sheets (source vs each condition, cropped to the face).
+per second; per output frame, inside the face, against the source frame it is moved from: the ratio of
+the variance of the Laplacian (mean and min), PSNR at whole source times and excess edges (a second
+face). GRID also renders a timing transfer (the other clip's timing). ``--sheets DIR`` writes contact
+sheets (source vs each condition, cropped to the face) as PNG; ``--report PATH`` writes them beside
+the table in one HTML file (``dynmodel.report.html``).
 
 Audio: WSOLA (:func:`dynmodel.rendering.warp_audio`) on the clip's 44.1 kHz and 16 kHz speech with
 the same time map, as a real-time factor (seconds of output per second of compute), beside
@@ -83,8 +86,11 @@ def main():
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--sheets", help="folder for contact sheets of the warp path (PNG)")
     parser.add_argument("--only-warp", action="store_true", help="only the real-frame warp section")
+    parser.add_argument("--report", help="write an HTML report (contact sheets beside the quality table) here")
     args = parser.parse_args()
-    bench_warp(args)
+    rows, sheets = bench_warp(args)
+    if args.report:
+        print(f"report: {write_report(args.report, rows, sheets, args)}")
     if args.only_warp:
         return
     path = data.grid_video_path(args.clip)
@@ -101,12 +107,15 @@ def main():
 
     rows = [
         ("DIS fast (default)", interp_with("dis", "fast")),
+        ("DIS fast, linear blend", lambda fr, t: _render_all(FrameInterpolator(fr, "dis", "fast", blend="linear"), t)),
         ("DIS medium", interp_with("dis", "medium")),
         ("DIS ultrafast", interp_with("dis", "ultrafast")),
         ("Farneback", interp_with("farneback")),
         ("peer: nearest frame", nearest),
         ("peer: cross-fade", crossfade),
     ]
+    from dynmodel.rendering.quality import sharpness
+
     even = frames[0::2]
     odd_truth = frames[1::2][: len(even) - 1]
     held_times = np.arange(len(odd_truth)) + 0.5  # in the even-only video
@@ -116,7 +125,9 @@ def main():
               for i in range(len(odd_truth))]
     top = np.argsort(motion)[-8:]
     print("PSNR (dB) of held-out frames: whole frame, mouth box, mouth box of the 8 fastest-moving frames")
-    print(f"{'method':24s} {'frames/s':>9s} {'ratio to DIS':>12s} {'PSNR frame':>11s} {'mouth':>7s} {'mouth, moving':>14s}")
+    print("and the variance of the Laplacian of the mouth box over the real frame's (mean over held-out frames)")
+    print(f"{'method':24s} {'frames/s':>9s} {'ratio to DIS':>12s} {'PSNR frame':>11s} {'mouth':>7s} {'mouth, moving':>14s} "
+          f"{'sharpness':>10s}")
     base = None
     for label, fn in rows:
         seconds, _ = best_time(lambda: fn(frames, tm), args.repeat)
@@ -125,8 +136,9 @@ def main():
         rebuilt = fn(even, held_times)
         whole = np.mean([psnr(r, t) for r, t in zip(rebuilt, odd_truth)])
         mouth = [psnr(r[y0:y1, x0:x1], t[y0:y1, x0:x1]) for r, t in zip(rebuilt, odd_truth)]
+        sharp = np.mean([sharpness(r[y0:y1, x0:x1]) / sharpness(t[y0:y1, x0:x1]) for r, t in zip(rebuilt, odd_truth)])
         print(f"{label:24s} {fps:9.1f} {fps / base:12.2f} {whole:11.2f} {np.mean(mouth):7.2f} "
-              f"{np.mean(np.asarray(mouth)[top]):14.2f}")
+              f"{np.mean(np.asarray(mouth)[top]):14.2f} {sharp:10.3f}")
 
     # synthesis
     from dynmodel.face import AppearanceModel
@@ -208,22 +220,55 @@ def _conditions(traj, name, fps, source, first=0):
     return out
 
 
-def bench_warp(args):
-    import dynmodel as dm
-    from dynmodel.landmarks.formats import load_grid_landmarks
-    from dynmodel.rendering.quality import face_mask, sharpness
+def _face_crop(face, params, pose, size, margin=0.25):
+    xy = face.image_shape(params, pose)
+    (x0, y0), (x1, y1) = xy.min(0), xy.max(0)
+    dx, dy = margin * (x1 - x0), margin * (y1 - y0)
+    return (slice(max(int(y0 - dy), 0), min(int(y1 + dy), size[0])),
+            slice(max(int(x0 - dx), 0), min(int(x1 + dx), size[1])))
 
-    hd = data_path = None
+
+def _quality(out, frames, face, ds):
+    """Per output frame, against the source frame it is moved from (the nearer one, halves up):
+    sharpness ratio, PSNR (at whole source times only) and excess edges, inside the face."""
+    from dynmodel.rendering.quality import excess_edges, face_mask, psnr, sharpness
+
+    n = int(ds.n_frames[0])
+    tm = ds.time_map.values[0, :n]
+    sp = ds.source_trajectory.values[0, :n]
+    pose = np.stack([ds[v].values[0, :n] for v in POSES], 1)
+    ratio, db, edges = [], [], []
+    for k in range(n):
+        j = int(np.floor(tm[k] + 0.5))
+        mask = face_mask(face.image_shape(sp[k], pose[k]), frames.shape[1:3])
+        ratio.append(sharpness(out.frames[k], mask) / sharpness(frames[j], mask))
+        edges.append(excess_edges(out.frames[k], frames[j], mask))
+        if abs(tm[k] - j) < 1e-6:
+            db.append(psnr(out.frames[k], frames[j], mask))
+    return np.array(ratio), (min(db) if db else np.nan), max(edges)
+
+
+def bench_warp(args):
+    """The warp path against retime and synthesis, per condition; returns rows and contact sheets."""
     from pathlib import Path
+
+    import warnings
+
+    import dynmodel as dm
+    from dynmodel.exceptions import ExtrapolationWarning
+    from dynmodel.landmarks.formats import load_grid_landmarks
 
     data_path = Path(__file__).parents[1] / "tests" / "data"
     cases = []
-    lm = dm.interpolate_gaps(load_grid_landmarks([args.clip, "bbaf2n" if args.clip != "bbaf2n" else "lbbc2a"]), max_gap=2)
+    other = "bbaf2n" if args.clip != "bbaf2n" else "lbbc2a"
+    lm = dm.interpolate_gaps(load_grid_landmarks([args.clip, other]), max_gap=2)
     models = dm.fit_face_models(lm, progress=False)
     traj = dm.project(models, lm, space="motion")
     src = str(traj.source.sel(sequence=args.clip).values)
-    cases.append((f"GRID {args.clip}", models, traj, args.clip, media.read_video(src).frames,
-                  _conditions(traj, args.clip, float(lm.attrs["fps"]), src)))
+    conditions = _conditions(traj, args.clip, float(lm.attrs["fps"]), src)
+    conditions[f"transfer ({other}'s timing)"] = dm.transfer_timing(dm.align(traj), content=args.clip, timing=other,
+                                                                    trajectories=traj)
+    cases.append((f"GRID {args.clip}", models, traj, args.clip, media.read_video(src).frames, conditions))
     hd = data_path / "obama2s.mp4"
     if hd.exists():
         lm = dm.read_landmarks(data_path / "obama2s_dlib68_ours.npy", fps=media.probe(hd).fps, speakers=["obama"],
@@ -236,47 +281,97 @@ def bench_warp(args):
         cases.append(("1080p obama2s", models, traj, name, media.read_video(hd).frames,
                       _conditions(traj, name, float(lm.attrs["fps"]), str(hd), first=23)))
     print(f"# Real-frame warp path vs retime and synthesis (render_sequence, interleaved); best of {args.repeat}")
-    print(f"{'clip':16s} {'condition':11s} {'mode':10s} {'frames/s':>9s} {'ratio to warp':>13s} "
-          f"{'sharpness/source mean (min)':>28s}")
+    print("# per output frame, inside the face, against the source frame it is moved from: sharpness ratio "
+          "(variance of the Laplacian), PSNR at whole source times, excess edges (second face)")
+    print(f"{'clip':14s} {'condition':26s} {'mode':10s} {'frames/s':>9s} {'ratio to warp':>13s} "
+          f"{'sharpness mean (min)':>21s} {'PSNR dB':>8s} {'edges':>6s}")
+    rows, sheets = [], []
     for label, models, traj, name, frames, conditions in cases:
         synth = dm.synthesiser(models)
         face = synth[str(traj.speaker.sel(sequence=name).values)].face_warp
-        sheet = {"source": frames}
+        drawn = {}
         for cond, ds in conditions.items():
             times = {m: np.inf for m in ("warp", "retime", "synthesis")}
             outs = {}
-            for _ in range(args.repeat):
-                for mode in times:  # interleaved, a fresh flow cache each time
-                    interp = FrameInterpolator(frames)
-                    t = time.perf_counter()
-                    outs[mode] = render_sequence(ds, name, mode=mode, synthesiser=synth, interpolator=interp,
-                                                 audio=False)
-                    times[mode] = min(times[mode], time.perf_counter() - t)
+            with warnings.catch_warnings(record=True) as caught:  # said once below, not per repeat
+                warnings.simplefilter("always", ExtrapolationWarning)
+                _timed(ds, name, synth, frames, times, outs, args.repeat)
+            if caught:
+                print(f"  ({label} {cond}: {str(caught[0].message).split(': the face')[0]}; drawn as asked)")
             n = int(ds.n_frames[0])
-            tm = ds.time_map.values[0, :n]
-            sp = ds.source_trajectory.values[0, :n]
-            pose = np.stack([ds[v].values[0, :n] for v in POSES], 1)
             for mode, out in outs.items():
-                r = []
-                for k in range(0, n, 3):
-                    mask = face_mask(face.image_shape(sp[k], pose[k]), frames.shape[1:3])
-                    r.append(sharpness(out.frames[k], mask) / sharpness(frames[int(round(tm[k]))], mask))
-                print(f"{label:16s} {cond:11s} {mode:10s} {n / times[mode]:9.1f} {times['warp'] / times[mode]:13.2f} "
-                      f"{np.mean(r):20.3f} ({np.min(r):.3f})")
-            sheet[cond] = outs["warp"].frames
-        if args.sheets:
-            from dynmodel.report.figures.stimuli import contact_sheet
-
-            xy = face.image_shape(sp[0], pose[0])
-            (x0, y0), (x1, y1) = xy.min(0), xy.max(0)
-            dx, dy = 0.25 * (x1 - x0), 0.25 * (y1 - y0)
-            crop = (slice(max(int(y0 - dy), 0), int(y1 + dy)), slice(max(int(x0 - dx), 0), int(x1 + dx)))
-            first = int(conditions["1.0"].time_map.values[0, 0])
-            sheet["source"] = frames[first:]
-            folder = Path(args.sheets)
-            folder.mkdir(parents=True, exist_ok=True)
-            fig = contact_sheet(sheet, n_columns=6, crop=crop, title=f"{label}: source vs amplitude 0.5 / 1.0 / 1.5 / 1.5 slowed")
+                ratio, db, edges = _quality(out, frames, face, ds)
+                rows.append({"clip": label, "condition": cond, "mode": mode, "frames/s": n / times[mode],
+                             "time / warp's": times[mode] / times["warp"], "sharpness mean": ratio.mean(),
+                             "sharpness min": ratio.min(), "PSNR at whole times (dB)": db, "excess edges": edges})
+                print(f"{label:14s} {cond:26s} {mode:10s} {n / times[mode]:9.1f} {times['warp'] / times[mode]:13.2f} "
+                      f"{ratio.mean():14.3f} ({ratio.min():.3f}) {db:8.1f} {edges:6.3f}")
+            drawn[cond] = (outs["warp"].frames, ds.time_map.values[0, :n])
+        one = conditions["1.0"]
+        crop = _face_crop(face, one.source_trajectory.values[0, 0], np.array([one[v].values[0, 0] for v in POSES]),
+                          frames.shape[1:3])
+        sheets.append((label, _sheet(frames, drawn, crop, label)))
+    if args.sheets:
+        folder = Path(args.sheets)
+        folder.mkdir(parents=True, exist_ok=True)
+        for label, fig in sheets:
             fig.savefig(folder / f"contact_{label.split()[-1]}.png", dpi=80)
+    return rows, sheets
+
+
+def _timed(ds, name, synth, frames, times, outs, repeat):
+    for _ in range(repeat):
+        for mode in times:  # interleaved, a fresh flow cache each time
+            interp = FrameInterpolator(frames)
+            t = time.perf_counter()
+            outs[mode] = render_sequence(ds, name, mode=mode, synthesiser=synth, interpolator=interp, audio=False)
+            times[mode] = min(times[mode], time.perf_counter() - t)
+
+
+def _sheet(frames, drawn, crop, label, n_columns=6):
+    """Source vs every condition, cropped to the face; each column shows the same source time
+    (the timing changes' rows: the output frame nearest it, often between two source frames)."""
+    from dynmodel.report.figures.stimuli import contact_sheet
+
+    first_tm = drawn["1.0"][1]
+    times = np.linspace(first_tm[0], first_tm[-1], n_columns + 2)[1:-1]
+    rows = {"source": frames}
+    indices = {"source": [int(round(t)) for t in times]}
+    for cond, (video, tm) in drawn.items():
+        rows[cond] = video
+        indices[cond] = [int(np.argmin(np.abs(tm - t))) for t in times]
+    return contact_sheet(rows, indices=indices, crop=crop,
+                         title=f"{label}: source vs amplitude 0.5 / 1.0 / 1.5 / timing changes (warp path)")
+
+
+def write_report(path, rows, sheets, args):
+    """One HTML file: per clip, its contact sheet beside the table of every condition's measures."""
+    import pandas as pd
+
+    from dynmodel.report.html import Report
+
+    table = pd.DataFrame(rows)
+    report = Report("Rendering quality: every condition from the real frames",
+                    subtitle=f"benchmarks/bench_render.py --only-warp --repeat {args.repeat}; speeds measured "
+                             "on a shared machine (noisy: compare ratios within a run)")
+    report.section("How it is measured").text(
+        "Every condition is rendered by render_sequence in the three modes, interleaved with equal repeats: "
+        "'warp' (the default: the real frame at the output frame's source time, retimed by optical flow - the "
+        "nearer source frame moved along the flow - then warped piecewise-affine to the manipulated shape, plus "
+        "the appearance model's texture change), 'retime' (the real frames at the new times, no change of shape) "
+        "and 'synthesis' (the full AAM drawn on the retimed frame). Each output frame is compared inside the face "
+        "(its landmarks' hull grown by 10 %) with the source frame it is moved from: sharpness is the variance "
+        "of the Laplacian over the source's (target: within 10 % on every frame), PSNR is taken at whole source "
+        "times (target for the alpha = 1 'processed original': 40 dB or more), excess edges is the edge energy "
+        "the source has nowhere near (a second face raises it several-fold; the old median-pose synthesis on "
+        "the moving HD head reached 0.21).")
+    for label, fig in sheets:
+        part = table[table["clip"] == label].drop(columns="clip")
+        section = report.section(label)
+        section.figure(fig, f"{label}: the source (top row) and each condition through the warp path, cropped "
+                            "to the face; a column is one source time.")
+        section.table(part.round(3), f"{label}: speed and quality of every condition and mode.")
+    return report.write(path)
 
 
 def _render_all(interp, times):

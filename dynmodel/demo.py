@@ -15,7 +15,11 @@ ship with the package. The demo
    speaker with another's timing, every one rendered from the speaker's real frames (retimed, then
    warped to the manipulated shape) — with the speech warped in sync, a manifest (with the
    largest change in mouth opening and in timing of each stimulus) and counterbalanced PsychoPy
-   conditions files,
+   conditions files. Exaggerating the least typical speakers by 1.5 takes a few face-model
+   parameters beyond anything the model was trained on (5.4-5.7 SD where the eleven clips reach
+   4.1 at most, see :func:`dynmodel.rendering.render_sequence`): the demo clamps them there
+   (``clamp=True``) and says so in the manifest's ``clamped`` column and the report, rather
+   than drawing an extrapolated face or showing a smaller level that hides the change,
 6. measures the audio-video sync of every stimulus, and
 7. writes one self-contained HTML report of it all.
 
@@ -137,18 +141,24 @@ def run_demo(output: str | Path = "dynmodel-demo", n_render: int = 2, progress: 
         ],
     }
     manipulator = api.stimulus_manipulator(aligned, model=dynamics.model, trajectories=trajectories)
-    stimulus_set = api.make_stimuli(plan, manipulator, out / "stimuli", models=models, progress=progress)
+    # clamp: the least typical speakers at 1.5 leave the face model's range (see the module docstring)
+    stimulus_set = api.make_stimuli(plan, manipulator, out / "stimuli", models=models, progress=progress,
+                                    clamp=True)
     manifest = stimulus_set.manifest
     shown = manifest[["stimulus_id", "speaker", "manipulation", "level", "manipulation_detail",
                       "render_mode", "control", "largest_mouth_change_px", "largest_timing_change_ms",
-                      "n_frames", "duration_s", "video_file"]].rename(columns={
+                      "clamped", "n_frames", "duration_s", "video_file"]].rename(columns={
         "stimulus_id": "stimulus", "manipulation_detail": "what was done", "render_mode": "frames drawn by",
         "largest_mouth_change_px": "largest change in mouth opening (px)",
         "largest_timing_change_ms": "largest shift in time (ms)",
+        "clamped": "face-model parameters clamped (beyond 4 SD and the source's own range)",
         "n_frames": "frames", "duration_s": "seconds", "video_file": "video (in stimuli/)"})
+    n_clamped = int((manifest["clamped"].astype(str) != "").sum())
     record.table("Stimuli", shown, "The stimulus set (stimuli/manifest.csv has checksums of every file; "
                  "stimuli/conditions/ has one PsychoPy conditions file per participant, in counterbalanced "
-                 "order).", name="manifest")
+                 f"order). {n_clamped} of {len(manifest)} stimuli took face-model parameters beyond 4 SD from the "
+                 "model's mean and beyond every frame of their source (the model has seen no such face); "
+                 "they were clamped there, as the 'clamped' column says.", name="manifest")
     record.text("Stimuli", "The plan that made these stimuli is stimuli/plan.toml (a plan's format: see "
                 "dynmodel.rendering.stimuli); edit it and run 'dynmodel stimuli stimuli/plan.toml --aligned "
                 "aligned.nc --dynamics dynamics_model.nc --models models -o my_set/', then 'dynmodel "

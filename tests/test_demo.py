@@ -16,9 +16,30 @@ from .report.browser import chromium, open_in_browser
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
+    import warnings
+
+    from dynmodel.exceptions import DynmodelWarning
+
     out = tmp_path_factory.mktemp("demo")
-    report = run_demo(out, n_render=2, progress=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DynmodelWarning)
+        report = run_demo(out, n_render=2, progress=False)
+    out.joinpath("warnings.txt").write_text("\n".join(f"{w.category.__name__}: {w.message}" for w in caught
+                                                       if issubclass(w.category, DynmodelWarning)))
     return out, report
+
+
+@pytest.mark.slow
+def test_demo_does_not_warn_on_its_own_data(demo):
+    """No ExtrapolationWarning: the 1.5 level of the least typical speakers is clamped at the face
+    model's range, and the manifest and report say so."""
+    out, report = demo
+    assert "ExtrapolationWarning" not in out.joinpath("warnings.txt").read_text()
+    manifest = pd.read_csv(out / "stimuli" / "manifest.csv", keep_default_na=False)
+    clamped = manifest[manifest["clamped"] != ""]
+    assert len(clamped) and (clamped["level"].astype(str) == "1.5").all()
+    assert (manifest["largest_sd_from_mean"].astype(float) < 5.0).all()
+    assert "were clamped there" in Path(report).read_text()
 
 
 @pytest.mark.slow
@@ -79,11 +100,13 @@ def test_demo_every_condition_is_as_sharp_as_its_source(demo):
         lm = landmarks["landmarks"].sel(sequence=seq).values
         ratios, edges = [], []
         for k in range(0, len(frames), 4):
-            j = int(round(tm[k]))
+            j = int(np.floor(tm[k] + 0.5))  # the source frame moved there (the nearer one)
             if not np.isfinite(lm[j]).all():
                 continue
             mask = face_mask(lm[j], source.shape[1:3])
             ratios.append(sharpness(frames[k], mask) / sharpness(source[j], mask))
             edges.append(excess_edges(frames[k], source[j], mask))
-        assert 0.9 <= np.mean(ratios) <= 1.1, (row["stimulus_id"], np.round(ratios, 3))
+        # every frame (decoded from H.264) within 10 % of its source frame's; 1.15 at most for a squeezed mouth
+        assert min(ratios) >= 0.9 and np.mean(ratios) <= 1.1 and max(ratios) <= 1.15, (row["stimulus_id"],
+                                                                                      np.round(ratios, 3))
         assert max(edges) < 0.1, (row["stimulus_id"], max(edges))

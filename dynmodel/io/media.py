@@ -367,6 +367,7 @@ def write_video(
     fps: float,
     audio: Audio | None = None,
     crf: int = 18,
+    tune: str | None = None,
 ) -> Path:
     """Write RGB frames (and optional audio) as an MP4 file: H.264 (yuv420p) and AAC.
 
@@ -382,7 +383,27 @@ def write_video(
         Mono or stereo samples; muxed as AAC.
     crf : int
         H.264 quality (lower is better; 18 is visually lossless).
+    tune : {'film', 'grain', 'animation', 'stillimage'}, optional
+        x264's tuning; ``'grain'`` keeps fine detail that the default smooths away (the stimuli's
+        choice: see :meth:`dynmodel.rendering.RenderedSequence.write`).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> frames = np.full((4, 32, 32, 3), 128, np.uint8)
+    >>> path = write_video(pathlib.Path(tempfile.mkdtemp()) / "grey.mp4", frames, 25.0, tune="grain")
+    >>> probe(path).n_frames
+    4
     """
+    from .._validation import check_option
+
+    if tune is not None:
+        check_option("tune", tune, ("film", "grain", "animation", "stillimage"))
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
         raise ValueError(
@@ -403,7 +424,7 @@ def write_video(
             vstream = container.add_stream("libx264", rate=_fps_fraction(fps))
             vstream.width, vstream.height = frames.shape[2], frames.shape[1]
             vstream.pix_fmt = "yuv420p"
-            vstream.options = {"crf": str(crf), "preset": "medium"}
+            vstream.options = {"crf": str(crf), "preset": "medium", **({"tune": tune} if tune else {})}
             astream = None
             if audio is not None:
                 astream = container.add_stream("aac", rate=int(audio.rate))

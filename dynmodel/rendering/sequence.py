@@ -143,7 +143,7 @@ class RenderedSequence:
         """
         return self.n_frames / self.fps
 
-    def write(self, folder, stem: str | None = None, crf: int = 14) -> dict[str, Path | None]:
+    def write(self, folder, stem: str | None = None, crf: int = 14, tune: str | None = "grain") -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
         Parameters
@@ -154,6 +154,12 @@ class RenderedSequence:
             File name without suffix; default the sequence's name.
         crf : int
             H.264 constant rate factor (lower is better quality; 18 is visually lossless).
+        tune : str or None
+            x264 tuning (see :func:`dynmodel.io.media.write_video`). ``'grain'`` (the default) keeps
+            the skin's fine detail: on the demo's stimuli, the variance of the Laplacian inside the
+            face of the decoded frames over the source frames' is 0.94-1.02 (min-mean) with it and
+            0.83-0.92 without at crf 14 (0.84-0.94 at crf 12, 0.89-0.96 at crf 10), for a third
+            more bytes; ``None``: x264's default.
 
         Returns
         -------
@@ -174,7 +180,7 @@ class RenderedSequence:
         folder = Path(folder)
         stem = stem or self.name
         video = media.write_video(folder / f"{stem}.mp4", self.frames, self.fps, audio=self.audio,
-                                  crf=crf)
+                                  crf=crf, tune=tune)
         wav = media.write_wav(folder / f"{stem}.wav", self.audio) if self.audio is not None else None
         return {"video": video, "audio": wav}
 
