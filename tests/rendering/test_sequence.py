@@ -88,3 +88,25 @@ def test_bad_requests_are_refused(small_clip, make_manipulated):
         render_sequence(long, "clip")
     with pytest.raises(TypeError):
         render_sequence(ds.to_dataframe(), "clip")
+
+
+def test_stimuli_are_encoded_keeping_fine_detail(tmp_path, rng):
+    """tune='grain' (the default of RenderedSequence.write) keeps a textured face's fine detail through
+    H.264 better than x264's default tuning at the same crf (decoded, variance of the Laplacian)."""
+    import cv2
+
+    from dynmodel.rendering import RenderedSequence
+    from dynmodel.rendering.quality import sharpness
+
+    base = cv2.GaussianBlur(rng.random((96, 96)), (0, 0), 1.0)
+    frames = np.stack([np.repeat(((np.roll(base, k, axis=1) - base.min()) / np.ptp(base) * 160 + 40)[..., None],
+                                 3, axis=2) for k in range(8)]).astype(np.uint8)
+    frames = np.clip(frames + rng.normal(0, 4, frames.shape), 0, 255).astype(np.uint8)  # skin-like grain
+    kept = {}
+    for tune in ("grain", None):
+        paths = RenderedSequence("face", frames, None, FPS, "retime", np.arange(8.0)).write(tmp_path, str(tune), tune=tune)
+        decoded = media.read_video(paths["video"]).frames
+        kept[tune] = np.mean([sharpness(d) / sharpness(f) for d, f in zip(decoded, frames)])
+    assert kept["grain"] > kept[None] + 0.02 and kept["grain"] > 0.8, kept
+    with pytest.raises(ValueError, match="'tune'"):
+        media.write_video(tmp_path / "x.mp4", frames, FPS, tune="grainy")
