@@ -384,8 +384,8 @@ def write_video(
     crf : int
         H.264 quality (lower is better; 18 is visually lossless).
     tune : {'film', 'grain', 'animation', 'stillimage'}, optional
-        x264's tuning; ``'grain'`` keeps fine detail that the default smooths away (the stimuli's
-        choice: see :meth:`dynmodel.rendering.RenderedSequence.write`).
+        x264's tuning (default: none); ``'grain'`` keeps fine detail that the default smooths away
+        at a given crf (see :meth:`dynmodel.rendering.RenderedSequence.write`).
 
     Returns
     -------

@@ -143,7 +143,7 @@ class RenderedSequence:
         """
         return self.n_frames / self.fps
 
-    def write(self, folder, stem: str | None = None, crf: int = 14, tune: str | None = "grain") -> dict[str, Path | None]:
+    def write(self, folder, stem: str | None = None, crf: int = 8, tune: str | None = None) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
         Parameters
@@ -153,13 +153,16 @@ class RenderedSequence:
         stem : str, optional
             File name without suffix; default the sequence's name.
         crf : int
-            H.264 constant rate factor (lower is better quality; 18 is visually lossless).
+            H.264 constant rate factor (lower is better quality). The default 8 keeps the decoded
+            stimulus as sharp as its source: on the demo's stimuli the variance of the Laplacian
+            inside the face of decoded frames over the source frames' is 0.92-0.95 at worst and
+            0.97-1.01 on average (PSNR 40-42 dB against the rendered frames), where crf 14 (the
+            former default) dropped single frames to 0.83 and crf 10 to 0.88, for about 2.6 times
+            the bytes of crf 14 (~250 kB a second at 360x288).
         tune : str or None
-            x264 tuning (see :func:`dynmodel.io.media.write_video`). ``'grain'`` (the default) keeps
-            the skin's fine detail: on the demo's stimuli, the variance of the Laplacian inside the
-            face of the decoded frames over the source frames' is 0.94-1.02 (min-mean) with it and
-            0.83-0.92 without at crf 14 (0.84-0.94 at crf 12, 0.89-0.96 at crf 10), for a third
-            more bytes; ``None``: x264's default.
+            x264 tuning (see :func:`dynmodel.io.media.write_video`); ``'grain'`` keeps fine detail at
+            higher crf but adds high frequencies the source does not have (the α = 1 control at
+            crf 14: 1.06 of the source's sharpness on average, single frames 1.16).
 
         Returns
         -------

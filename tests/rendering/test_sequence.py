@@ -91,8 +91,8 @@ def test_bad_requests_are_refused(small_clip, make_manipulated):
 
 
 def test_stimuli_are_encoded_keeping_fine_detail(tmp_path, rng):
-    """tune='grain' (the default of RenderedSequence.write) keeps a textured face's fine detail through
-    H.264 better than x264's default tuning at the same crf (decoded, variance of the Laplacian)."""
+    """RenderedSequence.write's default crf keeps a textured face's fine detail through H.264 (decoded,
+    variance of the Laplacian within 10 % of the frames written); x264 at crf 18 loses more; tune works."""
     import cv2
 
     from dynmodel.rendering import RenderedSequence
@@ -103,10 +103,12 @@ def test_stimuli_are_encoded_keeping_fine_detail(tmp_path, rng):
                                  3, axis=2) for k in range(8)]).astype(np.uint8)
     frames = np.clip(frames + rng.normal(0, 4, frames.shape), 0, 255).astype(np.uint8)  # skin-like grain
     kept = {}
-    for tune in ("grain", None):
-        paths = RenderedSequence("face", frames, None, FPS, "retime", np.arange(8.0)).write(tmp_path, str(tune), tune=tune)
+    for label, options in (("default", {}), ("crf 18", {"crf": 18}), ("grain", {"crf": 18, "tune": "grain"})):
+        paths = RenderedSequence("face", frames, None, FPS, "retime", np.arange(8.0)).write(
+            tmp_path, label.replace(" ", ""), **options)
         decoded = media.read_video(paths["video"]).frames
-        kept[tune] = np.mean([sharpness(d) / sharpness(f) for d, f in zip(decoded, frames)])
-    assert kept["grain"] > kept[None] + 0.02 and kept["grain"] > 0.8, kept
+        kept[label] = np.array([sharpness(d) / sharpness(f) for d, f in zip(decoded, frames)])
+    assert 0.9 <= kept["default"].min() and kept["default"].max() <= 1.1, kept
+    assert kept["crf 18"].mean() < kept["default"].mean() - 0.03 and kept["grain"].mean() > kept["crf 18"].mean(), kept
     with pytest.raises(ValueError, match="'tune'"):
         media.write_video(tmp_path / "x.mp4", frames, FPS, tune="grainy")
