@@ -19,7 +19,9 @@ ship with the package. The demo
    parameters beyond anything the model was trained on (5.4-5.7 SD where the eleven clips reach
    4.1 at most, see :func:`dynmodel.rendering.render_sequence`): the demo clamps them there
    (``clamp=True``) and says so in the manifest's ``clamped`` column and the report, rather
-   than drawing an extrapolated face or showing a smaller level that hides the change,
+   than drawing an extrapolated face or showing a smaller level that hides the change (the
+   clipping touches 15-17 parameter values in 13-14 frames; the largest change in mouth opening
+   stays 1.78 px and goes from 3.81 to 3.55 px),
 6. measures the audio-video sync of every stimulus, and
 7. writes one self-contained HTML report of it all.
 
