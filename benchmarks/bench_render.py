@@ -295,7 +295,7 @@ def bench_warp(args):
             outs = {}
             with warnings.catch_warnings(record=True) as caught:  # said once below, not per repeat
                 warnings.simplefilter("always", ExtrapolationWarning)
-                _timed(ds, name, synth, frames, times, outs, args.repeat)
+                _timed(ds, str(ds.sequence.values[0]), synth, frames, times, outs, args.repeat)
             if caught:
                 print(f"  ({label} {cond}: {str(caught[0].message).split(': the face')[0]}; drawn as asked)")
             n = int(ds.n_frames[0])

@@ -85,7 +85,7 @@ def anchor_ring(shape: np.ndarray, expand: float = 1.6, n_points: int = 16) -> n
 
 def warp_frame(frame: np.ndarray, source_shape: np.ndarray, target_shape: np.ndarray,
                texture_change: np.ndarray | None = None, interpolation: str = "lanczos",
-               expand: float = 1.6) -> np.ndarray:
+               expand: float = 1.6, sampling=None) -> np.ndarray:
     """Move a real frame's face from its tracked shape to a target shape, adding a texture change.
 
     Parameters
@@ -101,6 +101,13 @@ def warp_frame(frame: np.ndarray, source_shape: np.ndarray, target_shape: np.nda
         Remap interpolation.
     expand : float
         Size of the ring of fixed anchor points around the face (see :func:`anchor_ring`).
+    sampling : (ndarray, ndarray, ndarray), optional
+        ``(source, map_x, map_y)``: ``frame`` is itself ``source`` remapped by these maps (a frame
+        retimed by optical flow, :meth:`~dynmodel.rendering.retime.FrameInterpolator.sampling_at`).
+        The face is then drawn from ``source`` through the two maps composed — one resampling of
+        the real frame instead of two (each Lanczos resampling at a fractional offset softens a
+        little: on the moving 1080p head, a frame between two source frames warped in two steps
+        kept 0.87 of the source's sharpness, in one 0.9 or more).
 
     Returns
     -------
@@ -136,7 +143,13 @@ def warp_frame(frame: np.ndarray, source_shape: np.ndarray, target_shape: np.nda
     h, w = mapx.shape
     if h and w:
         covered = mapx >= 0
-        patch = remap(frame, mapx, mapy, INTERPOLATIONS[interpolation]).reshape(h, w, 3)
+        if sampling is None:
+            patch = remap(frame, mapx, mapy, INTERPOLATIONS[interpolation]).reshape(h, w, 3)
+        else:  # compose: where the retimed frame's pixel (mapx, mapy) came from in the source frame
+            source, base_x, base_y = sampling
+            cx = remap(np.asarray(base_x, np.float32), mapx, mapy, cv2.INTER_LINEAR)
+            cy = remap(np.asarray(base_y, np.float32), mapx, mapy, cv2.INTER_LINEAR)
+            patch = remap(np.asarray(source), cx, cy, INTERPOLATIONS[interpolation]).reshape(h, w, 3)
         box = out[y0:y0 + h, x0:x0 + w]
         box[covered] = patch[covered]
     if texture_change is not None:
@@ -366,7 +379,7 @@ class FaceWarp:
             out[origin[0]:origin[0] + h, origin[1]:origin[1] + w] = patch
         return out
 
-    def warp(self, frame: np.ndarray, source_params, params, pose) -> np.ndarray:
+    def warp(self, frame: np.ndarray, source_params, params, pose, sampling=None) -> np.ndarray:
         """The real ``frame`` (tracked at ``source_params``) moved to ``params``, same ``pose``.
 
         Parameters
@@ -376,6 +389,9 @@ class FaceWarp:
             The frame's own (tracked) parameters and the manipulated ones.
         pose : ndarray (4,)
             The frame's head pose (scale, rotation, translation x, y).
+        sampling : tuple, optional
+            ``(source frame, map_x, map_y)`` that ``frame`` was retimed from, to resample once
+            (see :func:`warp_frame`).
 
         Returns
         -------
@@ -396,7 +412,7 @@ class FaceWarp:
         """
         src = self.image_shape(source_params, pose)
         dst = self.image_shape(params, pose)
-        out = warp_frame(frame, src, dst, interpolation=self.interpolation)
+        out = warp_frame(frame, src, dst, interpolation=self.interpolation, sampling=sampling)
         if self.texture:
             patch, (y0, x0) = self.texture_change(source_params, params, src, dst, *np.asarray(frame).shape[:2],
                                                   real_frame=frame, boxed=True)

@@ -150,6 +150,52 @@ class FrameInterpolator:
         return cv2.remap(img, map_x, map_y, interpolation=cv2.INTER_LANCZOS4,
                          borderMode=cv2.BORDER_REPLICATE)
 
+    def sampling_at(self, t: float):
+        """Where the picture at ``t`` comes from: ``(j, map_x, map_y)`` with ``frame_at(t)`` equal to
+        the source frame ``j`` remapped (Lanczos, border replicated) by the maps, or ``None``.
+
+        ``None`` for ``blend='linear'`` (two frames, no single map). The maps let a later warp
+        (:func:`dynmodel.rendering.realframe.warp_frame`) compose its own with this one and resample
+        the real frame once instead of twice.
+
+        Parameters
+        ----------
+        t : float
+            Source time in frames.
+
+        Returns
+        -------
+        tuple or None
+            ``(j, map_x, map_y)``: source frame index and ``(height, width)`` float32 maps (the
+            identity at whole times).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> frames = np.zeros((3, 32, 32, 3), np.uint8)
+        >>> for k in range(3):
+        ...     frames[k, 12:20, 4 + 8 * k:12 + 8 * k] = 255  # a square moving 8 pixels a frame
+        >>> interpolator = FrameInterpolator(frames)
+        >>> j, map_x, map_y = interpolator.sampling_at(1.75)   # frame 2, moved back a quarter
+        >>> j, map_x.shape
+        (2, (32, 32))
+        """
+        if self.blend != "nearer":
+            return None
+        if not np.isfinite(t):
+            raise ValueError(f"Invalid value for 't': must be finite, got {t!r}.")
+        t = min(max(float(t), 0.0), len(self.frames) - 1.0)
+        i = int(np.floor(t))
+        a = t - i
+        if a < 1e-6 or i == len(self.frames) - 1:
+            return i, self._grid_x, self._grid_y
+        if a > 1 - 1e-6:
+            return i + 1, self._grid_x, self._grid_y
+        fwd, bwd = self.flows(i)
+        if a < 0.5:
+            return i, self._grid_x - a * fwd[..., 0], self._grid_y - a * fwd[..., 1]
+        return i + 1, self._grid_x - (1.0 - a) * bwd[..., 0], self._grid_y - (1.0 - a) * bwd[..., 1]
+
     def frame_at(self, t: float) -> np.ndarray:
         """The picture at source time ``t`` (fractional frames, clipped to the video).
 

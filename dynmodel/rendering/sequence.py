@@ -317,6 +317,14 @@ def _pick_synthesiser(synthesiser, speaker: str, space: str):
     return synth
 
 
+def _warped(interpolator, face, t, source_params, params, pose):
+    """One output frame of the warp path: the retimed frame, its face drawn from the source frame
+    through the flow and the shape warp composed (one resampling)."""
+    where = interpolator.sampling_at(t)
+    sampling = None if where is None else (interpolator.frames[where[0]], where[1], where[2])
+    return face.warp(interpolator.frame_at(t), source_params, params, pose, sampling=sampling)
+
+
 def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, source=None):
     """Warn (or, asked to ``clamp``, clip and record) where the trajectory goes further from the model's
     mean than ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
@@ -506,7 +514,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         if bad.any():
             raise ValueError(f"sequence {sequence!r}: output frames {np.flatnonzero(bad).tolist()[:10]} have NaN "
                              "parameters or pose; fill the tracking gaps first (dm.interpolate_gaps).")
-        frames = np.stack([face.warp(interpolator.frame_at(t), source_params[k], trajectory[k], poses[k])
+        frames = np.stack([_warped(interpolator, face, t, source_params[k], trajectory[k], poses[k])
                            for k, t in enumerate(video_tm)])
         shapes = [np.stack([face.image_shape(p[k], poses[k]) for k in range(len(tm))])
                   for p in (source_params, trajectory)]

@@ -54,7 +54,7 @@ def _check(out, frames, face, ds, name, label):
     src_p = ds.source_trajectory.values[0, :n]
     pose = np.stack([ds[v].values[0, :n] for v in POSES], 1)
     ratios, worst_edges, psnrs = [], 0.0, []
-    for k in range(0, n, 3):
+    for k in range(n):  # every frame: the worst is a frame between two source frames
         j = int(np.floor(tm[k] + 0.5))  # between frames: against the one frame moved there (the nearer; halves up)
         mask = face_mask(face.image_shape(src_p[k], pose[k]), frames.shape[1:3])
         ratios.append(sharpness(out.frames[k], mask) / sharpness(frames[j], mask))
@@ -156,6 +156,40 @@ def test_warp_frame_moves_the_face_and_only_the_face():
         warp_frame(frame, src, dst[:-1])
     with pytest.raises(TypeError, match="'model'"):
         FaceWarp("not a model")
+
+
+def test_a_retimed_frame_is_warped_from_its_source_frame_in_one_resampling(rng):
+    """warp_frame(sampling=...) draws the face from the source frame through the flow map and the shape
+    warp composed: with no displacement exactly the retimed frame; with one, the two-step result
+    (within grey-level noise) but sharper."""
+    import cv2
+
+    from dynmodel.rendering.quality import sharpness
+    from dynmodel.rendering.retime import FrameInterpolator
+
+    from .conftest import texture, translated
+
+    frames = translated(texture(rng, (96, 96)), [0.0, 2.5, 5.0], (96, 96))
+    frames = np.clip(frames + rng.normal(0.0, 6.0, frames.shape), 0, 255).astype(np.uint8)  # fine detail
+    interp = FrameInterpolator(frames)
+    for t in (1.0, 1.3, 1.5):
+        j, mx, my = interp.sampling_at(t)
+        retimed = interp.frame_at(t)
+        np.testing.assert_array_equal(cv2.remap(frames[j], mx, my, cv2.INTER_LANCZOS4,
+                                                borderMode=cv2.BORDER_REPLICATE), retimed)
+        shape = np.array([[30.0, 30], [66, 30], [66, 66], [30, 66], [48, 48]])
+        once = warp_frame(retimed, shape, shape, sampling=(frames[j], mx, my))
+        np.testing.assert_array_equal(once, retimed)  # α = 1 stays bit-exact
+        moved = shape.copy()
+        moved[4] += [0.6, 1.7]
+        once = warp_frame(retimed, shape, moved, sampling=(frames[j], mx, my))
+        twice = warp_frame(retimed, shape, moved)
+        inner = (slice(34, 62), slice(34, 62))
+        assert np.abs(once.astype(float) - twice)[inner].mean() < 4.0
+        if t != 1.0:  # a fractional flow and a fractional warp: two resamplings soften, one less
+            assert sharpness(once[inner]) > 1.03 * sharpness(twice[inner]), (t, sharpness(once[inner]),
+                                                                             sharpness(twice[inner]))
+    assert FrameInterpolator(frames, blend="linear").sampling_at(1.5) is None
 
 
 def test_render_warp_needs_source_parameters(grid_models):
