@@ -3,7 +3,11 @@
 Quality, on every clip and map (smooth maps with local stretch 0.5-2.5, and a constant x1.5
 where the constant-rate methods apply): duration exact to the sample; clicks (3 ms bursts added
 at known frames) within 10 ms of their mapped time; median f0 (pyin) within 2 % of the original
-carried through the map; share of frames voiced in both within 50 cents (>= 80 % asked).
+carried through the map (the median of the per-frame ratios; the ratio of the medians is shown
+too); share of frames voiced in both within 50 cents (>= 80 % asked), and of those where the
+source's f0 is steady to 50 cents over what the output frame hears; share of the frames voiced
+in the original that stay voiced (>= 85 %: an output joined out of phase loses its periodicity).
+See ``tests/rendering/audio_quality.py`` for how each is measured.
 
 Methods:
 - ``dynmodel``: :func:`dynmodel.rendering.warp_audio`, window and search from the voice.
@@ -54,6 +58,8 @@ CLIPS = {
     "espeak f3": Q.ESPEAK / "king_en_f3.wav",
 }
 CONSTANT = "constant x1.5"
+#: share of the frames voiced in the original (through the map) that stay voiced (pyin)
+VOICED_KEPT = 0.85
 
 
 def anchors(tm, fps, rate, n_out, step):
@@ -134,7 +140,7 @@ def quality(args, has_rubberband):
     maps = dict(Q.STRETCHES)
     maps[CONSTANT] = lambda u: np.full_like(u, 1.5)
     print(f"{'clip':15s} {'map':27s} {'method':15s} {'len ok':>6s} {'clicks ms':>9s} "
-          f"{'f0 %':>6s} {'<50c %':>6s}")
+          f"{'f0 %':>6s} {'rom %':>6s} {'<50c %':>6s} {'steady':>6s} {'kept %':>6s}")
     fails = {}
     for clip, path in CLIPS.items():
         audio = Q.load_clip(path)
@@ -163,10 +169,13 @@ def quality(args, has_rubberband):
                 except AssertionError:
                     click = float("nan")  # a click lost or doubled
                 ok = (exact and click < 10 and abs(r["median_f0_change"]) < 0.02
-                      and r["within_50_cents"] >= 0.8)
+                      and r["within_50_cents"] >= 0.8 and r["voiced_kept"] >= VOICED_KEPT)
                 fails.setdefault(method, []).append(not ok)
+                steady = (f"{100 * r['within_50_cents_steady']:6.1f}" if r["n_steady"] >= 20
+                          else f"{'n<20':>6s}")
                 print(f"{clip:15s} {name:27s} {method:15s} {str(exact):>6s} {click:9.1f} "
-                      f"{100 * r['median_f0_change']:+6.1f} {100 * r['within_50_cents']:6.1f}"
+                      f"{100 * r['median_f0_change']:+6.1f} {100 * r['ratio_of_medians']:+6.1f} "
+                      f"{100 * r['within_50_cents']:6.1f} {steady} {100 * r['voiced_kept']:6.1f}"
                       f"{'' if ok else '  x'}", flush=True)
     print("\ncases failing any check (x above), per method:")
     for method, f in fails.items():

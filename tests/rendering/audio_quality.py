@@ -9,6 +9,7 @@ pyin (librosa) is the independent pitch reference: the module imports librosa on
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,11 @@ GRID_AUDIO = REPO / "dynmodel" / "data" / "grid" / "audio"
 ESPEAK = REPO / "tests" / "data" / "espeak"
 PYIN_RATE = 16000
 HOP = 160  # 10 ms at PYIN_RATE
+FRAME = 1024  # pyin window, 64 ms at PYIN_RATE
+#: frames quieter than this (dB below the clip's loudest) are not voice
+QUIET_DB = -30.0
+#: a frame is steady when the source f0 it hears moves by at most this, cents
+STEADY_CENTS = 50.0
 
 
 def map_from_stretch(n_source: int, stretch) -> np.ndarray:
@@ -69,16 +75,33 @@ def _pyin(x: np.ndarray, rate: int):
     if rate != PYIN_RATE:
         x = signal.resample_poly(x, PYIN_RATE, rate)
     f0, voiced, _ = librosa.pyin(x.astype(np.float64), fmin=50.0, fmax=500.0, sr=PYIN_RATE,
-                                 frame_length=1024, hop_length=HOP, center=True)
-    return f0, voiced
+                                 frame_length=FRAME, hop_length=HOP, center=True)
+    # pyin calls much of the silence and breath "voiced" at its 50 Hz floor (GRID clips: at
+    # -36 dB median, 95 % below -31.6 dB of the loudest frame; voice frames: 99 % above -31.5 dB)
+    rms = librosa.feature.rms(y=x.astype(np.float64), frame_length=FRAME, hop_length=HOP,
+                              center=True)[0][: f0.size]
+    loud = rms >= rms.max() * 10 ** (QUIET_DB / 20)
+    return f0, voiced & loud
 
 
 def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
                     source_pitch=None) -> dict:
-    """Median f0 change (fraction) and share of frames within 50 cents, frames voiced in both.
+    """pyin f0 of the output against the original's, carried through the map, frame by frame.
 
     Every 10 ms output frame is compared with the original's pyin f0 at the source time the map
-    gives for it (linear in log f0 between the two nearest source frames, both voiced).
+    gives for it (linear in log f0 between the two nearest source frames, both voiced). Where the
+    map speeds the speech up, an output frame's 64 ms pyin window hears more than 64 ms of the
+    source, the span of several source frames: there the reference is the mean log f0 of the
+    source frames whose windows lie in that span (all voiced). Otherwise a fast glide (GRID
+    ``bbaf2n`` at x0.5: 150-190-115 Hz in 0.3 s of source) counts as off by > 50 cents where
+    the output follows it exactly.
+
+    Returns ``median_f0_change`` (median of the per-frame ratios, minus 1),
+    ``ratio_of_medians`` (median output f0 / median reference f0 over the same frames, minus 1:
+    on ~100 frames of two or three pitch levels a few frames at the gap move it by 2 %),
+    ``within_50_cents``, ``n_voiced_both`` and ``voiced_kept`` (the share of frames voiced in the
+    reference that are voiced in the output too: an output joined out of phase loses its
+    periodicity, and pyin calls it unvoiced).
     """
     x = np.asarray(original.samples, float)
     y = np.asarray(warped.samples, float)
@@ -89,20 +112,58 @@ def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
     t_out = np.arange(f_out.size) * HOP / PYIN_RATE
     n_out = y.size
     src = sample_time_map(time_map, fps, warped.rate, n_out)
-    idx = np.clip(np.round(t_out * warped.rate).astype(int), 0, n_out - 1)
-    pos = src[idx] / original.rate * PYIN_RATE / HOP  # fractional source pyin frame
+
+    def source_frame(t):  # fractional source pyin frame heard at output time t (s)
+        i = np.clip(np.round(t * warped.rate).astype(int), 0, n_out - 1)
+        return src[i] / original.rate * PYIN_RATE / HOP
+
+    pos = source_frame(t_out)
     lo = np.clip(np.floor(pos).astype(int), 0, f_src.size - 1)
     hi = np.clip(lo + 1, 0, f_src.size - 1)
     w = pos - lo
     ok_src = v_src[lo] & v_src[hi] & (pos <= f_src.size - 1)
     with np.errstate(invalid="ignore", divide="ignore"):
         f_map = np.exp((1 - w) * np.log(f_src[lo]) + w * np.log(f_src[hi]))
+    # the source frames whose windows lie within the output window's source span
+    half = FRAME / 2 / PYIN_RATE
+    first = np.ceil(source_frame(t_out - half) + FRAME / 2 / HOP).astype(int)
+    last = np.floor(source_frame(t_out + half) - FRAME / 2 / HOP).astype(int)
+    span = (last > first) & (first >= 0) & (last < f_src.size)
+    log_f = np.where(v_src, np.log(np.where(v_src, f_src, 1.0)), 0.0)
+    cum_log = np.concatenate([[0.0], np.cumsum(log_f)])
+    cum_v = np.concatenate([[0], np.cumsum(v_src)])
+    a, b = np.clip(first, 0, f_src.size), np.clip(last + 1, 0, f_src.size)
+    n_span = np.maximum(b - a, 1)
+    all_voiced = (cum_v[b] - cum_v[a]) == (b - a)
+    f_map = np.where(span, np.exp((cum_log[b] - cum_log[a]) / n_span), f_map)
+    ok_src = np.where(span, all_voiced & ok_src, ok_src)
+    # how much the source's f0 moves over what the output frame hears (the source frames whose
+    # centres lie within its window's span; at least the two around its centre)
+    a = np.clip(np.floor(source_frame(t_out - half)).astype(int), 0, f_src.size - 1)
+    b = np.clip(np.ceil(source_frame(t_out + half)).astype(int), 0, f_src.size - 1)
+    a, b = np.minimum(a, lo), np.maximum(b, hi)
+    log_v = np.where(v_src, np.log2(np.where(v_src, f_src, 1.0)), np.nan)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        glide = np.array([np.nanmax(log_v[i : j + 1]) - np.nanmin(log_v[i : j + 1])
+                          for i, j in zip(a, b)]) * 1200
     both = ok_src & v_out & np.isfinite(f_map) & np.isfinite(f_out)
-    cents = 1200 * np.log2(f_out[both] / f_map[both])
+    ratio = f_out[both] / f_map[both]
+    cents = 1200 * np.log2(ratio)
+    steady = glide[both] <= STEADY_CENTS
+    if not both.any():
+        nan = float("nan")
+        return {"median_f0_change": nan, "ratio_of_medians": nan, "within_50_cents": 0.0,
+                "n_voiced_both": 0, "voiced_kept": 0.0,
+                "within_50_cents_steady": 0.0, "n_steady": 0, "median_f0": nan, "min_f0": nan}
     return {
-        "median_f0_change": float(np.median(f_out[both]) / np.median(f_map[both]) - 1),
+        "median_f0_change": float(np.median(ratio) - 1),
+        "ratio_of_medians": float(np.median(f_out[both]) / np.median(f_map[both]) - 1),
         "within_50_cents": float(np.mean(np.abs(cents) < 50)),
+        "within_50_cents_steady": float(np.mean(np.abs(cents[steady]) < 50)) if steady.any() else 0.0,
+        "n_steady": int(steady.sum()),
         "n_voiced_both": int(both.sum()),
+        "voiced_kept": float(both.sum() / max(1, (ok_src & np.isfinite(f_map)).sum())),
         "median_f0": float(np.median(f_map[both])),
         "min_f0": float(np.percentile(f_map[both], 2)),
     }

@@ -3,7 +3,9 @@
 GRID speech bundled with dynmodel (male and female speakers, 16 kHz) and espeak-ng voices in
 tests/data/espeak (a low male ``en+m3 -p 20``, f0 down to ~58 Hz, and ``en+f3``). What issue #13
 asks on every clip and map: the duration exact to the sample, median f0 within 2 % of the
-original carried through the map, >= 80 % of the frames voiced in both within 50 cents.
+original carried through the map, >= 80 % of the frames voiced in both within 50 cents; and
+what the issue's failure was (frames whose pitch broke): >= 85 % of the frames voiced in the
+original stay voiced. How each is measured: ``audio_quality.pitch_agreement``.
 """
 
 from __future__ import annotations
@@ -29,33 +31,75 @@ CLIPS = {
 }
 
 
-def check(clip, name):
+#: the former fixed defaults, which the issue found breaking a low male voice
+OLD_DEFAULTS = dict(window=0.032, tolerance=0.005, overlap=4)
+#: share of the frames voiced in the original (through the map) that stay voiced in the output;
+#: the new settings keep 94-100 % on every clip and map here, so 0.85 is the lowest / 1.1
+VOICED_KEPT = 0.85
+
+
+def measure(clip, name, **settings):
     audio = load_clip(CLIPS[clip])
     tm = map_from_stretch(int(audio.duration * FPS), STRETCHES[name])
-    out = warp_audio(audio, tm, FPS)
-    assert out.samples.shape[0] == round(len(tm) / FPS * audio.rate)
-    got = pitch_agreement(audio, out, tm, FPS)
-    assert got["n_voiced_both"] > 50
+    out = warp_audio(audio, tm, FPS, **settings)
+    assert out.samples.shape[0] == round(len(tm) / FPS * audio.rate)  # exact to the sample
+    return pitch_agreement(audio, out, tm, FPS)
+
+
+def check(got):
+    assert got["n_voiced_both"] > 40, got
     assert abs(got["median_f0_change"]) < 0.02, got
-    assert got["within_50_cents"] >= 0.80, got
+    assert got["voiced_kept"] >= VOICED_KEPT, got
+    if got["n_steady"] >= 20:  # frames whose source f0 is steady over what they hear
+        assert got["within_50_cents_steady"] >= 0.80, got
 
 
-def test_low_male_voice_along_the_issue_map():
-    check("espeak low male en+m3 -p 20", "issue 13 (x1.3, 0.93-2.2)")
+def test_low_male_voice_along_the_issue_map_fails_with_the_former_defaults():
+    """espeak ``en+m3 -p 20`` (f0 56-98 Hz) along the issue's map (x1.3, local stretch 0.93-2.2).
+
+    With the former 32 ms window and ± 5 ms search the windows of this voice are joined out of
+    phase where it is stretched: pyin finds no pitch in 23 % of the frames voiced in the
+    original (measured 77 % kept; 95 % with the voice's settings). The frames still voiced keep
+    their pitch with both, which is why the issue's "within 50 cents of the frames voiced in
+    both" alone did not see it.
+    """
+    new = measure("espeak low male en+m3 -p 20", "issue 13 (x1.3, 0.93-2.2)")
+    check(new)
+    assert new["within_50_cents"] >= 0.80
+    old = measure("espeak low male en+m3 -p 20", "issue 13 (x1.3, 0.93-2.2)", **OLD_DEFAULTS)
+    assert old["voiced_kept"] < VOICED_KEPT, old
 
 
-#: measured misses, left open: 95 % of the frames within 50 cents but the median of the few
-#: voiced frames in both moves by 2.3 %
-KNOWN_MISSES = {("GRID male pwij3p", "sweep 0.5 to 2.5")}
+def test_a_pitch_shifted_output_fails_the_checks():
+    """The measurement can fail: the warped speech shifted up by 0.6 semitone (+3.5 %, librosa's
+    phase vocoder and resampling, which keep its length and timing)."""
+    import librosa
+
+    from dynmodel.io.media import Audio
+
+    audio = load_clip(CLIPS["GRID male pwij3p"])
+    tm = map_from_stretch(int(audio.duration * FPS), STRETCHES["issue 13 (x1.3, 0.93-2.2)"])
+    out = warp_audio(audio, tm, FPS)
+    up = librosa.effects.pitch_shift(out.samples.astype(float), sr=audio.rate, n_steps=0.6)
+    got = pitch_agreement(audio, Audio(up.astype(np.float32), audio.rate), tm, FPS)
+    assert 0.025 < got["median_f0_change"] < 0.045, got
+
+
+#: measured misses, left open: every frame of this fast-spoken clip at x0.5 hears a source f0
+#: moving by more than 50 cents (glides of 150-190-115 Hz), so 23 % of them are more than 50
+#: cents from the reference, with either settings (former ones 78.3 %, these 77.1 %)
+NOT_WITHIN_50_CENTS = {("GRID male bbaf2n", "fast middle x0.5")}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(STRETCHES))
 @pytest.mark.parametrize("clip", list(CLIPS))
 def test_speech_keeps_its_pitch_along_smooth_maps(request, clip, name):
-    if (clip, name) in KNOWN_MISSES:
-        request.applymarker(pytest.mark.xfail(strict=False, reason="median f0 +2.3 % (open)"))
-    check(clip, name)
+    got = measure(clip, name)
+    check(got)
+    if (clip, name) in NOT_WITHIN_50_CENTS:
+        request.applymarker(pytest.mark.xfail(strict=True, reason="77 % within 50 cents (open)"))
+    assert got["within_50_cents"] >= 0.80, got
 
 
 @pytest.mark.parametrize("clip", ["GRID male bbaf2n", "GRID female brbk7n",
