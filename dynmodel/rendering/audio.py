@@ -24,8 +24,10 @@ Why WSOLA, and our own (measured in ``benchmarks/bench_audio.py``, see benchmark
   its search is 1.7x slower and it has had no release since 2023; its TD-PSOLA and librosa's
   phase vocoder take one constant rate only, not a time map.
 - A pitch-synchronous method needs pitch marks, which fail on creaky and unvoiced speech; with
-  the search set to the voice WSOLA already keeps the pitch (median f0 within 2 %, >= 80 % of
-  frames within 50 cents on GRID and espeak voices, stretch 0.5-2.5), and its anchors keep sync.
+  the search set to the voice WSOLA already keeps the pitch (GRID and espeak voices, local
+  stretch 0.5-2.5: median f0 change per frame within 0.6 %, 94-100 % of the voiced frames stay
+  voiced, >= 80 % within 50 cents but on one fast-gliding clip at x0.5), and its anchors keep
+  sync. pytsmod's TD-PSOLA with pyin pitch marks did no better on pitch at a constant x1.5.
 
 WSOLA needs nothing beyond numpy, scipy and numba; its kernels below are private and compiled.
 
@@ -333,7 +335,10 @@ def warp_audio(
     least 32 ms; four periods kept the pitch no better and smeared clicks at stretches of 2).
     The former fixed defaults (32 ms, ± 5 ms) cannot reach a whole period of a voice below
     100 Hz: a 62-75 Hz voice stretched by up to 2.5 kept 49-67 % of its frames within 50 cents
-    with them, 100 % with these (``tests/rendering/test_audio.py``).
+    with them, 100 % with these (``tests/rendering/test_audio.py``); the espeak-ng low male
+    voice ``en+m3 -p 20`` (f0 56-98 Hz) along a x1.3 map with local stretch 0.93-2.2 came out
+    without a pitch (pyin) in 23 % of its voiced frames with them, 5 % with these
+    (``tests/rendering/test_audio_speech.py``).
 
     Sharp transients (clicks, plosive bursts: a jump of the high-frequency energy over the
     20 ms before) are kept in sync whatever the stretch: the window nearest one is not shifted

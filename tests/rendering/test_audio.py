@@ -223,6 +223,46 @@ def test_a_low_voice_keeps_its_pitch_where_stretched_by_up_to_2p5(name):
     assert within_old < 0.80
 
 
+def pulses(f0, rate=RATE):
+    """The glottal pulse train of ``pulse_voice`` for a given f0 per sample, through its formants."""
+    from scipy import signal
+
+    y = np.zeros(f0.size)
+    y[np.flatnonzero(np.diff(np.floor(np.cumsum(f0) / rate)) > 0)] = 1.0
+    for centre, bandwidth in [(500, 80), (1500, 120), (2500, 200)]:
+        r, theta = np.exp(-np.pi * bandwidth / rate), 2 * np.pi * centre / rate
+        y = signal.lfilter([1 - r], [1, -2 * r * np.cos(theta), r * r], y)
+    return (0.3 * y / np.abs(y).max()).astype(np.float32)
+
+
+@pytest.mark.parametrize("name", ["fast middle x0.5", "sweep 0.5 to 2.5"])
+def test_fast_glides_match_the_ideal_warp(name):
+    """A pulse voice gliding 150-190-115 Hz in 0.3 s (as fast as GRID bbaf2n), warped, against
+    its ideal warp: the same voice synthesised with the f0 of the source time the map gives for
+    each output sample. pyin hears both through the same windows, so a glide cannot pass for a
+    pitch error (measured 100 % of frames within 50 cents, median 0 cents)."""
+    from .audio_quality import _pyin
+
+    def f0(seconds):
+        return np.interp(seconds % 0.6, [0, 0.1, 0.3, 0.6], [150, 190, 115, 150])
+
+    voice = Audio(pulses(f0(np.arange(3 * RATE) / RATE)), RATE)
+    tm = map_from_stretch(75, STRETCHES[name])
+    out = warp_audio(voice, tm, FPS)
+    ideal = pulses(f0(sample_time_map(tm, FPS, RATE, out.samples.shape[0]) / RATE))
+    (f_out, v_out), (f_ideal, v_ideal) = _pyin(out.samples.astype(float), RATE), _pyin(ideal, RATE)
+    both = v_out & v_ideal
+    cents = 1200 * np.log2(f_out[both] / f_ideal[both])
+    assert both.sum() >= 0.9 * v_ideal.sum()
+    assert np.mean(np.abs(cents) < 50) >= 0.95 and abs(np.median(cents)) < 5
+    # the check can fail: the source played through the map at varying speed (pitch x 1/stretch)
+    src = sample_time_map(tm, FPS, RATE, out.samples.shape[0])
+    varispeed = np.interp(src, np.arange(voice.samples.size), voice.samples)
+    f_vs, v_vs = _pyin(varispeed, RATE)
+    both = v_vs & v_ideal
+    assert np.mean(np.abs(1200 * np.log2(f_vs[both] / f_ideal[both])) < 50) < 0.7
+
+
 def test_settings_follow_the_voice_and_are_recorded():
     low, _ = pulse_voice(62.0, 75.0, seconds=1.0)
     high, _ = pulse_voice(180.0, 240.0, seconds=1.0)

@@ -85,9 +85,11 @@ def test_a_pitch_shifted_output_fails_the_checks():
     assert 0.025 < got["median_f0_change"] < 0.045, got
 
 
-#: measured misses, left open: every frame of this fast-spoken clip at x0.5 hears a source f0
-#: moving by more than 50 cents (glides of 150-190-115 Hz), so 23 % of them are more than 50
-#: cents from the reference, with either settings (former ones 78.3 %, these 77.1 %)
+#: measured misses, left open: 77 % (37 of the 48 frames left by this x2 speed-up) within 50
+#: cents; no frame hears a source f0 steady to 50 cents (creaky voice, 150-190-115 Hz glides);
+#: the former settings 78 %, pytsmod's WSOLA 73 %, Rubber Band 63 %; other windows, overlaps
+#: and searches 69-84 %. A pulse voice gliding as fast matches its ideal warp at x0.5 in 100 %
+#: of frames (tests/rendering/test_audio.py)
 NOT_WITHIN_50_CENTS = {("GRID male bbaf2n", "fast middle x0.5")}
 
 
