@@ -10,13 +10,16 @@ original stay voiced. How each is measured: ``audio_quality.pitch_agreement``.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
 from dynmodel.rendering.audio import warp_audio
 
 from .audio_quality import (ESPEAK, GRID_AUDIO, STRETCHES, click_errors, click_frames,
-                            load_clip, map_from_stretch, pitch_agreement, with_clicks)
+                            _pyin, load_clip, map_from_stretch, pitch_agreement,
+                            with_clicks)
 
 pytest.importorskip("librosa")
 
@@ -38,12 +41,19 @@ OLD_DEFAULTS = dict(window=0.032, tolerance=0.005, overlap=4)
 VOICED_KEPT = 0.85
 
 
-def measure(clip, name, **settings):
+@functools.lru_cache(maxsize=None)
+def source(clip):
+    """The clip and its pyin f0 (the reference of every map's check)."""
     audio = load_clip(CLIPS[clip])
+    return audio, _pyin(audio.samples.astype(float), audio.rate)
+
+
+def measure(clip, name, **settings):
+    audio, pitch = source(clip)
     tm = map_from_stretch(int(audio.duration * FPS), STRETCHES[name])
     out = warp_audio(audio, tm, FPS, **settings)
     assert out.samples.shape[0] == round(len(tm) / FPS * audio.rate)  # exact to the sample
-    return pitch_agreement(audio, out, tm, FPS)
+    return pitch_agreement(audio, out, tm, FPS, source_pitch=pitch)
 
 
 def check(got):
