@@ -78,7 +78,10 @@ def test_wheel_builds_without_warnings(tmp_path, setuptools_pin):
             "dynmodel/data/SHA256SUMS", "dynmodel/data/grid/landmarks/grid_dlib68.npz",
             "dynmodel/experiment/static/index.html", "dynmodel/experiment/vendor/jspsych.min.js"} <= names
     meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
-    assert "License-Expression: BSD-3-Clause" in zipfile.ZipFile(wheel).read(meta).decode()
+    metadata = zipfile.ZipFile(wheel).read(meta).decode()
+    assert "License-Expression: BSD-3-Clause" in metadata
+    assert "License-File: LICENSE" in metadata
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names), "LICENSE is not in the wheel"
 
 
 def test_every_data_folder_is_installed():
