@@ -67,11 +67,13 @@ def check(got):
 def test_low_male_voice_along_the_issue_map_fails_with_the_former_defaults():
     """espeak ``en+m3 -p 20`` (f0 56-98 Hz) along the issue's map (x1.3, local stretch 0.93-2.2).
 
-    With the former 32 ms window and ± 5 ms search the windows of this voice are joined out of
-    phase where it is stretched: pyin finds no pitch in 23 % of the frames voiced in the
-    original (measured 77 % kept; 95 % with the voice's settings). The frames still voiced keep
-    their pitch with both, which is why the issue's "within 50 cents of the frames voiced in
-    both" alone did not see it.
+    The former 32 ms window and ± 5 ms search cannot span a pitch period of this voice (10-18
+    ms): pyin finds no pitch in 23 % of the frames voiced in the original (measured 77 % kept,
+    95 % with the voice's settings). Not only at the edges of voicing: counted against the
+    nearest source frame, 76 frames are lost, 41 of them more than 30 ms inside a voiced
+    stretch (17 and 8 with the voice's settings).
+    The frames still voiced keep their pitch with both, which is why the issue's "within 50
+    cents of the frames voiced in both" alone did not see it.
     """
     new = measure("espeak low male en+m3 -p 20", "issue 13 (x1.3, 0.93-2.2)")
     check(new)
