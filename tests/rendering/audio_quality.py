@@ -92,9 +92,11 @@ def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
     gives for it (linear in log f0 between the two nearest source frames, both voiced). Where the
     map speeds the speech up, an output frame's 64 ms pyin window hears more than 64 ms of the
     source, the span of several source frames: there the reference is the mean log f0 of the
-    source frames whose windows lie in that span (all voiced). Otherwise a fast glide (GRID
-    ``bbaf2n`` at x0.5: 150-190-115 Hz in 0.3 s of source) counts as off by > 50 cents where
-    the output follows it exactly.
+    source frames whose windows lie in that span (all voiced): pyin on the output averages over
+    the same stretch of the source (GRID ``bbaf2n`` at x0.5, glides of 150-190-115 Hz in 0.3 s:
+    70 % of frames within 50 cents of the point reference, 77 % of this one).
+    ``within_50_cents_steady`` is the share among the frames whose source f0 moves by at most
+    ``STEADY_CENTS`` over what they hear (``n_steady`` of them).
 
     Returns ``median_f0_change`` (median of the per-frame ratios, minus 1),
     ``ratio_of_medians`` (median output f0 / median reference f0 over the same frames, minus 1:
