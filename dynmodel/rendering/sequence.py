@@ -143,7 +143,7 @@ class RenderedSequence:
         """
         return self.n_frames / self.fps
 
-    def write(self, folder, stem: str | None = None, crf: int = 8, tune: str | None = None) -> dict[str, Path | None]:
+    def write(self, folder, stem: str | None = None, crf: int = 6, tune: str | None = None) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
         Parameters
@@ -153,12 +153,13 @@ class RenderedSequence:
         stem : str, optional
             File name without suffix; default the sequence's name.
         crf : int
-            H.264 constant rate factor (lower is better quality). The default 8 keeps the decoded
-            stimulus as sharp as its source: on the demo's stimuli the variance of the Laplacian
-            inside the face of decoded frames over the source frames' is 0.92-0.95 at worst and
-            0.97-1.01 on average (PSNR 40-42 dB against the rendered frames), where crf 14 (the
-            former default) dropped single frames to 0.83 and crf 10 to 0.88, for about 2.6 times
-            the bytes of crf 14 (~250 kB a second at 360x288).
+            H.264 constant rate factor (lower is better quality). The default 6 keeps the decoded
+            stimulus about as sharp as its source: over every frame of the demo's seven stimuli
+            the variance of the Laplacian inside the face of decoded frames over the source
+            frames' is 0.96-1.03 on average and 0.89-0.99 at the worst frame (0.89 on the two
+            0.5 levels), where crf 14 (the former default) dropped single frames to 0.83 and
+            crf 8 to 0.90 on every fourth frame, for about 3.7 times the bytes of crf 14 (~320 kB
+            a second at 360x288).
         tune : str or None
             x264 tuning (see :func:`dynmodel.io.media.write_video`); ``'grain'`` keeps fine detail at
             higher crf but adds high frequencies the source does not have (the α = 1 control at
