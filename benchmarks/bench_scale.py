@@ -133,7 +133,9 @@ def run_one(kind, n):
         client.close()
         cluster.close()
         local = sparse_alignment_graph(ds, n_neighbors=10, **SETTINGS)
-        out["costs_equal_local"] = bool(np.array_equal(g.cost, local.cost))
+        out["costs_equal_local"] = bool(np.array_equal(g.cost.indptr, local.cost.indptr)
+                                        and np.array_equal(g.cost.indices, local.cost.indices)
+                                        and np.array_equal(g.cost.data, local.cost.data))
         try:
             xr.testing.assert_identical(aligned, align_to_common_time_base(ds, graph=local, **SETTINGS))
             out["aligned_identical_local"] = True

@@ -14,6 +14,7 @@ REF_FRAME = "ref_frame"  #: a frame of the common time base
 DYNAMICS_MODE = "dynamics_mode"  #: a mode of the statistical model of dynamics, numbered 1..n
 STEP = "step"  #: a cell of a warping path, in order from (0, 0)
 PEER = "peer"  #: the second sequence of a pair, in a (sequence, peer) matrix of pairwise costs
+EDGE = "edge"  #: one edge of a sparse alignment graph (its two sequences: coordinates edge_sequence, edge_peer)
 
 # coordinates
 SPEAKER = "speaker"

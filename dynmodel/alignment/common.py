@@ -348,7 +348,7 @@ def align_to_common_time_base(
     data["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), source)
     ds = xr.Dataset(data, coords=coords)
     if edge_cost is not None:
-        ds["edge_cost"] = edge_cost.assign_coords({PEER: names})
+        ds["edge_cost"] = edge_cost.assign_coords({PEER: names}) if PEER in edge_cost.dims else edge_cost
     ds.attrs = {
         "fps": frame_rate(src),
         "reference": reference,

@@ -64,6 +64,56 @@ ARROW = " → "
 _RTOL = 1e-12
 
 
+def _is_sparse(cost) -> bool:
+    return hasattr(cost, "tocsr")
+
+
+def _sparse_cost_matrix(n: int, index: np.ndarray, costs: np.ndarray):
+    """The symmetric CSR array of the finite edge ``costs`` of the index pairs ``index`` (i < j).
+
+    Rows' columns are sorted, zero costs stay stored (an edge), the diagonal is not stored.
+    """
+    from scipy.sparse import csr_array
+
+    index = np.asarray(index, np.int64).reshape(-1, 2)
+    costs = np.asarray(costs, np.float64)
+    ok = np.isfinite(costs)
+    i, j, c = index[ok, 0], index[ok, 1], costs[ok]
+    rows, cols, data = np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([c, c])
+    order = np.lexsort((cols, rows))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int64)
+    return csr_array((data[order], cols[order].astype(np.int64), indptr), shape=(n, n))
+
+
+def _cost_at(cost, i: int, j: int) -> float:
+    if i == j:
+        return 0.0
+    if not _is_sparse(cost):
+        return float(cost[i, j])
+    lo, hi = cost.indptr[i], cost.indptr[i + 1]
+    k = lo + int(np.searchsorted(cost.indices[lo:hi], j))
+    return float(cost.data[k]) if k < hi and cost.indices[k] == j else np.inf
+
+
+def _dense(cost) -> np.ndarray:
+    if not _is_sparse(cost):
+        return np.asarray(cost)
+    n = cost.shape[0]
+    out = np.full((n, n), np.inf)
+    np.fill_diagonal(out, 0.0)
+    rows = np.repeat(np.arange(n), np.diff(cost.indptr))
+    out[rows, cost.indices] = cost.data
+    return out
+
+
+def _upper_edges(cost):
+    """``(i, j, cost)`` of a sparse cost's edges with ``i < j``, sorted by ``(i, j)``."""
+    n = cost.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(cost.indptr))
+    keep = rows < cost.indices
+    return rows[keep], np.asarray(cost.indices[keep], np.int64), np.asarray(cost.data[keep], np.float64)
+
+
 @dataclass
 class AlignmentGraph:
     """The complete graph of pairwise alignments of a set of sequences.
@@ -74,8 +124,12 @@ class AlignmentGraph:
         The sequences (nodes), in order.
     lengths : list of int
         Number of frames of each sequence.
-    cost : ndarray (n, n)
-        Edge weights: symmetric, zero diagonal, ``inf`` where a pair was not aligned.
+    cost : ndarray (n, n), or scipy.sparse.csr_array (n, n)
+        Edge weights: symmetric, zero diagonal, ``inf`` where a pair was not aligned. A sparse
+        graph (:func:`~dynmodel.alignment.sparse.sparse_alignment_graph`) holds a CSR array
+        instead, whose stored entries are the edges (explicit zeros included) and whose missing
+        entries are "no edge": 10,000 sequences need no ``n x n`` matrix (800 MB).
+        :meth:`cost_between` reads either; :meth:`dense_cost` gives the matrix.
     results : dict of (int, int) to DTW result
         The alignment ``dtw(seq_i, seq_j)`` (with its warping path) of a pair ``(i, j)``,
         ``i < j``, with an edge; for the graphs built here (:class:`PathsOnDemand`) computed
@@ -103,6 +157,53 @@ class AlignmentGraph:
             check_name("name", str(name), self.names)
         return k
 
+    @property
+    def is_sparse(self) -> bool:
+        """Whether ``cost`` is a sparse (CSR) array of the edges."""
+        return _is_sparse(self.cost)
+
+    def cost_between(self, i: int, j: int) -> float:
+        """The edge cost between two sequences, for a dense or a sparse graph.
+
+        Parameters
+        ----------
+        i, j : int
+            Positions of the two sequences in ``names``.
+
+        Returns
+        -------
+        float
+            0 for ``i == j``, ``inf`` where there is no edge.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> t = np.linspace(0, 1, 20)[:, None]
+        >>> g = alignment_graph({"a": np.sin(6 * t), "b": np.sin(6 * t**1.2)}, weights=(1, 0, 0))
+        >>> g.cost_between(0, 1) == g.cost[0, 1], g.cost_between(1, 1)
+        (True, 0.0)
+        """
+        return _cost_at(self.cost, int(i), int(j))
+
+    def dense_cost(self) -> np.ndarray:
+        """The edge costs as an ``(n, n)`` array, also for a sparse graph.
+
+        Returns
+        -------
+        ndarray (n, n)
+            Symmetric, zero diagonal, ``inf`` where there is no edge (``cost`` itself for a
+            dense graph).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> t = np.linspace(0, 1, 20)[:, None]
+        >>> g = alignment_graph({"a": np.sin(6 * t), "b": np.sin(6 * t**1.2)}, weights=(1, 0, 0))
+        >>> g.dense_cost().shape
+        (2, 2)
+        """
+        return _dense(self.cost)
+
     def edge(self, reference: str, source: str, smooth: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The direct edge as ``(time_map, raw_time_map)``: source times at reference frames."""
         r, s = self.index(reference), self.index(source)
@@ -118,7 +219,16 @@ class AlignmentGraph:
                 tm.raw_time_map(path, reference_axis=axis))
 
     def to_dataarray(self) -> xr.DataArray:
-        """Edge costs as a labelled ``(sequence, peer)`` array (``NaN`` where not aligned)."""
+        """Edge costs as a labelled ``(sequence, peer)`` array (``NaN`` where not aligned); for a
+        sparse graph, its edges ``i < j`` as a list along ``edge`` (coordinates ``edge_sequence``
+        and ``edge_peer`` name the two sequences), not an ``n x n`` array."""
+        if self.is_sparse:
+            i, j, c = _upper_edges(self.cost)
+            names = np.asarray(self.names, dtype=object)
+            return xr.DataArray(c, dims=(D.EDGE,),
+                                coords={"edge_sequence": (D.EDGE, names[i].astype(str)),
+                                        "edge_peer": (D.EDGE, names[j].astype(str))},
+                                attrs={"normalized": int(self.normalized)})
         c = np.where(np.isfinite(self.cost), self.cost, np.nan)
         return xr.DataArray(c, dims=(D.SEQUENCE, PEER),
                             coords={D.SEQUENCE: self.names, PEER: self.names},
@@ -285,17 +395,29 @@ def alignment_graph(sequences, weights="auto", normalized: bool = False, pairs=N
     index = np.array(index_pairs, np.int64).reshape(-1, 2)
     # costs only (memory linear in the sequence length, all cores); paths when a warp asks
     costs = edge_costs(checked, names, index, normalized=normalized, n_jobs=n_jobs, **kw)
+    return _graph_from_edge_costs(checked, names, index, costs, normalized, kw, dtw_kwargs)
+
+
+def _graph_from_edge_costs(arrays, names, index, costs, normalized, kw, dtw_kwargs, sparse=False) -> AlignmentGraph:
+    """The graph of checked ``arrays`` with the edge ``costs`` of the index pairs ``index``
+    (``inf``: no edge); ``kw`` are the DTW settings its paths are computed with. ``sparse``: a
+    CSR cost (no ``n x n`` matrix)."""
+    n = len(names)
     if np.any(costs < 0):
         i, j = index[int(np.flatnonzero(costs < 0)[0])].tolist()
         raise ValueError(f"the alignment of {names[i]!r} and {names[j]!r} has cost {costs[costs < 0][0]!r}.")
-    cost = np.full((n, n), np.inf)
-    np.fill_diagonal(cost, 0.0)
-    cost[index[:, 0], index[:, 1]] = costs
-    cost[index[:, 1], index[:, 0]] = costs
+    if sparse:
+        cost = _sparse_cost_matrix(n, index, costs)
+    else:
+        cost = np.full((n, n), np.inf)
+        np.fill_diagonal(cost, 0.0)
+        cost[index[:, 0], index[:, 1]] = costs
+        cost[index[:, 1], index[:, 0]] = costs
     unaligned = [(names[i], names[j]) for i, j in index[~np.isfinite(costs)].tolist()]
+    weights = kw["weights"]
     params = {"weights": weights if isinstance(weights, str) else tuple(float(w) for w in weights),
-              "step_pattern": step_pattern, **dtw_kwargs, "unaligned_pairs": unaligned}
-    results = PathsOnDemand(checked, names, cost, kw)
+              "step_pattern": kw["step_pattern"], **dtw_kwargs, "unaligned_pairs": unaligned}
+    results = PathsOnDemand(arrays, names, cost, kw)
     return AlignmentGraph(names, [len(a) for a in arrays], cost, results, bool(normalized), params)
 
 
@@ -318,7 +440,7 @@ class PathsOnDemand(dict):
             i, j = (int(v) for v in key)
         except (TypeError, ValueError):
             return False
-        return 0 <= i < j < len(self._arrays) and bool(np.isfinite(self._cost[i, j]))
+        return 0 <= i < j < len(self._arrays) and bool(np.isfinite(_cost_at(self._cost, i, j)))
 
     def __contains__(self, key) -> bool:
         return dict.__contains__(self, key) or self._aligned(key)
@@ -361,7 +483,11 @@ def _no_path(err: ValueError) -> bool:
 
 def _csr(cost: np.ndarray, finite: np.ndarray | None = None):
     """The edges of a cost matrix (finite, off the diagonal; zeros are edges) as CSR arrays,
-    in ``csgraph_from_dense(cost, null_value=inf)``'s order (row by row, columns sorted)."""
+    in ``csgraph_from_dense(cost, null_value=inf)``'s order (row by row, columns sorted); a sparse
+    cost's own arrays."""
+    if _is_sparse(cost):
+        return (np.asarray(cost.indptr, np.int64), np.asarray(cost.indices, np.int64),
+                np.asarray(cost.data, np.float64))
     if finite is None:
         finite = np.isfinite(cost)
         np.fill_diagonal(finite, False)
@@ -381,9 +507,10 @@ def _distances_and_predecessors(graph: AlignmentGraph, source: int) -> tuple[np.
                           return_predecessors=True)
     pred = pred.astype(np.int64)
     # on a tie between the direct edge and a chain, take the direct edge
-    for v in range(len(dist)):
-        if v != source and np.isfinite(graph.cost[source, v]) and graph.cost[source, v] <= dist[v] * (1 + _RTOL):
-            pred[v] = source
+    lo, hi = indptr[source], indptr[source + 1]
+    cols, direct = indices[lo:hi], data[lo:hi]
+    tie = direct <= dist[cols] * (1 + _RTOL)
+    pred[cols[tie]] = source
     return dist, pred
 
 
@@ -400,8 +527,14 @@ def _walk(pred: np.ndarray, root: int, v: int) -> list[int]:
 def _not_connected(graph: AlignmentGraph, source: str, target: str) -> ValueError:
     """The error for two sequences with no path between them, saying which edges are missing and why."""
     n = len(graph.names)
-    iu = np.triu_indices(n, 1)
+    iu = np.triu_indices(n, 1) if not graph.is_sparse else ([], [])
     missing = [(graph.names[i], graph.names[j]) for i, j in zip(*iu) if not np.isfinite(graph.cost[i, j])]
+    if graph.is_sparse:  # no list of the missing pairs: say how many
+        return ValueError(
+            f"no path from {source!r} to {target!r}: the sparse graph is not connected "
+            f"({len(_upper_edges(graph.cost)[0])} edges for {n} sequences); use more neighbours "
+            "(n_neighbors), a wider window (or none) or a less constrained step pattern."
+        )
     p = graph.parameters
     rule = ", ".join(f"{k}={p[k]!r}" for k in ("step_pattern", "window", "window_size") if p.get(k) is not None)
     first = ""
@@ -454,7 +587,7 @@ def path_text(path: Sequence[str]) -> str:
 
 def medoid(graph: AlignmentGraph) -> str:
     """The sequence whose shortest-path distances to all others have the smallest sum."""
-    return graph.names[int(np.argmin(_distance_sums(graph.cost)))]
+    return graph.names[int(np.argmin(_distance_sums(graph.cost)))]  # (dense or sparse cost)
 
 
 def _distance_sums(cost: np.ndarray, n_jobs: int | None = None, block: int = 256) -> np.ndarray:
@@ -470,9 +603,12 @@ def _distance_sums(cost: np.ndarray, n_jobs: int | None = None, block: int = 256
     from . import _shortest_paths as SP
 
     n = cost.shape[0]
-    finite = np.isfinite(cost)
-    np.fill_diagonal(finite, False)
-    dense = finite.sum() > n * n / 8
+    if _is_sparse(cost):
+        dense, finite = False, None
+    else:
+        finite = np.isfinite(cost)
+        np.fill_diagonal(finite, False)
+        dense = finite.sum() > n * n / 8
     if dense:
         c = np.array(cost, dtype=np.float64, order="C")
         np.fill_diagonal(c, np.inf)
@@ -521,7 +657,7 @@ def warp_along_path(graph: AlignmentGraph, path: Sequence[str], smooth: bool = T
         edge, edge_raw = graph.edge(reference, source, smooth=smooth)
         h = tm.compose(h, edge)
         raw = tm.compose(raw, edge_raw)
-        cost += float(graph.cost[graph.index(reference), graph.index(source)])
+        cost += graph.cost_between(graph.index(reference), graph.index(source))
     return WarpAlongPath(path, h, raw, cost, tm.frozen_fraction(raw))
 
 
@@ -571,7 +707,7 @@ def warp_along_tree(graph: AlignmentGraph, paths: Mapping, smooth: bool = True,
             h, raw, cost = warp(path[1:])
             edge, edge_raw = graph.edge(path[1], path[0], smooth=smooth)
             out = (tm.compose(h, edge), tm.compose(raw, edge_raw),
-                   cost + float(graph.cost[graph.index(path[1]), graph.index(path[0])]))
+                   cost + graph.cost_between(graph.index(path[1]), graph.index(path[0])))
         memo[path] = out
         return out
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from .._validation import check_int
 from . import timemap as tm
-from .graph import AlignmentGraph, _as_sequences, alignment_graph
+from .graph import AlignmentGraph, _as_sequences, _graph_from_edge_costs
 
 __all__ = ["nearest_neighbour_pairs", "sparse_alignment_graph"]
 
@@ -137,7 +137,9 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
     Returns
     -------
     AlignmentGraph
-        ``cost`` is ``inf`` off the candidate edges; ``parameters["sparse"]`` records
+        A sparse graph: ``cost`` is a CSR array holding the candidate edges only (no ``n x n``
+        matrix; :meth:`~dynmodel.alignment.graph.AlignmentGraph.dense_cost` gives one, ``inf`` off
+        the edges); ``parameters["sparse"]`` records
         ``n_neighbors``, ``n_frames`` and the index ``pairs`` aligned.
 
     Examples
@@ -146,21 +148,32 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
     >>> t = np.linspace(0, 1, 30)[:, None]
     >>> seqs = {f"s{k}": (1 + k / 4) * np.sin(6 * t ** (1 + k / 10)) for k in range(6)}
     >>> g = sparse_alignment_graph(seqs, n_neighbors=2, weights=(1, 0, 0))
-    >>> int(np.isfinite(g.cost).sum() - 6) // 2 < 15
-    True
+    >>> g.is_sparse, int(np.isfinite(g.dense_cost()).sum() - 6) // 2 < 15
+    (True, True)
     """
+    from .pairwise import _as_list, edge_costs
+
+    if normalized and step_pattern == "symmetric1":
+        raise ValueError("normalized=True needs a step pattern with a length-normalised cost "
+                         "('symmetric2', 'symmetricP1'); got step_pattern='symmetric1'.")
     seqs = _as_sequences(sequences)
     names = list(seqs)
-    pairs = nearest_neighbour_pairs([seqs[k] for k in names], n_neighbors, n_frames)
-    name_pairs = [(names[i], names[j]) for i, j in pairs.tolist()]
+    arrays, names = _as_list([seqs[k] for k in names], names)
+    pairs = nearest_neighbour_pairs(arrays, n_neighbors, n_frames)
+    kw = {"weights": weights, "step_pattern": step_pattern, **{k: v for k, v in dtw_kwargs.items() if k != "n_jobs"}}
     if client is None:
-        graph = alignment_graph(seqs, weights=weights, normalized=normalized, step_pattern=step_pattern,
-                                pairs=name_pairs, **dtw_kwargs)
+        costs = edge_costs(arrays, names, pairs, normalized=normalized, n_jobs=dtw_kwargs.get("n_jobs"), **kw)
     else:
-        from .distributed import alignment_graph_distributed
+        from .distributed import _block_size, _check_seed, _get_client, _pairs_on_cluster
 
-        graph = alignment_graph_distributed(seqs, client, weights=weights, normalized=normalized,
-                                            step_pattern=step_pattern, pairs=name_pairs, block_size=block_size,
-                                            progress=False, **dtw_kwargs)
+        if "n_jobs" in dtw_kwargs:
+            raise TypeError("sparse_alignment_graph with a client takes no 'n_jobs': the cluster's threads "
+                            "are the parallelism.")
+        client = _get_client(client)
+        _check_seed(kw)
+        chunk = None if block_size is None else _block_size(client, len(names), block_size)
+        costs = _pairs_on_cluster(client, arrays, names, pairs, False, {**kw, "normalized": normalized, "n_jobs": 1},
+                                  chunk)
+    graph = _graph_from_edge_costs(arrays, names, pairs, costs, normalized, kw, dtw_kwargs, sparse=True)
     graph.parameters["sparse"] = {"n_neighbors": int(n_neighbors), "n_frames": int(n_frames), "pairs": pairs}
     return graph

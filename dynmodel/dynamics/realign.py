@@ -116,7 +116,7 @@ def _subgraph(graph, keep):
             # the DTW result is (seq_i, seq_j) with i < j; keep() is increasing, so the order holds
             results[(a, b)] = res
     return AlignmentGraph([graph.names[i] for i in keep], [graph.lengths[i] for i in keep],
-                          graph.cost[np.ix_(keep, keep)], results, graph.normalized, graph.parameters)
+                          graph.dense_cost()[np.ix_(keep, keep)], results, graph.normalized, graph.parameters)
 
 
 def leave_one_out_alignments(aligned) -> dict:
@@ -225,7 +225,7 @@ class _Warps:
             for reference, source in zip(path[::-1][:-1], path[::-1][1:]):
                 edge, edge_raw = self.edge(reference, source)
                 h, raw = tm.compose(h, edge), tm.compose(raw, edge_raw)
-                cost += float(g.cost[g.index(reference), g.index(source)])
+                cost += g.cost_between(g.index(reference), g.index(source))
             self.paths[path] = WarpAlongPath(list(path), h, raw, cost, tm.frozen_fraction(raw))
         return self.paths[path]
 

@@ -197,8 +197,8 @@ def test_sparse_graph_on_the_cluster_equals_the_local_one(client):
     ds = synthetic_family(n_sequences=40, n_frames=30, seed=8).trajectories
     g_local = sparse_alignment_graph(ds, n_neighbors=4)
     g = sparse_alignment_graph(ds, n_neighbors=4, client=client, block_size=16)
-    assert np.isinf(g.cost).any()
-    np.testing.assert_array_equal(g.cost, g_local.cost)
+    assert g.is_sparse and g_local.is_sparse and np.isinf(g.dense_cost()).any()
+    np.testing.assert_array_equal(g.dense_cost(), g_local.dense_cost())
     xr.testing.assert_identical(align_to_common_time_base(ds, graph=g), align_to_common_time_base(ds, graph=g_local))
 
 

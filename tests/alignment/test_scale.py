@@ -11,7 +11,7 @@ import pytest
 from dynmodel.alignment import weights as W
 from dynmodel.alignment.common import align_to_common_time_base
 from dynmodel.alignment.dtw import dtw
-from dynmodel.alignment.graph import alignment_graph
+from dynmodel.alignment.graph import AlignmentGraph, alignment_graph
 from dynmodel.datasets import trajectories_dataset
 
 from ._make_scale_reference import OUT, SETTINGS, digest
@@ -89,13 +89,26 @@ def test_sparse_graph_edges_are_the_complete_graphs_and_paths_go_through_them():
     g = sparse_alignment_graph(sub, n_neighbors=6)
     pairs = g.parameters["sparse"]["pairs"]
     assert 60 * 6 // 2 <= len(pairs) < 60 * 59 // 2 / 4
-    edge = np.isfinite(g.cost)
-    np.testing.assert_array_equal(g.cost[edge], full.cost[edge])  # exact DTW on the candidates
+    assert g.is_sparse and g.cost.nnz == 2 * len(pairs)  # no n x n matrix: the edges only
+    cost = g.dense_cost()
+    edge = np.isfinite(cost)
+    np.testing.assert_array_equal(cost[edge], full.cost[edge])  # exact DTW on the candidates
     assert edge[pairs[:, 0], pairs[:, 1]].all() and edge.sum() == 60 + 2 * len(pairs)
     aligned = align_to_common_time_base(sub, graph=g)
     for text in aligned["path"].values:  # every hop is a candidate edge
         hops = [g.index(v) for v in text.split(" → ")]
         assert all(edge[a, b] for a, b in zip(hops[:-1], hops[1:]))
+    # the same graph with its cost as a dense matrix (inf off the edges) gives the same time base
+    dense = AlignmentGraph(g.names, g.lengths, cost, g.results, g.normalized, g.parameters)
+    on_dense = align_to_common_time_base(sub, graph=dense)
+    assert on_dense.attrs["reference"] == aligned.attrs["reference"]
+    for var in ("path", "time_map", "raw_time_map", "cost"):
+        np.testing.assert_array_equal(aligned[var].values, on_dense[var].values, err_msg=var)
+    # the edge list in the output: one entry per candidate edge, naming its two sequences
+    assert aligned["edge_cost"].dims == ("edge",) and aligned.sizes["edge"] == len(pairs)
+    i = [g.index(v) for v in aligned["edge_sequence"].values]
+    j = [g.index(v) for v in aligned["edge_peer"].values]
+    np.testing.assert_array_equal(aligned["edge_cost"].values, full.cost[i, j])
 
 
 def test_nearest_neighbour_pairs_against_a_slow_obvious_search():
