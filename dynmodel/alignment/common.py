@@ -348,7 +348,10 @@ def align_to_common_time_base(
     data["source_trajectory"] = ((D.SEQUENCE, D.FRAME, D.MODE), source)
     ds = xr.Dataset(data, coords=coords)
     if edge_cost is not None:
-        ds["edge_cost"] = edge_cost.assign_coords({PEER: names}) if PEER in edge_cost.dims else edge_cost
+        if PEER in edge_cost.dims:
+            ds["edge_cost"] = edge_cost.assign_coords({PEER: names})
+        else:  # a sparse graph: its edges as a list, not an n x n matrix
+            ds["sparse_edge_cost"] = edge_cost
     ds.attrs = {
         "fps": frame_rate(src),
         "reference": reference,

@@ -13,6 +13,7 @@ from dynmodel.alignment.common import align_to_common_time_base
 from dynmodel.alignment.dtw import dtw
 from dynmodel.alignment.graph import AlignmentGraph, alignment_graph
 from dynmodel.datasets import trajectories_dataset
+from dynmodel.schema import validate
 
 from ._make_scale_reference import OUT, SETTINGS, digest
 
@@ -105,10 +106,11 @@ def test_sparse_graph_edges_are_the_complete_graphs_and_paths_go_through_them():
     for var in ("path", "time_map", "raw_time_map", "cost"):
         np.testing.assert_array_equal(aligned[var].values, on_dense[var].values, err_msg=var)
     # the edge list in the output: one entry per candidate edge, naming its two sequences
-    assert aligned["edge_cost"].dims == ("edge",) and aligned.sizes["edge"] == len(pairs)
+    assert "edge_cost" not in aligned and aligned.sizes["edge"] == len(pairs)
     i = [g.index(v) for v in aligned["edge_sequence"].values]
     j = [g.index(v) for v in aligned["edge_peer"].values]
-    np.testing.assert_array_equal(aligned["edge_cost"].values, full.cost[i, j])
+    np.testing.assert_array_equal(aligned["sparse_edge_cost"].values, full.cost[i, j])
+    validate(aligned, "aligned")
 
 
 def test_nearest_neighbour_pairs_against_a_slow_obvious_search():
