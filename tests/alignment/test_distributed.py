@@ -257,3 +257,48 @@ def test_blocks_cover_every_pair_once(n, block_size):
             block = _block_matrix(rows, cols, np.arange(len(pairs), dtype=float) + 1)
             assert block.shape == (rows[1] - rows[0], cols[1] - cols[0])
     assert sorted(seen) == [(i, j) for i in range(n) for j in range(i + 1, n)]
+
+
+def _read(path):
+    from dynmodel.io.store import open_dataset
+
+    return open_dataset(path, kind="aligned")
+
+
+def test_zarr_corpus_through_the_cluster_to_a_zarr_store_block_by_block(client, tmp_path):
+    from dynmodel.alignment.blockwise import align_to_zarr
+    from dynmodel.alignment.sparse import sparse_alignment_graph
+    from dynmodel.alignment.synthetic import synthetic_family
+    from dynmodel.io.store import open_dataset, save_dataset
+
+    ds = synthetic_family(n_sequences=30, n_frames=30, length_spread=0.2, seed=4).trajectories
+    corpus = save_dataset(ds, tmp_path / "corpus.zarr", kind="trajectories")
+    lazy = open_dataset(corpus, kind="trajectories", load=False)
+    assert lazy["trajectory"].chunks is not None  # read from the store, not in memory
+    g = sparse_alignment_graph(lazy, n_neighbors=4, client=client, block_size=8)
+    local = sparse_alignment_graph(ds, n_neighbors=4)
+    np.testing.assert_array_equal(g.dense_cost(), local.dense_cost())
+    out = align_to_zarr(lazy, tmp_path / "aligned.zarr", g, block_size=7)
+    assert xr.open_zarr(out)["trajectory"].chunks[0] == (7, 7, 7, 7, 2)  # one chunk per block
+    whole = save_dataset(align_to_common_time_base(ds, graph=local), tmp_path / "whole.zarr", kind="aligned")
+    xr.testing.assert_identical(_read(out), _read(whole))
+
+
+def test_zarr_output_of_a_complete_graph_and_no_store_left_on_failure(tmp_path):
+    from dynmodel.alignment.blockwise import align_to_zarr
+    from dynmodel.alignment.synthetic import synthetic_family
+    from dynmodel.io.store import save_dataset
+
+    ds = synthetic_family(n_sequences=9, n_frames=25, seed=5).trajectories
+    g = alignment_graph(ds)
+    out = align_to_zarr(ds, tmp_path / "aligned.zarr", g, block_size=4, reference="s3")
+    whole = save_dataset(align_to_common_time_base(ds, graph=g, reference="s3"), tmp_path / "whole.zarr",
+                         kind="aligned")
+    xr.testing.assert_identical(_read(out), _read(whole))
+    bad = ds.copy(deep=True)
+    bad["trajectory"][8] = np.nan  # the last block fails, after two blocks were written
+    with pytest.raises(ValueError, match="no valid frame"):
+        align_to_zarr(bad, tmp_path / "failed.zarr", g, block_size=4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["aligned.zarr", "whole.zarr"]
+    with pytest.raises(ValueError, match="'.zarr' store"):
+        align_to_zarr(ds, tmp_path / "aligned.nc", g)
