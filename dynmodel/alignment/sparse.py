@@ -1,26 +1,35 @@
-"""Sparse alignment graphs for large corpora: exact DTW only between near neighbours.
+"""Sparse alignment graphs for large corpora: exact DTW only on candidate edges.
 
 The complete graph of ``n`` sequences has ``n (n - 1) / 2`` edges: 50 million DTW alignments for
-10,000 sequences, hours on a small machine. The common time base needs far fewer: a shortest
-path hops between similar sequences, so an edge between two sequences that are far apart is
-rarely on one. :func:`nearest_neighbour_pairs` finds, for every sequence, its ``n_neighbors``
-nearest others by a cheap proxy — the squared Euclidean distance between copies linearly
-stretched to ``n_frames`` frames (the cost of a linear alignment of the downsampled copies; one
-matrix product for all pairs, in blocks of rows) — and :func:`sparse_alignment_graph` runs exact
-DTW on those candidate edges only (symmetrised: ``n · n_neighbors`` edges at most) and builds the
-graph on them. A proxy graph that falls into pieces is joined, piece by piece, by its
-proxy-nearest pair between pieces (the pairs added are listed in the graph's
-``parameters["sparse"]``), so every sequence has a path to the reference.
+10,000 sequences, hours on a small machine. The common time base needs far fewer.
+:func:`nearest_neighbour_pairs` proposes two kinds of candidate edge from a cheap proxy — the
+squared Euclidean distance between copies linearly stretched to ``n_frames`` frames (the cost of
+a linear alignment of the downsampled copies; one matrix product for all pairs, in blocks of
+rows):
 
-How often the common time base differs from the complete graph's is measured in
-``benchmarks/bench_scale.py`` (reference, tree paths, time maps).
+- every sequence with its ``n_neighbors`` proxy-nearest others (the short hops);
+- every sequence with each of ``n_hubs`` *hubs*, the sequences with the smallest sum of proxy
+  distances to all others (the proxy's medoids).
+
+The hubs matter most. On the complete graph the shortest-path tree is nearly a star: at
+n = 1,000 (``benchmarks/bench_scale.py``) a sequence's path to the medoid has 1.4 hops on average,
+and its edges are far from near-neighbour edges (median rank 26 among a sequence's exact-DTW
+neighbours), so a k-nearest-neighbour graph, even on exact DTW, changes most paths (87 % with the
+10 exact nearest neighbours). With 20 hubs the medoid is found among them, three quarters of
+the tree's edges are in the sparse graph and the error of the time maps against the true warps
+is the complete graph's (0.565 against 0.564 frames).
+
+:func:`sparse_alignment_graph` runs exact DTW on the candidate edges only (``n (n_neighbors +
+n_hubs)`` at most) and builds a sparse graph (its cost a CSR array: no ``n x n`` matrix). A
+candidate graph that falls into pieces (possible only without hubs) is joined, piece by piece,
+by its proxy-nearest pair between pieces, so every sequence has a path to the reference.
 
 Examples
 --------
 >>> from dynmodel.alignment.synthetic import synthetic_family
 >>> from dynmodel.alignment.common import align_to_common_time_base
 >>> ds = synthetic_family(n_sequences=30, n_frames=40, seed=2).trajectories
->>> g = sparse_alignment_graph(ds, n_neighbors=5)
+>>> g = sparse_alignment_graph(ds, n_neighbors=5, n_hubs=3)
 >>> bool(len(g.parameters["sparse"]["pairs"]) < 30 * 29 // 2)
 True
 >>> aligned = align_to_common_time_base(ds, graph=g)
@@ -52,8 +61,10 @@ def _proxy_rows(x, norms, rows):
     return d
 
 
-def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16, block: int = 1024) -> np.ndarray:
-    """Candidate edges of a sparse alignment graph: every sequence with its proxy-nearest others.
+def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16, block: int = 1024,
+                            n_hubs: int = 0) -> np.ndarray:
+    """Candidate edges of a sparse alignment graph: every sequence with its proxy-nearest others
+    (and with the hubs).
 
     Parameters
     ----------
@@ -66,6 +77,9 @@ def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16
         Length of the linearly stretched copies the proxy compares.
     block : int
         Rows of the proxy distance matrix held at once (memory ``block · n`` floats).
+    n_hubs : int
+        Also join every sequence to each of this many hubs: the sequences with the smallest sum
+        of proxy distances to all others (ties: the first).
 
     Returns
     -------
@@ -90,15 +104,24 @@ def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16
     block = check_int("block", block, low=1)
     if n < 2:
         return np.zeros((0, 2), np.int64)
+    n_hubs = min(check_int("n_hubs", n_hubs, low=0), n)
     k = min(k, n - 1)
     x = _downsampled(arrays, n_frames)
     norms = np.einsum("ij,ij->i", x, x)
     found = []
+    sums = np.empty(n)
     for start in range(0, n, block):
         rows = np.arange(start, min(start + block, n))
         d = _proxy_rows(x, norms, rows)
         near = np.argpartition(d, k - 1, axis=1)[:, :k]
         found.append(np.column_stack([np.repeat(rows, k), near.ravel()]))
+        d[np.arange(len(rows)), rows] = 0.0
+        sums[rows] = d.sum(axis=1)
+    if n_hubs:
+        everyone = np.arange(n)
+        for hub in np.argsort(sums, kind="stable")[:n_hubs].tolist():
+            others = everyone[everyone != hub]
+            found.append(np.column_stack([others, np.full(n - 1, hub)]))
     pairs = np.sort(np.concatenate(found), axis=1)
     pairs = np.unique(pairs, axis=0)
     while True:  # join the pieces of the proxy graph, the smallest first, by its nearest pair
@@ -115,7 +138,7 @@ def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16
         pairs = np.unique(np.vstack([pairs, np.sort([[members[r], c]], axis=1)]), axis=0)
 
 
-def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16, weights="auto",
+def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16, n_hubs: int = 20, weights="auto",
                            normalized: bool = False, step_pattern: str = "symmetric1", client=None,
                            block_size=None, **dtw_kwargs) -> AlignmentGraph:
     """The alignment graph on the k-nearest-neighbour candidate edges (exact DTW on each).
@@ -124,15 +147,16 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
     ----------
     sequences : mapping of str to ndarray (frame, mode), or a trajectories dataset
         As for :func:`~dynmodel.alignment.graph.alignment_graph`.
-    n_neighbors, n_frames
-        As in :func:`nearest_neighbour_pairs`.
+    n_neighbors, n_frames, n_hubs
+        As in :func:`nearest_neighbour_pairs` (default 20 hubs: see the module docstring).
     weights, normalized, step_pattern, **dtw_kwargs
         As in :func:`~dynmodel.alignment.graph.alignment_graph`: the edges are what the complete
         graph would hold for the same pairs, bit for bit.
     client : distributed.Client, optional
         Run the exact DTW of the candidate edges on this dask cluster
-        (:func:`~dynmodel.alignment.distributed.alignment_graph_distributed` with ``pairs``;
-        ``block_size`` pairs per task); the graph is bitwise the local one.
+        (in chunks of pairs, ``block_size`` pairs per task, as
+        :func:`~dynmodel.alignment.distributed.alignment_graph_distributed` runs ``pairs``); the
+        graph is bitwise the local one.
 
     Returns
     -------
@@ -140,14 +164,14 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
         A sparse graph: ``cost`` is a CSR array holding the candidate edges only (no ``n x n``
         matrix; :meth:`~dynmodel.alignment.graph.AlignmentGraph.dense_cost` gives one, ``inf`` off
         the edges); ``parameters["sparse"]`` records
-        ``n_neighbors``, ``n_frames`` and the index ``pairs`` aligned.
+        ``n_neighbors``, ``n_frames``, ``n_hubs`` and the index ``pairs`` aligned.
 
     Examples
     --------
     >>> import numpy as np
     >>> t = np.linspace(0, 1, 30)[:, None]
     >>> seqs = {f"s{k}": (1 + k / 4) * np.sin(6 * t ** (1 + k / 10)) for k in range(6)}
-    >>> g = sparse_alignment_graph(seqs, n_neighbors=2, weights=(1, 0, 0))
+    >>> g = sparse_alignment_graph(seqs, n_neighbors=2, n_hubs=1, weights=(1, 0, 0))
     >>> g.is_sparse, int(np.isfinite(g.dense_cost()).sum() - 6) // 2 < 15
     (True, True)
     """
@@ -159,7 +183,7 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
     seqs = _as_sequences(sequences)
     names = list(seqs)
     arrays, names = _as_list([seqs[k] for k in names], names)
-    pairs = nearest_neighbour_pairs(arrays, n_neighbors, n_frames)
+    pairs = nearest_neighbour_pairs(arrays, n_neighbors, n_frames, n_hubs=n_hubs)
     kw = {"weights": weights, "step_pattern": step_pattern, **{k: v for k, v in dtw_kwargs.items() if k != "n_jobs"}}
     if client is None:
         costs = edge_costs(arrays, names, pairs, normalized=normalized, n_jobs=dtw_kwargs.get("n_jobs"), **kw)
@@ -175,5 +199,6 @@ def sparse_alignment_graph(sequences, n_neighbors: int = 10, n_frames: int = 16,
         costs = _pairs_on_cluster(client, arrays, names, pairs, False, {**kw, "normalized": normalized, "n_jobs": 1},
                                   chunk)
     graph = _graph_from_edge_costs(arrays, names, pairs, costs, normalized, kw, dtw_kwargs, sparse=True)
-    graph.parameters["sparse"] = {"n_neighbors": int(n_neighbors), "n_frames": int(n_frames), "pairs": pairs}
+    graph.parameters["sparse"] = {"n_neighbors": int(n_neighbors), "n_frames": int(n_frames), "n_hubs": int(n_hubs),
+                                  "pairs": pairs}
     return graph

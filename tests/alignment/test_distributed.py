@@ -195,8 +195,8 @@ def test_sparse_graph_on_the_cluster_equals_the_local_one(client):
     from dynmodel.alignment.synthetic import synthetic_family
 
     ds = synthetic_family(n_sequences=40, n_frames=30, seed=8).trajectories
-    g_local = sparse_alignment_graph(ds, n_neighbors=4)
-    g = sparse_alignment_graph(ds, n_neighbors=4, client=client, block_size=16)
+    g_local = sparse_alignment_graph(ds, n_neighbors=4, n_hubs=2)
+    g = sparse_alignment_graph(ds, n_neighbors=4, n_hubs=2, client=client, block_size=16)
     assert g.is_sparse and g_local.is_sparse and np.isinf(g.dense_cost()).any()
     np.testing.assert_array_equal(g.dense_cost(), g_local.dense_cost())
     xr.testing.assert_identical(align_to_common_time_base(ds, graph=g), align_to_common_time_base(ds, graph=g_local))
@@ -275,8 +275,8 @@ def test_zarr_corpus_through_the_cluster_to_a_zarr_store_block_by_block(client, 
     corpus = save_dataset(ds, tmp_path / "corpus.zarr", kind="trajectories")
     lazy = open_dataset(corpus, kind="trajectories", load=False)
     assert lazy["trajectory"].chunks is not None  # read from the store, not in memory
-    g = sparse_alignment_graph(lazy, n_neighbors=4, client=client, block_size=8)
-    local = sparse_alignment_graph(ds, n_neighbors=4)
+    g = sparse_alignment_graph(lazy, n_neighbors=4, n_hubs=3, client=client, block_size=8)
+    local = sparse_alignment_graph(ds, n_neighbors=4, n_hubs=3)
     np.testing.assert_array_equal(g.dense_cost(), local.dense_cost())
     out = align_to_zarr(lazy, tmp_path / "aligned.zarr", g, block_size=7)
     assert xr.open_zarr(out)["trajectory"].chunks[0] == (7, 7, 7, 7, 2)  # one chunk per block

@@ -87,7 +87,7 @@ def test_sparse_graph_edges_are_the_complete_graphs_and_paths_go_through_them():
     _, ds = _reference("synthetic")
     sub = ds.isel(sequence=slice(0, 60))
     full = alignment_graph(sub, weights="auto", step_pattern="symmetric1")
-    g = sparse_alignment_graph(sub, n_neighbors=6)
+    g = sparse_alignment_graph(sub, n_neighbors=6, n_hubs=0)
     pairs = g.parameters["sparse"]["pairs"]
     assert 60 * 6 // 2 <= len(pairs) < 60 * 59 // 2 / 4
     assert g.is_sparse and g.cost.nnz == 2 * len(pairs)  # no n x n matrix: the edges only
@@ -136,3 +136,39 @@ def test_nearest_neighbour_pairs_join_separate_clusters():
     pairs = nearest_neighbour_pairs(seqs, n_neighbors=2)
     across = [(a, b) for a, b in pairs.tolist() if (a < 4) != (b < 4)]
     assert len(across) == 1
+
+
+def test_hubs_join_every_sequence_to_the_proxy_medoids():
+    from dynmodel.alignment import timemap as tm
+    from dynmodel.alignment.sparse import nearest_neighbour_pairs
+
+    rng = np.random.default_rng(9)
+    seqs = [np.cumsum(rng.normal(size=(int(n), 2)), axis=0) for n in rng.integers(20, 40, size=25)]
+    knn = {tuple(p) for p in nearest_neighbour_pairs(seqs, n_neighbors=3, n_frames=8).tolist()}
+    got = {tuple(p) for p in nearest_neighbour_pairs(seqs, n_neighbors=3, n_frames=8, n_hubs=2, block=6).tolist()}
+    x = np.array([tm.resample(s, tm.linear_time_map(8, len(s))).ravel() for s in seqs])
+    sums = [sum(((x[i] - x[j]) ** 2).sum() for j in range(25)) for i in range(25)]  # slow and obvious
+    hubs = np.argsort(sums)[:2]
+    star = {tuple(sorted((int(h), i))) for h in hubs for i in range(25) if i != h}
+    assert got == knn | star
+
+
+def test_sparse_graph_with_hubs_finds_the_complete_graphs_time_base():
+    # measured on these 120 sequences: without hubs 80 % of the tree paths differ from the complete
+    # graph's and the time maps by 0.43 frame on average; with 10 hubs 15 % and 0.076 frame
+    from dynmodel.alignment.sparse import sparse_alignment_graph
+
+    _, ds = _reference("synthetic")
+    sub = ds.isel(sequence=slice(0, 120))
+    full = align_to_common_time_base(sub, **SETTINGS)
+    for hubs, most_paths, most_frames in ((0, 1.0, 1.0), (10, 0.23, 0.11)):
+        g = sparse_alignment_graph(sub, n_neighbors=5, n_hubs=hubs)
+        assert len(g.parameters["sparse"]["pairs"]) < 120 * 119 // 2 / 4
+        sparse = align_to_common_time_base(sub, graph=g, **SETTINGS)
+        assert sparse.attrs["reference"] == full.attrs["reference"]
+        paths = (sparse["path"].values != full["path"].values).mean()
+        frames = np.abs(sparse["time_map"].values - full["time_map"].values).mean()
+        if hubs:
+            assert paths < most_paths and frames < most_frames
+        else:
+            assert paths > 0.5 and frames > 0.3  # what the hubs are for
