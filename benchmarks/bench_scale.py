@@ -11,20 +11,24 @@ Runs, each in a fresh process (so that peak memory is the run's own):
   with that graph (medoid reference, shortest-path tree, the tree's warping paths, warps,
   output dataset);
 - ``sparse n``: :func:`~dynmodel.alignment.sparse.sparse_alignment_graph` (10 proxy-nearest
-  neighbours, exact DTW on those edges), then the common time base; for ``n <= 1000`` compared
-  with the complete graph's (same reference? share of sequences whose tree path differs; time
-  map differences in frames);
+  neighbours and 20 hubs, exact DTW on those edges; a CSR cost, no ``n x n`` matrix), then the
+  common time base; for ``n <= 1000`` compared with the complete graph's (same reference? share
+  of sequences whose tree path differs; time map differences in frames; error of the time maps
+  against the true warps, mean absolute frames, for both graphs);
 - ``cluster n``: the sparse graph with its DTW on a 2-worker ``LocalCluster`` (processes, one
   thread each, loopback), checked bitwise equal (edge costs, aligned dataset) to the local run.
 
 Each step reports wall time, CPU use (user + system time of the process over wall time: 200 %
 is both cores; the cluster's worker processes are not counted) and peak resident memory (sampled
-every 10 ms). The growth laws are fitted on the complete-graph runs (log-log slope of time
+every 10 ms), with the resident memory at the step's start (the input family itself: about
+650 MB for 10,000 sequences, most of it the generator's ground truth). The growth laws are fitted on the complete-graph runs (log-log slope of time
 against ``n``). The machine is shared: figures vary with the load; CPU seconds vary less than
 wall time.
 
 Run: ``python benchmarks/bench_scale.py`` (``--quick``: n = 100, 300 and a 1,000 sparse run;
-``--sizes``, ``--sparse``, ``--cluster`` to choose).
+``--sizes``, ``--sparse``, ``--cluster`` to choose: ``--sizes 1000 --sparse --cluster`` is the
+complete graph of 1,000, ``--sizes --sparse 10000 --cluster 10000`` the sparse runs of 10,000;
+``--sweep 1000``: neighbours and hubs against the complete graph).
 """
 
 from __future__ import annotations
@@ -42,10 +46,18 @@ import numpy as np
 SETTINGS = dict(weights="auto", weights_method="permutation", seed=0, step_pattern="symmetric1")
 
 
-def family(n):
+def family(n, ground_truth=False):
     from dynmodel.alignment.synthetic import synthetic_family
 
-    return synthetic_family(n_sequences=n, n_frames=75, n_modes=10, length_spread=0.1, seed=1).trajectories
+    fam = synthetic_family(n_sequences=n, n_frames=75, n_modes=10, length_spread=0.1, seed=1)
+    return fam if ground_truth else fam.trajectories
+
+
+def warp_error(fam, aligned) -> float:
+    """Mean |time map - true warp| in frames, over sequences and reference frames."""
+    ref = aligned.attrs["reference"]
+    return float(np.mean([np.abs(aligned["time_map"].sel(sequence=name).values - fam.true_time_map(ref, name)).mean()
+                          for name in fam.names if name != ref]))
 
 
 class Step:
@@ -63,7 +75,8 @@ class Step:
             self.peak = max(self.peak, self._rss())
 
     def __enter__(self):
-        self.peak, self._stop = self._rss(), threading.Event()
+        self.start = self._rss()
+        self.peak, self._stop = self.start, threading.Event()
         self._thread = threading.Thread(target=self._sample, daemon=True)
         self._thread.start()
         self.t0, self.c0 = time.perf_counter(), os.times()
@@ -75,7 +88,8 @@ class Step:
         self._stop.set()
         self._thread.join()
         cpu = (c1.user - self.c0.user) + (c1.system - self.c0.system)
-        self.out[self.name] = {"wall": wall, "cpu_s": cpu, "cpu_pct": 100 * cpu / wall, "peak_mb": self.peak / 1e6}
+        self.out[self.name] = {"wall": wall, "cpu_s": cpu, "cpu_pct": 100 * cpu / wall, "peak_mb": self.peak / 1e6,
+                              "start_mb": self.start / 1e6}
 
 
 def compare(a, b) -> dict:
@@ -95,7 +109,8 @@ def run_one(kind, n):
     from dynmodel.alignment.graph import alignment_graph
     from dynmodel.alignment.sparse import sparse_alignment_graph
 
-    ds = family(n)
+    fam = family(n, ground_truth=True)
+    ds = fam.trajectories
     align_to_common_time_base(ds.isel(sequence=slice(0, 4)), **SETTINGS)  # numba caches loaded
     out = {"kind": kind, "n": n, "frames": [int(ds.n_frames.min()), int(ds.n_frames.max())]}
     kw = {k: v for k, v in SETTINGS.items() if k != "step_pattern"}
@@ -107,16 +122,18 @@ def run_one(kind, n):
         out["paths_computed"] = len(g.results)
     elif kind == "sparse":
         with Step("candidates + exact DTW on them (graph)", out):
-            g = sparse_alignment_graph(ds, n_neighbors=10, **SETTINGS)
+            g = sparse_alignment_graph(ds, n_neighbors=10, n_hubs=20, **SETTINGS)
         with Step("time base (medoid, tree, paths, warps, output)", out):
             aligned = align_to_common_time_base(ds, graph=g, **SETTINGS)
         out["edges"] = len(g.parameters["sparse"]["pairs"])
+        out["cost_is_sparse"] = bool(g.is_sparse)
         if n <= 1000:
             full = align_to_common_time_base(ds, **SETTINGS)
             out["against_complete"] = compare(aligned, full)
             # the tree on the complete graph's reference: how often the sparse graph changes a path
             on_ref = align_to_common_time_base(ds, graph=g, reference=full.attrs["reference"], **SETTINGS)
             out["against_complete_same_reference"] = compare(on_ref, full)
+            out["error_against_true_warps"] = {"complete": warp_error(fam, full), "sparse": warp_error(fam, aligned)}
     else:
         import xarray as xr
         from distributed import Client, LocalCluster
@@ -127,12 +144,12 @@ def run_one(kind, n):
             client = Client(cluster)
             client.run(lambda: __import__("dynmodel.alignment.pairwise"))
         with Step("graph on the cluster", out):
-            g = sparse_alignment_graph(ds, n_neighbors=10, client=client, **SETTINGS)
+            g = sparse_alignment_graph(ds, n_neighbors=10, n_hubs=20, client=client, **SETTINGS)
         with Step("time base (client)", out):
             aligned = align_to_common_time_base(ds, graph=g, **SETTINGS)
         client.close()
         cluster.close()
-        local = sparse_alignment_graph(ds, n_neighbors=10, **SETTINGS)
+        local = sparse_alignment_graph(ds, n_neighbors=10, n_hubs=20, **SETTINGS)
         out["costs_equal_local"] = bool(np.array_equal(g.cost.indptr, local.cost.indptr)
                                         and np.array_equal(g.cost.indices, local.cost.indices)
                                         and np.array_equal(g.cost.data, local.cost.data))
@@ -146,41 +163,31 @@ def run_one(kind, n):
     print(json.dumps(out))
 
 
-def sweep(n, neighbours=(5, 10, 20, 40)):
-    """How the sparse graph's common time base approaches the complete graph's as k grows."""
+def sweep(n, settings=((10, 0), (20, 0), (40, 0), (10, 5), (10, 10), (10, 20), (5, 20), (10, 40))):
+    """How the sparse graph's common time base approaches the complete graph's, by neighbours and hubs."""
     from dynmodel.alignment.common import align_to_common_time_base
     from dynmodel.alignment.graph import alignment_graph
     from dynmodel.alignment.sparse import sparse_alignment_graph
 
-    from dynmodel.alignment.synthetic import synthetic_family
-
-    fam = synthetic_family(n_sequences=n, n_frames=75, n_modes=10, length_spread=0.1, seed=1)
+    fam = family(n, ground_truth=True)
     ds = fam.trajectories
-
-    def error(aligned):  # mean |time map - true warp| in frames, over sequences and reference frames
-        ref = aligned.attrs["reference"]
-        errs = []
-        for name in fam.names:
-            if name != ref:
-                h = aligned["time_map"].sel(sequence=name).values
-                errs.append(np.abs(h - fam.true_time_map(ref, name)).mean())
-        return float(np.mean(errs))
-
     full_graph = alignment_graph(ds, **SETTINGS)
     full = align_to_common_time_base(ds, graph=full_graph, **SETTINGS)
-    print(f"n = {n}: sparse k-NN graph against the complete graph ({n * (n - 1) // 2} edges); "
-          f"complete graph's error against the true warps {error(full):.3f} frames")
-    for k in neighbours:
-        g = sparse_alignment_graph(ds, n_neighbors=k, **SETTINGS)
+    hops = np.mean([len(p.split(" → ")) - 1 for p in full["path"].values])
+    print(f"n = {n}: sparse graphs against the complete graph ({n * (n - 1) // 2} edges; its tree paths have "
+          f"{hops:.2f} hops on average); complete graph's error against the true warps "
+          f"{warp_error(fam, full):.3f} frames")
+    for k, hubs in settings:
+        g = sparse_alignment_graph(ds, n_neighbors=k, n_hubs=hubs, **SETTINGS)
         own = align_to_common_time_base(ds, graph=g, **SETTINGS)
         on_ref = align_to_common_time_base(ds, graph=g, reference=full.attrs["reference"], **SETTINGS)
         c = compare(on_ref, full)
-        print(f"  k = {k:3d}: {len(g.parameters['sparse']['pairs']):6d} edges; own medoid "
+        print(f"  k = {k:3d}, hubs = {hubs:3d}: {len(g.parameters['sparse']['pairs']):6d} edges; own medoid "
               f"{'same' if own.attrs['reference'] == full.attrs['reference'] else 'different'}; on the complete graph's "
               f"reference: paths differ {c['paths_differ']:.0%}, time maps differ by {c['time_map_mean_diff']:.2f} frames "
               f"on average (max {c['time_map_max_diff']:.1f}), {c['sequences_with_diff_over_1_frame']:.0%} of "
-              f"sequences by more than 1 frame somewhere; error against the true warps {error(on_ref):.3f} frames "
-              f"(own medoid {error(own):.3f})", flush=True)
+              f"sequences by more than 1 frame somewhere; error against the true warps {warp_error(fam, on_ref):.3f} "
+              f"frames (own medoid {warp_error(fam, own):.3f})", flush=True)
 
 
 def main():
@@ -214,7 +221,7 @@ def main():
             for step, v in res.items():
                 if isinstance(v, dict) and "wall" in v:
                     print(f"  {step:<50s} {v['wall']:7.1f} s wall  {v['cpu_s']:7.1f} s CPU ({v['cpu_pct']:3.0f} %)  "
-                          f"peak {v['peak_mb']:6.0f} MB")
+                          f"peak {v['peak_mb']:6.0f} MB (at start {v['start_mb']:5.0f})")
             for key in ("paths_computed", "edges", "against_complete", "against_complete_same_reference",
                         "costs_equal_local", "aligned_identical_local"):
                 if key in res:

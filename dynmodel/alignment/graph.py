@@ -587,7 +587,47 @@ def path_text(path: Sequence[str]) -> str:
 
 def medoid(graph: AlignmentGraph) -> str:
     """The sequence whose shortest-path distances to all others have the smallest sum."""
-    return graph.names[int(np.argmin(_distance_sums(graph.cost)))]  # (dense or sparse cost)
+    if graph.is_sparse:
+        return graph.names[_sparse_medoid(graph.cost)]
+    return graph.names[int(np.argmin(_distance_sums(graph.cost)))]
+
+
+def _sparse_medoid(cost, n_jobs: int | None = None, block: int = 64) -> int:
+    """``argmin(_distance_sums(cost))`` of a sparse cost, pruning the sources that cannot win.
+
+    The sources run best candidates first (most edges: the hubs), so that the smallest sum is
+    known early and most other sources stop after a few settled nodes
+    (:func:`~dynmodel.alignment._shortest_paths.sparse_distances_bounded`). A source that is not
+    pruned has its distances summed as ``_distance_sums`` sums them; a pruned one's sum exceeds
+    the smallest by more than the margin, so the argmin (first on ties) is the same.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from . import _shortest_paths as SP
+
+    n = cost.shape[0]
+    indptr, indices, data = _csr(cost)
+    order = np.argsort(-np.diff(indptr), kind="stable")
+    best = np.array([np.inf])
+    sums = np.full(n, np.inf)
+    spans = [order[k:k + block] for k in range(0, n, block)]
+
+    def run(sources):
+        sources = np.ascontiguousarray(sources, dtype=np.int64)
+        out = np.empty((len(sources), n))
+        complete = np.zeros(len(sources), np.bool_)
+        SP.sparse_distances_bounded(indptr, indices, data, sources, out, complete, best, 1.0 + 1e-9)
+        sums[sources[complete]] = out[complete].sum(axis=1)
+
+    workers = min(n_jobs or os.cpu_count() or 1, len(spans))
+    if workers <= 1:
+        for span in spans:
+            run(span)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(run, spans))
+    return int(np.argmin(sums))
 
 
 def _distance_sums(cost: np.ndarray, n_jobs: int | None = None, block: int = 256) -> np.ndarray:

@@ -172,3 +172,23 @@ def test_sparse_graph_with_hubs_finds_the_complete_graphs_time_base():
             assert paths < most_paths and frames < most_frames
         else:
             assert paths > 0.5 and frames > 0.3  # what the hubs are for
+
+
+def test_pruned_sparse_medoid_is_the_argmin_of_all_distance_sums():
+    from dynmodel.alignment.graph import _distance_sums, _sparse_cost_matrix, _sparse_medoid
+
+    rng = np.random.default_rng(11)
+    for n, k, hubs in ((200, 4, 0), (400, 6, 3), (150, 3, 1)):
+        x = rng.normal(size=(n, 4))
+        d = ((x[:, None] - x[None]) ** 2).sum(-1)
+        np.fill_diagonal(d, np.inf)
+        near = np.argsort(d, axis=1)[:, :k]
+        pairs = [np.column_stack([np.repeat(np.arange(n), k), near.ravel()])]
+        pairs += [np.column_stack([np.delete(np.arange(n), h), np.full(n - 1, h)]) for h in range(hubs)]
+        pairs = np.unique(np.sort(np.concatenate(pairs), axis=1), axis=0)
+        costs = np.round(d[pairs[:, 0], pairs[:, 1]], 1)  # rounded: ties between sums
+        cost = _sparse_cost_matrix(n, pairs, costs)
+        assert _sparse_medoid(cost, block=16) == int(np.argmin(_distance_sums(cost)))
+    # two pieces: every sum is infinite, the first sequence wins as argmin's first
+    cost = _sparse_cost_matrix(4, np.array([[0, 1], [2, 3]]), np.array([1.0, 2.0]))
+    assert _sparse_medoid(cost) == int(np.argmin(_distance_sums(cost))) == 0
