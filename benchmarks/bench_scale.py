@@ -222,8 +222,8 @@ def main():
                 if isinstance(v, dict) and "wall" in v:
                     print(f"  {step:<50s} {v['wall']:7.1f} s wall  {v['cpu_s']:7.1f} s CPU ({v['cpu_pct']:3.0f} %)  "
                           f"peak {v['peak_mb']:6.0f} MB (at start {v['start_mb']:5.0f})")
-            for key in ("paths_computed", "edges", "against_complete", "against_complete_same_reference",
-                        "costs_equal_local", "aligned_identical_local"):
+            for key in ("paths_computed", "edges", "cost_is_sparse", "against_complete", "against_complete_same_reference",
+                        "error_against_true_warps", "costs_equal_local", "aligned_identical_local"):
                 if key in res:
                     print(f"  {key}: {res[key]}")
     complete = [r for r in results if r["kind"] == "complete"]

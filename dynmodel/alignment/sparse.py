@@ -61,7 +61,7 @@ def _proxy_rows(x, norms, rows):
     return d
 
 
-def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16, block: int = 1024,
+def nearest_neighbour_pairs(sequences, n_neighbors: int = 10, n_frames: int = 16, block: int = 256,
                             n_hubs: int = 0) -> np.ndarray:
     """Candidate edges of a sparse alignment graph: every sequence with its proxy-nearest others
     (and with the hubs).
