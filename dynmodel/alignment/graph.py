@@ -180,7 +180,7 @@ class AlignmentGraph:
         >>> import numpy as np
         >>> t = np.linspace(0, 1, 20)[:, None]
         >>> g = alignment_graph({"a": np.sin(6 * t), "b": np.sin(6 * t**1.2)}, weights=(1, 0, 0))
-        >>> g.cost_between(0, 1) == g.cost[0, 1], g.cost_between(1, 1)
+        >>> bool(g.cost_between(0, 1) == g.cost[0, 1]), g.cost_between(1, 1)
         (True, 0.0)
         """
         return _cost_at(self.cost, int(i), int(j))
