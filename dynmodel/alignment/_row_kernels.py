@@ -8,12 +8,16 @@ sequence against every frame of the shorter one:
 
 1. the row's local costs for all columns at once: the row frame's features are scalars, the
    shorter sequence is stored feature-major (``(features, frames)``, contiguous in frames), so
-   each pass over the columns is one contiguous load per feature and vectorises (SIMD);
-2. the part of the recurrence that does not depend on the same row (``min`` over the cells of
-   the previous row), also vectorised;
-3. the serial pass along the row (the cell to the left).
+   each pass over the columns is one contiguous load per feature and vectorises (SIMD); two rows
+   are computed per pass (the column loads are shared, the two sums are independent chains);
+2. the DP over the two rows: without a window in one loop over the columns, the second row one
+   cell behind the first (two dependency chains of ``min`` and ``+`` that overlap); with a
+   window row by row, the part from the previous row first (vectorised), then the serial pass
+   along the row (the cell to the left).
 
-Memory: two rows of the shorter sequence's length (O(min(M, N)) per pair). The sum over features
+The ``min`` of the candidate costs is the same whatever the order of the comparisons, so the
+accumulated cost is the diagonal kernel's. Memory: a few rows of the shorter sequence's length
+(O(min(M, N)) per pair). The sum over features
 is the same left-to-right sum as in :mod:`._kernels` (first feature, then one at a time, in
 feature order; the groups' weighted sum ``((w0 s0) + w1 s1) + w2 s2``), and no fast-math
 reassociation is allowed, so the costs are bitwise those of the diagonal kernel (and of scipy's
