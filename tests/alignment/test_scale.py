@@ -111,6 +111,10 @@ def test_sparse_graph_edges_are_the_complete_graphs_and_paths_go_through_them():
     j = [g.index(v) for v in aligned["edge_peer"].values]
     np.testing.assert_array_equal(aligned["sparse_edge_cost"].values, full.cost[i, j])
     validate(aligned, "aligned")
+    from dynmodel.report.figures.timebase import graph_paths_figure
+
+    with pytest.raises(ValueError, match="sparse graph"):  # the figure of a complete graph says so
+        graph_paths_figure(aligned)
 
 
 def test_nearest_neighbour_pairs_against_a_slow_obvious_search():

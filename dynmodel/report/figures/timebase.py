@@ -78,6 +78,9 @@ def graph_paths_figure(aligned: xr.Dataset, title: str | None = None) -> Figure:
     >>> type(graph_paths_figure(aligned)).__name__
     'Figure'
     """
+    if "edge_cost" not in aligned and "sparse_edge_cost" in aligned:
+        raise ValueError("'aligned' was aligned on a sparse graph (its edges in 'sparse_edge_cost'): the graph "
+                         "figure draws a complete graph of a few sequences; align a subset without graph=.")
     if "edge_cost" not in aligned:
         raise ValueError("'aligned' has no 'edge_cost': it was aligned without a graph (method 'linear').")
     names = _names(aligned)
