@@ -458,14 +458,15 @@ def project(models, landmarks: xr.Dataset, space: str = "motion", videos=None) -
 
 def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | None = None,
           weights="auto", features: str | None = None, audio_balance: float | None = None,
-          smoothing: int | None = None, **kwargs) -> xr.Dataset:
+          smoothing: int | None = None, consensus: bool | None = None, **kwargs) -> xr.Dataset:
     """All sequences on one common time base.
 
     The defaults (:data:`dynmodel.alignment.common.PIPELINE_DEFAULTS`) are those chosen by
     leave-one-clip-out selection on real speech (``benchmarks/bench_word_timing.py``):
     graph-based weighted derivative DTW with automatic weights, squared Euclidean metric,
     ``symmetric1`` steps, on the face trajectories together with MFCCs of each clip's own audio
-    (balance 0.75 on the audio), both smoothed over 9 frames (Savitzky-Golay). Without readable
+    (balance 0.75 on the audio), both smoothed over 9 frames (Savitzky-Golay), each time map the
+    consensus of the graph's routes (the direct one and those through one other sequence). Without readable
     audio the face alone is used, with an ``AudioUnavailableWarning``. A ``graph=`` built outside
     ``align`` (e.g. ``alignment_graph_distributed``) compared the trajectories as given: unless
     ``features``/``smoothing`` are given, the alignment then uses those (``"face"``, no
@@ -488,6 +489,10 @@ def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | Non
         Share of the audio in the cost for audio+face (default 0.75).
     smoothing : int, optional
         Savitzky-Golay window in frames applied to the features (default 9; 0: none).
+    consensus : bool, optional
+        Average each time map over the graph's routes
+        (:func:`dynmodel.alignment.consensus.consensus_warp`); default ``True`` for
+        ``"gwddtw"``, ``False`` (and refused) for the other methods.
     **kwargs
         ``metric``, ``step_pattern``, ``smooth``, ``normalized``, ``graph``, ``audio``, ``window``,
         ... as :func:`dynmodel.alignment.common.align_to_common_time_base` takes.
@@ -533,9 +538,11 @@ def align(trajectories: xr.Dataset, method: str = "gwddtw", reference: str | Non
         smoothing = 0 if outside else PIPELINE_DEFAULTS["smoothing"]
     if audio_balance is None:
         audio_balance = PIPELINE_DEFAULTS["audio_balance"]
+    if consensus is None:
+        consensus = PIPELINE_DEFAULTS["consensus"] and method == "gwddtw"
     aligned = align_to_common_time_base(trajectories, reference=reference, method=method, weights=weights,
                                         features=features, audio_balance=audio_balance, smoothing=smoothing,
-                                        **kwargs)
+                                        consensus=consensus, **kwargs)
     earlier = [x for x in trajectories.attrs.get(ATTR, "").split("\n") if x]
     if earlier:  # warnings of the inputs (e.g. the resampling) stay with the result
         mine = [x for x in aligned.attrs.get(ATTR, "").split("\n") if x]

@@ -200,7 +200,7 @@ def cmd_align(args) -> None:
         kwargs["metric"] = args.metric
     aligned = api.align(traj, method=args.method, reference=args.reference, weights=args.weights,
                         normalized=args.normalized, features=args.features, audio_balance=args.audio_balance,
-                        smoothing=args.smoothing, **kwargs)
+                        smoothing=args.smoothing, consensus=args.consensus, **kwargs)
     path = api.save(aligned, args.output, kind="aligned")
     _say(f"aligned: {path} — reference {aligned.attrs['reference']}, {aligned.sizes['ref_frame']} frames")
     _say(f"  features: {aligned.attrs.get('features', '')}")
@@ -395,6 +395,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--audio-balance", type=float, help="share of the audio for audio+face (default 0.75)")
     p.add_argument("--smoothing", type=int,
                    help="Savitzky-Golay window in frames over the features (default 9; 0: none)")
+    p.add_argument("--consensus", action=argparse.BooleanOptionalAction, default=None,
+                   help="gwddtw: average each time map over the graph's routes through one other sequence "
+                        "(default: on for gwddtw)")
     p.set_defaults(func=cmd_align)
 
     p = sub.add_parser("dynamics", help="model the dynamics: mean, PCA of timing and amplitude, typicality")

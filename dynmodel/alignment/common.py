@@ -59,6 +59,7 @@ from ..datasets import frame_rate
 from ..exceptions import AudioUnavailableWarning, warn
 from ..io.store import KIND_ATTR
 from . import features as F
+from .consensus import N_PIVOTS, consensus_warp
 from .dtw import check_weight_spec
 from . import timemap as tm
 from .graph import (ARROW, PEER, AlignmentGraph, alignment_graph, medoid, path_text,
@@ -74,7 +75,7 @@ FEATURES = ("face", "audio", "audio+face", "auto")
 #: table in ``benchmarks/README.md``). ``"auto"`` features: audio+face when every sequence's
 #: source has an audio track, the face alone (with an :class:`AudioUnavailableWarning`) otherwise.
 PIPELINE_DEFAULTS = {"method": "gwddtw", "weights": "auto", "metric": "sqeuclidean", "step_pattern": "symmetric1",
-                     "features": "auto", "audio_balance": 0.75, "smoothing": 9}
+                     "features": "auto", "audio_balance": 0.75, "smoothing": 9, "consensus": True}
 _DTW_DEFAULTS = {"metric": "sqeuclidean", "window": None, "window_size": None, "weights_method": "permutation",
                  "seed": 0}  # dtw()'s defaults: a graph that records none of these used them
 _EXECUTION_ONLY = {"n_jobs", "return_path", "names"}  # how the pairs are computed, not what
@@ -204,6 +205,7 @@ def align_to_common_time_base(
     audio_balance: float = 0.75,
     smoothing: int = 0,
     audio: xr.Dataset | None = None,
+    consensus: bool = False,
     **dtw_kwargs,
 ) -> xr.Dataset:
     """Put every sequence of a trajectories dataset on the time base of one reference.
@@ -244,6 +246,11 @@ def align_to_common_time_base(
         Savitzky-Golay window (frames) applied to the features; 0: none.
     audio : xarray.Dataset, optional
         Audio features already computed.
+    consensus : bool
+        For ``"gwddtw"``: each sequence's time map is the mean over the direct route to the
+        reference and the routes through each of up to 10 other sequences
+        (:func:`dynmodel.alignment.consensus.consensus_warp`) instead of the shortest path's
+        (default ``False`` here; ``True`` in :data:`PIPELINE_DEFAULTS`).
     **dtw_kwargs
         Passed to :func:`dynmodel.alignment.dtw.dtw` (``metric``, ``window``, ``window_size``,
         ``weights_method``, ``seed``).
@@ -261,6 +268,9 @@ def align_to_common_time_base(
         weights and smoothing as used).
     """
     w = _check_method(method, weights)
+    if consensus and method != "gwddtw":
+        raise ValueError(f"'consensus' averages routes of the alignment graph: it needs method='gwddtw', got "
+                         f"method={method!r}; pass consensus=False or method='gwddtw'.")
     if method != "linear":
         dtw_kwargs["step_pattern"] = step_pattern
         feats = alignment_features(trajectories, features, audio_balance, smoothing, audio)
@@ -308,7 +318,11 @@ def align_to_common_time_base(
         else:
             tree = {name: ([reference] if name == reference else [name, reference]) for name in names}
         results = {}
-        warps = warp_along_tree(graph, {n: tree[n] for n in names if n != reference}, smooth=smooth)
+        if consensus and graph is not None:
+            warps = {n: consensus_warp(graph, n, reference, smooth=smooth) for n in names if n != reference}
+            route_frozen = [warps[n].route_frozen_fraction for n in warps]
+        else:
+            warps = warp_along_tree(graph, {n: tree[n] for n in names if n != reference}, smooth=smooth)
         for name in names:
             if name == reference:
                 ident = np.arange(n_ref, dtype=float)
@@ -364,7 +378,7 @@ def align_to_common_time_base(
         "align_arguments": json.dumps({"method": method, "weights": w if isinstance(w, str) or w is None else list(w),
                                        "smooth": bool(smooth), "normalized": bool(normalized),
                                        "features": str(features), "smoothing": int(smoothing),
-                                       "audio_balance": float(audio_balance),
+                                       "audio_balance": float(audio_balance), "consensus": bool(consensus),
                                        **({} if method == "linear" else dtw_kwargs)}, default=str),
         "space": str(src.attrs.get("space", "")),
         "trajectories_version": str(src.attrs.get("dynmodel_version", "")),
@@ -378,6 +392,10 @@ def align_to_common_time_base(
         ds.attrs["weights"] = str(used.get("weights", w))
         ds.attrs["audio_balance"] = float(audio_balance) if "audio" in feats.attrs.get("features_kind", "") else -1.0
         ds.attrs["smoothing"] = int(smoothing)
+        ds.attrs["consensus"] = (f"time maps averaged over the direct route and the routes through up to "
+                                 f"{N_PIVOTS} other sequences" if consensus else "none (one route per sequence)")
+        if consensus and graph is not None:  # the single routes, for comparison with the averaged correspondence
+            ds.attrs["frozen_fraction_raw_routes"] = float(np.mean(route_frozen)) if route_frozen else 0.0
         for line in str(feats.attrs.get("dynmodel_warnings", "")).split("\n"):
             if line:
                 prev = ds.attrs.get("dynmodel_warnings", "")

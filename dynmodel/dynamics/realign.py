@@ -42,6 +42,7 @@ import xarray as xr
 from .. import _dims as D
 from ..alignment import timemap as tm
 from ..alignment.common import PIPELINE_DEFAULTS, _check_method, alignment_features
+from ..alignment.consensus import consensus_warp
 from ..datasets import frame_rate
 from ..alignment.graph import (AlignmentGraph, WarpAlongPath, alignment_graph, medoid, path_text, shortest_path,
                                shortest_path_tree)
@@ -154,6 +155,7 @@ def leave_one_out_alignments(aligned) -> dict:
     features = str(args.pop("features", "face"))
     smoothing = int(args.pop("smoothing", 0))
     audio_balance = float(args.pop("audio_balance", PIPELINE_DEFAULTS["audio_balance"]))
+    consensus = bool(args.pop("consensus", False))
     trajectories = source_trajectories(aligned)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     if len(names) < 3:
@@ -182,11 +184,14 @@ def leave_one_out_alignments(aligned) -> dict:
         # what dm.align does on the others (align_to_common_time_base with this graph), with the
         # warps shared between the leave-one-out sets (tests check the two agree)
         reference = medoid(sub)
-        if method == "gwddtw":
-            tree = {n: p for n, (p, _) in shortest_path_tree(sub, reference).items()}
+        if consensus:
+            rows = [consensus_warp(sub, n, reference, smooth=smooth, warp=warps) for n in sub.names]
         else:
-            tree = {n: ([reference] if n == reference else [n, reference]) for n in sub.names}
-        rows = [warps(tree[n]) for n in sub.names]
+            if method == "gwddtw":
+                tree = {n: p for n, (p, _) in shortest_path_tree(sub, reference).items()}
+            else:
+                tree = {n: ([reference] if n == reference else [n, reference]) for n in sub.names}
+            rows = [warps(tree[n]) for n in sub.names]
         others = xr.Dataset(
             {"trajectory": ((D.SEQUENCE, D.REF_FRAME, D.MODE), np.stack([tm.resample(seqs[n], r.time_map) for n, r in zip(sub.names, rows)])),
              "time_map": ((D.SEQUENCE, D.REF_FRAME), np.stack([r.time_map for r in rows])),
@@ -196,8 +201,12 @@ def leave_one_out_alignments(aligned) -> dict:
             coords={D.SEQUENCE: sub.names, D.MODE: modes},
             attrs={"reference": reference, "fps": frame_rate(aligned)},
         )
-        path = shortest_path(graph, name, reference) if method == "gwddtw" else [name, reference]
-        warp = warps(path)
+        if consensus:  # the routes through the others (the judged sequence is no pivot of theirs)
+            warp = consensus_warp(graph, name, reference, smooth=smooth, warp=warps)
+            path = warp.path
+        else:
+            path = shortest_path(graph, name, reference) if method == "gwddtw" else [name, reference]
+            warp = warps(path)
         out[name] = LeaveOneOut(others=others, trajectory=tm.resample(seqs[name], warp.time_map),
                                 time_map=np.asarray(warp.time_map, dtype=float), path=path_text(path),
                                 cost=float(warp.cost), frozen_fraction=float(warp.frozen_fraction))
