@@ -42,7 +42,7 @@ _ENGINE = [
     "pairwise_costs_distributed",
     "alignment_graph_distributed",
 ]
-_LAZY_MODULES = ("common", "graph", "sparse", "timemap", "synthetic", "features", "audio", "word_timing")
+_LAZY_MODULES = ("common", "graph", "consensus", "sparse", "timemap", "synthetic", "features", "audio", "word_timing")
 
 
 def _lazy_names() -> dict[str, str]:

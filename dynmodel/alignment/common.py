@@ -29,7 +29,9 @@ Defaults: automatic weights, the squared Euclidean metric, the paper's ``symmetr
 pattern (eq. 3) and total (not length-normalised) costs as graph edges, monotone-spline time
 maps. :data:`PIPELINE_DEFAULTS` are those of :func:`dynmodel.align`, the CLI and the demo,
 chosen by leave-one-clip-out selection on real speech (``benchmarks/bench_word_timing.py``):
-audio and face features with balance 0.75 on the audio, smoothed over 9 frames. On the seeded ground-truth benchmark (``benchmarks/bench_groundtruth.py``) plain DTW is
+audio and face features with balance 0.75 on the audio, smoothed over 9 frames, and consensus
+time maps (each the mean over the graph's direct route and its routes through one other
+sequence, :mod:`dynmodel.alignment.consensus`). On the seeded ground-truth benchmark (``benchmarks/bench_groundtruth.py``) plain DTW is
 the most accurate when sequences differ only in timing, and the graph with derivative or
 automatic weights when their amplitudes differ too; ``symmetric1`` beat ``symmetric2`` in every
 scenario.

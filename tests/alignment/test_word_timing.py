@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 
 import dynmodel as dm
-from dynmodel.alignment.common import align_to_common_time_base
+from dynmodel.alignment.common import PIPELINE_DEFAULTS, align_to_common_time_base
 from dynmodel.alignment.word_timing import boundary_errors, grid_sentence, map_boundaries, word_boundaries, word_table
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "grid"
 #: published in benchmarks/README.md (bench_word_timing.py): mean error of the default pipeline and
 #: of linear stretching over the 110 ordered pairs, in frames
-DEFAULT_ERROR, LINEAR_ERROR = 2.21, 5.01
+DEFAULT_ERROR, LINEAR_ERROR = 1.86, 5.01
+#: published there too: held-out (leave-one-clip-out) error of selecting from the declared grid
+HELD_OUT_ERROR = 1.90
 
 
 def test_every_clip_has_its_sentence_in_order():
@@ -77,8 +79,48 @@ def test_default_pipeline_beats_linear_on_real_speech():
     draws = np.random.default_rng(0).integers(0, n, size=(2000, n))
     assert np.percentile(d[draws].mean(axis=1), 97.5) < 0
     assert "audio" in aligned.attrs["features"] and aligned.attrs["step_pattern"] == "symmetric1"
-    assert aligned.attrs["frozen_fraction_raw_path"] <= 0.11 * 1.5
+    assert aligned.attrs["frozen_fraction_raw_path"] <= 0.10  # the averaged correspondence (0.010 published)
     assert aligned.attrs["frozen_fraction_time_map"] == 0.0
+    assert aligned.attrs["consensus"].startswith("time maps averaged")
+
+
+def _per_clip(e):
+    n = len(e)
+    return np.array([np.nanmean(np.r_[e[c, np.arange(n) != c], e[np.arange(n) != c, c]]) for c in range(n)])
+
+
+@pytest.mark.slow
+def test_default_is_selected_from_the_declared_grid_with_a_held_out_error_below_the_goal():
+    """Nested leave-one-clip-out over the grid declared in bench_word_timing.py (audio balance 0, 0.25,
+    0.5, 0.75, 1 x Savitzky-Golay 0, 5, 9; consensus routes): for each clip the setting best on the
+    other ten is scored on the pairs with that clip. The mean is the held-out error of the default's
+    selection (goal of issue 11: <= 2.5 frames), and the default is the setting most folds choose."""
+    from dynmodel.alignment.audio import audio_trajectories
+    from dynmodel.landmarks.formats import load_grid_landmarks
+
+    landmarks = dm.interpolate_gaps(load_grid_landmarks(), max_gap=2)
+    trajectories = dm.project(dm.fit_face_models(landmarks, progress=False), landmarks, space="motion")
+    audio = audio_trajectories(trajectories)
+    errors = {}
+    for balance in (0.0, 0.25, 0.5, 0.75, 1.0):
+        features = {0.0: "face", 1.0: "audio"}.get(balance, "audio+face")
+        for smoothing in (0, 5, 9):
+            aligned = dm.align(trajectories, features=features, audio_balance=balance, smoothing=smoothing, audio=audio)
+            errors[(balance, smoothing)] = boundary_errors(aligned).values
+    n = 11
+    held, chosen = np.empty(n), []
+    for c in range(n):
+        keep = np.arange(n) != c
+        best = min(errors, key=lambda k: (np.nanmean(errors[k][np.ix_(keep, keep)]), k))
+        chosen.append(best)
+        held[c] = _per_clip(errors[best])[c]
+    assert held.mean() <= 2.5 and held.mean() <= HELD_OUT_ERROR * 1.15, held.mean()
+    linear = _per_clip(boundary_errors(dm.align(trajectories, method="linear")).values)
+    d = held - linear
+    draws = np.random.default_rng(0).integers(0, n, size=(2000, n))
+    assert np.percentile(d[draws].mean(axis=1), 97.5) < 0
+    most = max(set(chosen), key=chosen.count)
+    assert most == (PIPELINE_DEFAULTS["audio_balance"], PIPELINE_DEFAULTS["smoothing"]), chosen
 
 
 def test_graph_built_with_other_settings_is_refused():

@@ -4,7 +4,7 @@ import scipy.stats as st
 
 import dynmodel as dm
 from dynmodel import _dims as D
-from dynmodel.alignment.common import align_to_common_time_base
+from dynmodel.alignment.common import PIPELINE_DEFAULTS, align_to_common_time_base
 from dynmodel.dynamics import DynamicsModel, simulate_aligned, typicality
 from dynmodel.dynamics.realign import can_realign, leave_one_out_alignments
 from dynmodel.dynamics.typicality import _isotropic_rows
@@ -23,7 +23,8 @@ def test_leave_one_out_alignment_is_dm_align_without_the_sequence(aligned):
     for left_out in (aligned.attrs["reference"], names[-1]):
         others = aligned.source_trajectory.sel(sequence=[n for n in names if n != left_out])
         traj = others.to_dataset(name="trajectory").assign(n_frames=aligned.n_frames.sel(sequence=others.sequence))
-        direct = align_to_common_time_base(traj.assign_attrs(fps=aligned.attrs["fps"]))
+        direct = align_to_common_time_base(traj.assign_attrs(fps=aligned.attrs["fps"]),
+                                           consensus=PIPELINE_DEFAULTS["consensus"])
         case = cases[left_out]
         assert case.others.attrs["reference"] == direct.attrs["reference"]
         np.testing.assert_allclose(case.others.time_map.values, direct.time_map.values, atol=1e-9)
@@ -76,7 +77,7 @@ def test_realignment_with_the_default_audio_and_smoothed_features_is_dm_align_wi
     feats = alignment_features(trajectories, PIPELINE_DEFAULTS["features"], PIPELINE_DEFAULTS["audio_balance"],
                                PIPELINE_DEFAULTS["smoothing"])
     others = [s for s in trajectories.sequence.values if s != left_out]
-    direct = align_to_common_time_base(feats.sel(sequence=others))
+    direct = align_to_common_time_base(feats.sel(sequence=others), consensus=PIPELINE_DEFAULTS["consensus"])
     case = cases[left_out]
     assert case.others.attrs["reference"] == direct.attrs["reference"]
     np.testing.assert_allclose(case.others.time_map.values, direct.time_map.values, atol=1e-9)
