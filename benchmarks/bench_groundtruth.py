@@ -64,6 +64,8 @@ METHODS = [
     ("graph wddtw, auto w, symmetric2", "gwddtw", "auto", {"step_pattern": "symmetric2"}),
     ("graph wddtw, auto w, P1", "gwddtw", "auto", {"step_pattern": "symmetricP1"}),
     ("graph derivative DTW", "gwddtw", (0.0, 1.0, 0.0), {}),
+    ("graph wddtw, auto w, consensus routes", "gwddtw", "auto", {"consensus": True}),
+    ("graph derivative DTW, consensus routes", "gwddtw", (0.0, 1.0, 0.0), {"consensus": True}),
 ]
 
 

@@ -98,12 +98,13 @@ def _check_method(method, weights):
     return check_weight_spec(weights)
 
 
-def _method_text(method, weights, smooth, normalized, dtw_kwargs) -> str:
+def _method_text(method, weights, smooth, normalized, dtw_kwargs, consensus=False) -> str:
     if method == "linear":
         return "linear"
     parts = [f"weights={weights if isinstance(weights, str) else tuple(weights)}"]
     parts += [f"{k}={v!r}" for k, v in sorted(dtw_kwargs.items())]
     parts += [f"cost={'normalized' if normalized else 'total'}", f"smooth={bool(smooth)}"]
+    parts += ["consensus=True"] if consensus else []
     return f"{method}({', '.join(parts)})"
 
 
@@ -368,7 +369,7 @@ def align_to_common_time_base(
     ds.attrs = {
         "fps": frame_rate(src),
         "reference": reference,
-        "method": _method_text(method, w, smooth, normalized, dtw_kwargs),
+        "method": _method_text(method, w, smooth, normalized, dtw_kwargs, consensus),
         "alignment": method,
         "smooth": int(bool(smooth)),
         "normalized_cost": int(bool(normalized)),

@@ -253,7 +253,9 @@ def _alignment_items(folder: Path) -> list[dict]:
     aligned = open_dataset(aligned_path, kind="aligned")
     items = [("figure", timebase.graph_paths_figure(aligned),
               "The alignment graph: every sequence is a node, edges are pairwise alignment costs; "
-              "thick edges are the paths each sequence takes to the reference.")]
+              "thick edges are the paths each sequence takes to the reference"
+              + ("; each time map is the mean over that path and the paths through one other sequence "
+                 "(consensus)." if str(aligned.attrs.get("consensus", "")).startswith("time maps averaged") else "."))]
     if traj_path.exists():
         traj = open_dataset(traj_path, kind="trajectories")
         items.append(("figure", timebase.mode_before_after_figure(traj, aligned, mode=1),

@@ -16,7 +16,7 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "grid"
 #: of linear stretching over the 110 ordered pairs, in frames
 DEFAULT_ERROR, LINEAR_ERROR = 1.86, 5.01
 #: published there too: held-out (leave-one-clip-out) error of selecting from the declared grid
-HELD_OUT_ERROR = 1.90
+HELD_OUT_ERROR = 1.86
 
 
 def test_every_clip_has_its_sentence_in_order():
