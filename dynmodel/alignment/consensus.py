@@ -23,7 +23,7 @@ Examples
 >>> w = consensus_warp(g, "s3", "s0")
 >>> w.routes
 4
->>> bool(np.all(np.diff(w.time_map) > 0)), w.time_map[0], w.time_map[-1]
+>>> bool(np.all(np.diff(w.time_map) > 0)), float(w.time_map[0]), float(w.time_map[-1])
 (True, 0.0, 39.0)
 """
 
