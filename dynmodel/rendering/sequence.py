@@ -143,7 +143,7 @@ class RenderedSequence:
         """
         return self.n_frames / self.fps
 
-    def write(self, folder, stem: str | None = None, crf: int = 14) -> dict[str, Path | None]:
+    def write(self, folder, stem: str | None = None, crf: int = 8, tune: str | None = None) -> dict[str, Path | None]:
         """Write ``<stem>.mp4`` (H.264 + AAC) and ``<stem>.wav`` into ``folder``, atomically.
 
         Parameters
@@ -153,7 +153,16 @@ class RenderedSequence:
         stem : str, optional
             File name without suffix; default the sequence's name.
         crf : int
-            H.264 constant rate factor (lower is better quality; 18 is visually lossless).
+            H.264 constant rate factor (lower is better quality). The default 8 keeps the decoded
+            stimulus as sharp as its source: on the demo's stimuli the variance of the Laplacian
+            inside the face of decoded frames over the source frames' is 0.92-0.95 at worst and
+            0.97-1.01 on average (PSNR 40-42 dB against the rendered frames), where crf 14 (the
+            former default) dropped single frames to 0.83 and crf 10 to 0.88, for about 2.6 times
+            the bytes of crf 14 (~250 kB a second at 360x288).
+        tune : str or None
+            x264 tuning (see :func:`dynmodel.io.media.write_video`); ``'grain'`` keeps fine detail at
+            higher crf but adds high frequencies the source does not have (the α = 1 control at
+            crf 14: 1.06 of the source's sharpness on average, single frames 1.16).
 
         Returns
         -------
@@ -174,7 +183,7 @@ class RenderedSequence:
         folder = Path(folder)
         stem = stem or self.name
         video = media.write_video(folder / f"{stem}.mp4", self.frames, self.fps, audio=self.audio,
-                                  crf=crf)
+                                  crf=crf, tune=tune)
         wav = media.write_wav(folder / f"{stem}.wav", self.audio) if self.audio is not None else None
         return {"video": video, "audio": wav}
 
@@ -308,15 +317,24 @@ def _pick_synthesiser(synthesiser, speaker: str, space: str):
     return synth
 
 
+def _warped(interpolator, face, t, source_params, params, pose):
+    """One output frame of the warp path: the retimed frame, its face drawn from the source frame
+    through the flow and the shape warp composed (one resampling)."""
+    where = interpolator.sampling_at(t)
+    sampling = None if where is None else (interpolator.frames[where[0]], where[1], where[2])
+    return face.warp(interpolator.frame_at(t), source_params, params, pose, sampling=sampling)
+
+
 def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, source=None):
-    """Warn (and with ``clamp`` clip) where the trajectory goes further from the model's mean than
-    ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
+    """Warn (or, asked to ``clamp``, clip and record) where the trajectory goes further from the model's
+    mean than ``max_sd`` SD and than any frame of the source (``source``: the source's own parameters)."""
     import warnings
 
-    from .._validation import check_range
+    from .._validation import check_range, check_type
     from ..exceptions import ExtrapolationWarning
 
     max_sd = check_range("max_sd", max_sd, 0.0, None, low_inclusive=False)
+    check_type("clamp", clamp, (bool, np.bool_))
     if face is None:
         return trajectory
     sd = face.parameter_sd()
@@ -334,13 +352,15 @@ def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, sourc
     frames = int(beyond.any(axis=1).sum())
     what = (f"sequence {sequence!r}: {frames} frame(s) reach {worst:.1f} SD from the face model's mean, beyond "
             f"max_sd={max_sd:g} SD and beyond every frame of the source")
-    if clamp:
+    if clamp:  # asked for: done and recorded (attrs, the stimulus manifest), not a fallback to warn about
         trajectory = trajectory.copy()
         trajectory[:, :m] = np.clip(trajectory[:, :m], -limit * sd, limit * sd)
-        text = f"{what}; clamped there (per parameter)."
-    else:
-        text = (f"{what}: the face model has seen no such face and draws an extrapolation; use a smaller "
-                "level, or clamp=True to clip the parameters there.")
+        attrs["clamped"] = (f"{frames} frame(s), {int(beyond.sum())} parameter value(s) clipped at "
+                            f"max_sd={max_sd:g} SD (or the source's own extreme), from up to {worst:.1f} SD")
+        attrs["largest_sd_from_mean"] = float(np.nanmax(np.abs(trajectory[:, :m]) / sd))
+        return trajectory
+    text = (f"{what}: the face model has seen no such face and draws an extrapolation; use a smaller "
+            "level, or clamp=True to clip the parameters there.")
     warnings.warn(ExtrapolationWarning(text), stacklevel=3)
     attrs["dynmodel_warnings"] = (attrs.get("dynmodel_warnings", "") + "\n" if attrs.get("dynmodel_warnings")
                                   else "") + f"ExtrapolationWarning: {text}"
@@ -388,17 +408,25 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         frames do not go further (they were in the training set, so α = 1 never warns). A
         frame beyond it raises an :class:`~dynmodel.exceptions.ExtrapolationWarning` (the face
         model has seen no such face; e.g. ``α = 10`` reaches ~27 SD), recorded in
-        ``attrs["dynmodel_warnings"]``.
+        ``attrs["dynmodel_warnings"]``. The check is per parameter, against the source's own
+        extreme in that parameter, because that is where a face leaves what the model has seen:
+        exaggerating the demo's least typical GRID speakers by 1.5 takes one shape mode to 5.4 and
+        5.7 SD where no frame of the eleven training clips goes beyond 4.1 and 4.0 (each clip's own
+        frames stay within 4.6), and the whole face beyond 99 % of the training faces (Mahalanobis
+        distance 13-15 against 10.4). That is a real extrapolation, not an artefact of the measure,
+        so the warning stays; ``clamp`` is the documented way to stay inside the range.
     clamp : bool
         Clip every parameter at that limit (``max_sd`` SD, or the source's own extreme if further)
-        before drawing, and say so in the warning, instead of drawing the extrapolated face.
+        before drawing. What was clipped is recorded in ``attrs["clamped"]`` (and, for a stimulus
+        set, in its manifest) instead of warning: it was asked for.
 
     Returns
     -------
     RenderedSequence
         ``attrs`` hold ``largest_mouth_change_px`` (largest change of the inner-lip opening from
         the source frame's, warp mode, 68-point landmarks) and ``largest_timing_change_ms`` (largest shift of an output
-        frame from its source time), and ``control`` (``"processed original"`` when the frames went
+        frame from its source time), ``largest_sd_from_mean`` (of the parameters drawn), ``clamped``
+        (what ``clamp`` clipped, when it did), and ``control`` (``"processed original"`` when the frames went
         through the warp path with no change of shape or timing).
 
     Examples
@@ -486,7 +514,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
         if bad.any():
             raise ValueError(f"sequence {sequence!r}: output frames {np.flatnonzero(bad).tolist()[:10]} have NaN "
                              "parameters or pose; fill the tracking gaps first (dm.interpolate_gaps).")
-        frames = np.stack([face.warp(interpolator.frame_at(t), source_params[k], trajectory[k], poses[k])
+        frames = np.stack([_warped(interpolator, face, t, source_params[k], trajectory[k], poses[k])
                            for k, t in enumerate(video_tm)])
         shapes = [np.stack([face.image_shape(p[k], poses[k]) for k in range(len(tm))])
                   for p in (source_params, trajectory)]
@@ -540,7 +568,8 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
         How far, in standard deviations of each face-model parameter, a synthesised face may go
         from the model's mean before a warning (see :func:`render_sequence`).
     clamp : bool
-        Clip the parameters at that limit instead of drawing the extrapolated face.
+        Clip the parameters at that limit instead of drawing the extrapolated face (see
+        :func:`render_sequence`).
 
     Returns
     -------

@@ -54,8 +54,8 @@ def _check(out, frames, face, ds, name, label):
     src_p = ds.source_trajectory.values[0, :n]
     pose = np.stack([ds[v].values[0, :n] for v in POSES], 1)
     ratios, worst_edges, psnrs = [], 0.0, []
-    for k in range(0, n, 3):
-        j = int(round(tm[k]))  # between frames (retimed by optical flow): against the nearest one
+    for k in range(n):  # every frame: the worst is a frame between two source frames
+        j = int(np.floor(tm[k] + 0.5))  # between frames: against the one frame moved there (the nearer; halves up)
         mask = face_mask(face.image_shape(src_p[k], pose[k]), frames.shape[1:3])
         ratios.append(sharpness(out.frames[k], mask) / sharpness(frames[j], mask))
         worst_edges = max(worst_edges, excess_edges(out.frames[k], frames[j], mask))
@@ -64,9 +64,11 @@ def _check(out, frames, face, ds, name, label):
     ratios = np.array(ratios)
     assert len(ratios) >= 5, label
     print(label, "sharpness / source: mean", ratios.mean().round(3), "min", ratios.min().round(3))
-    # the condition's sharpness within 10 % of its source frames'; a frame between two source frames
-    # (optical-flow interpolation, a blend of two warped frames) may lose up to a quarter of it
-    assert 0.9 <= ratios.mean() <= 1.1 and ratios.min() > 0.75, (label, ratios.round(3))
+    # every frame within 10 % of its source frame's sharpness, also between two source frames (the
+    # nearer one moved along the optical flow; a blend of two warped frames lost up to 0.3 here), and
+    # the condition on average; a mouth squeezed to 0.5x packs its detail closer, which raises the
+    # measure (up to 1.10 on obama2s): not blur, so one frame may go to 1.15
+    assert 0.9 <= ratios.min() and ratios.mean() <= 1.1 and ratios.max() <= 1.15, (label, ratios.round(3))
     return worst_edges, min(psnrs)
 
 
@@ -156,6 +158,40 @@ def test_warp_frame_moves_the_face_and_only_the_face():
         FaceWarp("not a model")
 
 
+def test_a_retimed_frame_is_warped_from_its_source_frame_in_one_resampling(rng):
+    """warp_frame(sampling=...) draws the face from the source frame through the flow map and the shape
+    warp composed: with no displacement exactly the retimed frame; with one, the two-step result
+    (within grey-level noise) but sharper."""
+    import cv2
+
+    from dynmodel.rendering.quality import sharpness
+    from dynmodel.rendering.retime import FrameInterpolator
+
+    from .conftest import texture, translated
+
+    frames = translated(texture(rng, (96, 96)), [0.0, 2.5, 5.0], (96, 96))
+    frames = np.clip(frames + rng.normal(0.0, 6.0, frames.shape), 0, 255).astype(np.uint8)  # fine detail
+    interp = FrameInterpolator(frames)
+    for t in (1.0, 1.3, 1.5):
+        j, mx, my = interp.sampling_at(t)
+        retimed = interp.frame_at(t)
+        np.testing.assert_array_equal(cv2.remap(frames[j], mx, my, cv2.INTER_LANCZOS4,
+                                                borderMode=cv2.BORDER_REPLICATE), retimed)
+        shape = np.array([[30.0, 30], [66, 30], [66, 66], [30, 66], [48, 48]])
+        once = warp_frame(retimed, shape, shape, sampling=(frames[j], mx, my))
+        np.testing.assert_array_equal(once, retimed)  # α = 1 stays bit-exact
+        moved = shape.copy()
+        moved[4] += [0.6, 1.7]
+        once = warp_frame(retimed, shape, moved, sampling=(frames[j], mx, my))
+        twice = warp_frame(retimed, shape, moved)
+        inner = (slice(34, 62), slice(34, 62))
+        assert np.abs(once.astype(float) - twice)[inner].mean() < 4.0
+        if t != 1.0:  # a fractional flow and a fractional warp: two resamplings soften, one less
+            assert sharpness(once[inner]) > 1.03 * sharpness(twice[inner]), (t, sharpness(once[inner]),
+                                                                             sharpness(twice[inner]))
+    assert FrameInterpolator(frames, blend="linear").sampling_at(1.5) is None
+
+
 def test_render_warp_needs_source_parameters(grid_models):
     models, traj = grid_models
     name = "lbbc2a"
@@ -186,14 +222,60 @@ def test_levels_the_model_has_not_seen_warn_and_can_be_clamped(grid_models):
     with pytest.warns(ExtrapolationWarning, match="beyond every frame of the source"):
         wild = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False)
     assert wild.attrs["largest_sd_from_mean"] > 4 and "ExtrapolationWarning" in wild.attrs["dynmodel_warnings"]
-    with pytest.warns(ExtrapolationWarning, match="clamped"):
-        tame = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp=True)
-    assert tame.attrs["largest_mouth_change_px"] < wild.attrs["largest_mouth_change_px"]
     import warnings
 
+    with warnings.catch_warnings():  # clamping was asked for: done and recorded, no warning
+        warnings.simplefilter("error", ExtrapolationWarning)
+        tame = render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp=True)
+    assert tame.attrs["largest_mouth_change_px"] < wild.attrs["largest_mouth_change_px"]
+    assert "clipped at max_sd=4 SD" in tame.attrs["clamped"] and "dynmodel_warnings" not in tame.attrs
+    own = np.nanmax(np.abs(ten["source_trajectory"].values[0]) / synth[name].face_warp.parameter_sd(), axis=0)
+    assert tame.attrs["largest_sd_from_mean"] <= max(4.0, own.max()) + 1e-9 < wild.attrs["largest_sd_from_mean"]
     with warnings.catch_warnings():  # the source's own frames never count as unseen (α = 1)
         warnings.simplefilter("error", ExtrapolationWarning)
         render_sequence(ten.assign(trajectory=ten["source_trajectory"]), name, synthesiser=synth,
                         source_frames=frames, audio=False, max_sd=0.5)
     with pytest.raises(ValueError, match="'max_sd'"):
         render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, max_sd=-1)
+    with pytest.raises(TypeError, match="'clamp'"):
+        render_sequence(ten, name, synthesiser=synth, source_frames=frames, audio=False, clamp="yes")
+
+
+def test_stimulus_set_passes_max_sd_and_clamp_and_records_them(grid_models, tmp_path):
+    """make_stimulus_set: α = 10 warns at the default max_sd, not with a wide max_sd; clamp=True clips
+    without a warning and the manifest says what was clipped (and how far each face went)."""
+    import warnings
+
+    import pandas as pd
+
+    from dynmodel.exceptions import ExtrapolationWarning
+    from dynmodel.rendering import make_stimulus_set
+
+    models, traj = grid_models
+    name = "lbbc2a"
+    source = str(traj.source.sel(sequence=name).values)
+    base = _conditions(traj, name, 25.0, source)["1.0"].isel(frame=slice(10, 22))
+    base["n_frames"][:] = 12
+    base["time_map"].values[:] = np.arange(10.0, 22.0)
+    x = base["source_trajectory"].values
+    levels = {"ten": 10.0, "one": 1.0}
+
+    def manipulator(spec):
+        mean = x.mean(axis=1, keepdims=True)
+        return base.assign(trajectory=(base["trajectory"].dims, mean + levels[spec.manipulation] * (x - mean)))
+
+    plan = {"participants": 1, "stimulus": [{"sequence": name, "manipulation": m} for m in levels]}
+    synth = dm.synthesiser(models)
+    with pytest.warns(ExtrapolationWarning, match="beyond every frame of the source"):
+        make_stimulus_set(plan, manipulator, tmp_path / "a", synthesiser=synth, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ExtrapolationWarning)
+        wide = make_stimulus_set(plan, manipulator, tmp_path / "b", synthesiser=synth, progress=False, max_sd=1e3)
+        tame = make_stimulus_set(plan, manipulator, tmp_path / "c", synthesiser=synth, progress=False, clamp=True)
+    man = pd.read_csv(tmp_path / "c" / "manifest.csv", keep_default_na=False).set_index("manipulation")
+    assert "clipped at max_sd=4 SD" in man.loc["ten", "clamped"] and man.loc["one", "clamped"] == ""
+    far = wide.manifest.set_index("manipulation")["largest_sd_from_mean"]
+    assert far["ten"] > 10 > man.loc["ten", "largest_sd_from_mean"] and man.loc["one", "largest_sd_from_mean"] == far["one"]
+    assert (tame.manifest["largest_mouth_change_px"] <= wide.manifest["largest_mouth_change_px"]).all()
+    with pytest.raises(ValueError, match="'max_sd'"):
+        make_stimulus_set(plan, manipulator, tmp_path / "d", synthesiser=synth, progress=False, max_sd=0)
