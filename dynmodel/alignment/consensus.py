@@ -102,8 +102,9 @@ def consensus_pivots(graph: AlignmentGraph, source: str, reference: str, n_pivot
     check_name("reference", str(reference), graph.names)
     n_pivots = check_int("n_pivots", n_pivots, low=0)
     i, j = graph.index(source), graph.index(reference)
-    candidates = [(float(graph.cost[k, j]), name) for k, name in enumerate(graph.names)
-                  if k not in (i, j) and np.isfinite(graph.cost[k, j]) and np.isfinite(graph.cost[i, k])]
+    cost = graph.cost_between  # a sparse graph's CSR cost holds no inf: read it through the graph
+    candidates = [(cost(k, j), name) for k, name in enumerate(graph.names)
+                  if k not in (i, j) and np.isfinite(cost(k, j)) and np.isfinite(cost(i, k))]
     return [name for _, name in sorted(candidates)[:n_pivots]]
 
 
