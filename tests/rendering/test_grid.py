@@ -83,10 +83,13 @@ def test_rendered_grid_stimulus_decodes_and_stays_in_sync_end_to_end(tmp_path, g
     thr = np.percentile(g0, 20)
     before = envelope_lag(dark0(thr), speech_envelope(audio, FPS, 75))
     after = envelope_lag(dark1(thr), speech_envelope(sound, FPS, len(video)))
-    # measured 0.043 frame on lbbc2a (0.029 before encoding: the codecs add ~0.015); margin 1.5x.
+    # measured 0.070 frame (2.8 ms) on lbbc2a decoded, 0.071 before encoding; margin 1.5x. Between two
+    # source frames the nearer one is shown moved along the flow, so what the flow cannot explain (the
+    # dark of the opening mouth) switches at the midpoint instead of fading in: the lag of this
+    # pixel-measured mouth signal moves by 0.07 frame (a blend of the two frames gave 0.029, blurred).
     # The measure itself, not the sync, varies more between clips (bbaf2n: 0.46 decoded, 0.29
     # before encoding; see test_mouth_speech_lag_is_kept_by_a_timing_manipulation)
-    assert abs(after - before) <= 0.043 * 1.5, (before, after)
+    assert abs(after - before) <= 0.071 * 1.5, (before, after)
     # and the mouth signal of the rendered pixels follows the time map
     np.testing.assert_array_less(0.9, np.corrcoef(dark1(thr), np.interp(tm, np.arange(75), dark0(thr)))[0, 1])
 
