@@ -100,6 +100,7 @@ Examples
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pandas as pd
 import scipy.stats as st
@@ -149,19 +150,74 @@ def _residual_level(coords_train, q, centred=False):
 
     Each row is judged against the other ``n - 1`` exactly as a new sequence is judged against
     the training set (``q`` modes refitted without it), so this is an honest, out-of-sample
-    measure of how large a residual is *in this set*. The rows are first reduced to their
-    coordinates in their own centred span (exact: every row minus the others' mean lies in it).
+    measure of how large a residual is *in this set*.
+
+    No PCA is refitted: leaving row ``i`` out changes the scatter matrix by a rank-one downdate,
+    ``S_{-i} = S - ρ c cᵀ`` (``c`` the row minus the mean of all, ``ρ = n/(n-1)``), and the
+    left-out row minus the others' mean is ``ρ c``. In the eigenbasis of ``S`` (eigenvalues
+    ``λ``, the row's coordinates ``a``) the downdated eigenvalues ``μ_k`` are the roots of the
+    secular equation ``ρ Σ_l a_l²/(λ_l - μ) = 1``, one in each ``(λ_{k+1}, λ_k)``, found by
+    bisection; the row's squared projection on the ``k``-th eigenvector of the others is
+    ``1 / Σ_l a_l²/(λ_l - μ_k)²`` (Golub 1973; Bunch, Nielsen & Sorensen 1978). One SVD of the
+    whole set instead of ``n`` (tests check it against refitting each set). With ``centred``
+    the rows are already their coordinates in their own centred span, in decreasing order of
+    variance (``U S`` of the set's SVD).
     """
-    rows = coords_train
+    x = np.asarray(coords_train, dtype=float)
     if not centred:
-        u, s, _ = np.linalg.svd(coords_train - coords_train.mean(1, keepdims=True), full_matrices=False)
-        rows = u * s[:, None, :]
-    n = rows.shape[1]
-    total = np.zeros(rows.shape[0])
-    for i in range(n):
-        _, q_i = _in_span_stats(np.delete(rows, i, 1), rows[:, i], q)
-        total += q_i
-    return total / n
+        u, s, _ = np.linalg.svd(x - x.mean(1, keepdims=True), full_matrices=False)
+        x = u * s[:, None, :]
+    n = x.shape[1]
+    return _downdated_residuals(x, min(int(q), x.shape[2] - 1)).mean(1)
+
+
+@numba.njit(cache=True)
+def _downdated_residuals(x, q):  # pragma: no cover (numba)
+    """Leave-one-out residual of every row, by the rank-one downdate (see :func:`_residual_level`)."""
+    nb_, n, r = x.shape
+    rho = n / (n - 1.0)
+    out = np.zeros((nb_, n))
+    lam = np.zeros(r)
+    for b in range(nb_):
+        for l in range(r):
+            acc = 0.0
+            for i in range(n):
+                acc += x[b, i, l] ** 2
+            lam[l] = acc
+        for i in range(n):
+            total = 0.0
+            for l in range(r):
+                total += x[b, i, l] ** 2
+            total *= rho * rho
+            for k in range(q):
+                lo, hi = lam[k + 1], lam[k]
+                if hi <= lo:
+                    continue
+                mu = 0.5 * (lo + hi)
+                for _ in range(60):  # Newton's steps, kept inside the bracket (else bisection)
+                    f, slope = -1.0, 0.0
+                    for l in range(r):
+                        t = x[b, i, l] ** 2 / (lam[l] - mu)
+                        f += rho * t
+                        slope += rho * t / (lam[l] - mu)
+                    if f > 0.0:  # f increases with the root: it is below mu
+                        hi = mu
+                    else:
+                        lo = mu
+                    step = mu - f / slope if slope > 0.0 else 0.5 * (lo + hi)
+                    if not lo < step < hi:
+                        step = 0.5 * (lo + hi)
+                    if abs(step - mu) <= 1e-12 * abs(mu) or hi - lo <= 1e-14 * abs(hi):
+                        mu = step
+                        break
+                    mu = step
+                weight = 0.0
+                for l in range(r):
+                    weight += x[b, i, l] ** 2 / (lam[l] - mu) ** 2
+                if weight > 0.0 and np.isfinite(weight):
+                    total -= 1.0 / weight
+            out[b, i] = max(total, 0.0)
+    return out
 
 
 def _outside_null(train):

@@ -5,7 +5,7 @@ import scipy.stats as st
 
 from dynmodel import _dims as D
 from dynmodel.dynamics import DynamicsModel, fit_dynamics, loo_statistics, simulate_aligned, typicality
-from dynmodel.dynamics.typicality import _in_span_stats, _span
+from dynmodel.dynamics.typicality import _in_span_stats, _residual_level, _span
 
 
 def test_in_span_statistics_against_a_direct_computation():
@@ -26,6 +26,22 @@ def test_in_span_statistics_against_a_direct_computation():
     outside = (new - m) @ (new - m) - c @ c
     assert d2[0] == pytest.approx(d2_direct, rel=1e-8)
     assert q_in[0] + outside == pytest.approx(resid_direct, rel=1e-8)
+
+
+@pytest.mark.parametrize("n, d, q", [(8, 30, 3), (12, 5, 2), (30, 60, 6)])
+def test_residual_level_against_refitting_each_leave_one_out_set(n, d, q):
+    """The batched Gram-matrix form equals refitting a PCA without each row (plain numpy)."""
+    rng = np.random.default_rng(n)
+    rows = rng.normal(size=(3, n, d)) * np.linspace(3, 0.1, d)
+    direct = np.zeros(3)
+    for b in range(3):
+        for i in range(n):
+            others = np.delete(rows[b], i, 0)
+            mu = others.mean(0)
+            _, _, vt = np.linalg.svd(others - mu, full_matrices=False)
+            y = rows[b, i] - mu
+            direct[b] += np.sum((y - vt[:q].T @ (vt[:q] @ y)) ** 2) / n
+    np.testing.assert_allclose(_residual_level(rows, q), direct, rtol=1e-9)
 
 
 def test_a_sequence_does_not_shape_the_model_that_judges_it():
