@@ -42,19 +42,26 @@ def interval(k, n):
 
 def judged(args, seed, tails, plant=None):
     aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
+    simulated = aligned
     if not args.true_maps:
         aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0)
+    start = time.perf_counter()
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
                              rate_floor=args.rate_floor)
+    seconds = time.perf_counter() - start
     table = result.typicality.to_dataframe()
+    table.attrs["seconds"] = seconds
     table["is reference"] = table.index == aligned.attrs["reference"]
+    truth = simulated.attrs["coefficient_norm"]
+    table["true norm"] = truth
+    table["most extreme (true)"] = truth == truth.max()
     return table
 
 
 def homogeneous(args, population):
     tails = None if population == "gaussian" else 3.0
-    tables = [judged(args, seed, tails).assign(seed=seed) for seed in range(args.populations)]
-    all_p = pd.concat(tables)
+    tables = [judged(args, seed, tails) for seed in range(args.populations)]
+    all_p = pd.concat([t.assign(seed=seed) for seed, t in enumerate(tables)])
     p = all_p["typicality p-value"].values
     ref = all_p.loc[all_p["is reference"], "typicality p-value"].values
     others = all_p.loc[~all_p["is reference"], "typicality p-value"].values
@@ -72,6 +79,12 @@ def homogeneous(args, population):
         "flagged: mean frozen frames": flagged["frozen frames"].mean() if len(flagged) else np.nan,
         "all: mean frozen frames": all_p["frozen frames"].mean(),
         "rank corr(p, frozen frames)": st.spearmanr(all_p["typicality p-value"], all_p["frozen frames"]).statistic,
+        "rank corr(p, true norm)": st.spearmanr(all_p["typicality p-value"], all_p["true norm"]).statistic,
+        "flagged: the population's most extreme (true) (%)":
+            100 * flagged["most extreme (true)"].mean() if len(flagged) else np.nan,
+        "flagged: median true norm": flagged["true norm"].median() if len(flagged) else np.nan,
+        "all: median true norm": all_p["true norm"].median(),
+        "seconds per population": np.mean([t.attrs.get("seconds", np.nan) for t in tables]),
     }, all_p
 
 

@@ -88,6 +88,9 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     -------
     aligned : xarray.Dataset
         An ``aligned`` dataset (true time maps, trajectories resampled on the reference's frames).
+        ``attrs["coefficient_norm"]``: each sequence's true distance from the population centre,
+        the norm of its timing, speed and amplitude coefficients in SD units (the ground truth a
+        typicality test tries to recover).
     trajectories : xarray.Dataset
         The original ``trajectories`` dataset of the same sequences.
 
@@ -109,7 +112,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     t_sd = timing_sd / np.arange(1, timing_modes + 1)
     a_sd = amplitude_sd / np.arange(1, amplitude_modes + 1)
     names = [f"s{k + 1}" for k in range(n_sequences)]
-    warps, contents, frames = [], [], {}
+    warps, contents, frames, norms = [], [], {}, []
     if tails is not None and not (isinstance(tails, int | float) and tails > 2):
         raise ValueError(f"Invalid value for 'tails': allowed are None or a number > 2, got {tails!r}.")
 
@@ -129,6 +132,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                 a = a + plant[2] * np.sign(a + 1e-12)
             else:
                 check_option("plant[1]", plant[1], ("timing", "amplitude"))
+        norms.append(float(np.sqrt(b @ b + a @ a + (speed / speed_sd) ** 2)))
         log_rate = (b * t_sd) @ cosines
         n_k = max(8, int(round(n_frames * np.exp(speed))))
         w = np.concatenate([[0.0], np.cumsum(0.5 * (np.exp(log_rate[1:]) + np.exp(log_rate[:-1])))])
@@ -172,6 +176,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                "method": "true time maps (dynmodel.dynamics.simulate)", "seed": int(seed),
                "planted": "" if plant is None else f"{names[plant[0]]} {plant[1]} +{plant[2]:g} SD",
                "population": "gaussian" if tails is None else f"t (df={tails:g})",
+               "coefficient_norm": np.array(norms),
                "dynmodel_version": __version__},
     )
     return aligned, trajectories
