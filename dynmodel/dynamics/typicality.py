@@ -79,6 +79,27 @@ populations with a flag):
 9. *heavy tails* (``tails=ν``): the simulated population becomes a multivariate t (each row
    scaled by ``sqrt((ν - 2)/χ²_ν)``), for populations whose speakers are not Gaussian.
 
+**Which null is the default, and why (Gaussian, widened by the data).** Measured on the public
+path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
+in ``benchmarks/README.md``). With heavy-tailed speakers (Student t, df = 3, per coefficient)
+the Gaussian null flags at least one member in 37-45 % of homogeneous populations of 11. The
+flagged members are not mainly alignment failures: their frozen fraction is higher than the
+others' (median 0.20 against 0.11), but two in three are the population's most extreme member
+in the *true* coefficients (median true norm 4.4 SD against 1.9): heavy-tailed populations
+contain speakers as far out as a planted outlier. So no quality gate fixes the rate. A
+heavier null does, but at the price of the power the test exists for. On the same alignments,
+a multivariate-t null with ν = 8 brings the t3 family-wise rate to 12 % and ν = 5 to 5 %, but
+the planted 5 SD timing outlier in a Gaussian population is then flagged in 5 % and 0 % of
+populations instead of 70 %. Fitting the tail shape to the members' own upper quantiles
+(tried) gave 30 % under t3 and 40 % power. At n = 30 the bound is
+tighter still: even a test that knew every speaker's *true* coefficients could not keep the
+family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
+caught in 16 %). The default therefore stays the Gaussian null widened by the data: nominal on
+Gaussian populations of 11, it is the one that finds a 5 SD timing outlier. ``tails=ν`` is
+the option for a user who knows the population is heavy-tailed and accepts the lost power.
+Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
+its alignment's frozen fraction.
+
 The quality of the alignment that put each sequence on the time base it was judged on (its path,
 cost and frozen-frame fraction) is reported next to every p-value, and
 :func:`dynmodel.dynamics.results.explain_typicality` says in plain words what each can and
@@ -337,8 +358,11 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         ``"auto"``: when the dataset allows it. False: every sequence stays on the given time
         base (the reference then judges itself on its own frames: not advised).
     tails : "gaussian" or float
-        Tails of the simulated population: Gaussian, or a scale mixture (multivariate t with
-        that many degrees of freedom, > 2) for heavy-tailed populations.
+        Tails of the simulated population: Gaussian (default), or a scale mixture (multivariate
+        t with that many degrees of freedom, > 2) for heavy-tailed populations. Measured on
+        populations of 11 (module docstring): ``tails=5`` holds the family-wise rate under t3
+        speakers (5 %, against 45 % with the Gaussian null) but flags a 5 SD timing outlier
+        almost never (0 of 20, against 70 %); it is not the default for that reason.
     null_scale : {"data", "model"}
         "data" (default): widen the simulated null when the sequences' own statistics are, in
         their median, larger than it says (the alignment adds variation the model lacks); never

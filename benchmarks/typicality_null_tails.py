@@ -1,0 +1,68 @@
+"""Which null holds the family-wise rate under heavy tails, and what it costs in power.
+
+The diagnosis behind the typicality default (issue #18): every population is simulated, aligned
+once with ``dm.align`` (as ``calibrate_typicality.py`` does) and then judged by
+``loo_statistics`` with several simulated nulls -- Gaussian (the default) and multivariate t with
+``ν`` = 8, 5, 3 (``tails=``) -- so the nulls are compared on the same alignments. For each it
+prints the family-wise rate (any Holm flag at 5 %), the rate at 0.05 and how often the planted
+sequence (``s1``) is flagged, with binomial 95 % intervals.
+
+Run:  python benchmarks/typicality_null_tails.py --sequences 11 --populations 40 --population t3
+      python benchmarks/typicality_null_tails.py --sequences 11 --populations 20 --plant timing:5
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pandas as pd
+import scipy.stats as st
+from statsmodels.stats.multitest import multipletests
+
+import dynmodel as dm
+from dynmodel.dynamics import DynamicsModel, loo_statistics, simulate_aligned
+
+NULLS = ("gaussian", 8.0, 5.0, 3.0)
+
+
+def interval(k, n):
+    lo, hi = st.binomtest(int(k), int(n)).proportion_ci(0.95)
+    return f"{100 * lo:.1f}-{100 * hi:.1f}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sequences", type=int, default=11)
+    ap.add_argument("--populations", type=int, default=40)
+    ap.add_argument("--population", default="gaussian", help="gaussian or t3 (speaker effects)")
+    ap.add_argument("--plant", default=None, help="e.g. timing:5 or amplitude:5 (planted in s1)")
+    ap.add_argument("--bootstrap", type=int, default=999)
+    args = ap.parse_args(argv)
+    tails = None if args.population == "gaussian" else 3.0
+    plant = None if args.plant is None else (0, args.plant.split(":")[0], float(args.plant.split(":")[1]))
+    flags = {nu: [] for nu in NULLS}
+    rate = {nu: [] for nu in NULLS}
+    for i in range(args.populations):
+        seed = (200 if plant is None else 100_000) + i
+        _, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
+        aligned = dm.align(trajectories, features="face", smoothing=0)
+        for nu in NULLS:
+            p = loo_statistics(DynamicsModel(), aligned, n_bootstrap=args.bootstrap, random_state=seed,
+                               tails=nu)["typicality p-value"].values
+            flags[nu].append(multipletests(p, 0.05, "holm")[0])
+            rate[nu].append(p <= 0.05)
+    rows = []
+    for nu in NULLS:
+        f = np.array(flags[nu])
+        fw, s1, r = int(f.any(1).sum()), int(f[:, 0].sum()), np.concatenate(rate[nu])
+        rows.append({"null": nu, "populations": args.populations,
+                     "family-wise (%)": 100 * fw / len(f), "family-wise CI": interval(fw, len(f)),
+                     "p <= 0.05 (%)": 100 * r.mean(), "p <= 0.05 CI": interval(r.sum(), r.size),
+                     "s1 flagged (%)": 100 * s1 / len(f), "s1 flagged CI": interval(s1, len(f))})
+    print(f"{args.population} populations of {args.sequences}, planted {args.plant or 'nothing'}")
+    print(pd.DataFrame(rows).to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+
+
+if __name__ == "__main__":
+    main()
