@@ -135,6 +135,8 @@ from .model import DynamicsModel
 
 __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
 
+#: the most modes the distance is measured in by default (``modes="model"``; see loo_statistics)
+MAX_MODES = 7
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
 
@@ -350,8 +352,13 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     random_state : int or numpy.random.Generator
     modes : "model", "all" or int
         Modes in which the distance is measured: as many as the model keeps when fitted on all
-        sequences ("model"), every mode the leave-one-out fit can estimate well ("all", ``K - 4``),
-        or a number. Each is capped at ``K - 4``.
+        sequences, at most ``MAX_MODES`` = 7 ("model"), every mode the leave-one-out fit can
+        estimate well ("all", ``K - 4``), or a number. Each is capped at ``K - 4``. The cap of 7
+        is what 11 sequences allow (``K - 4``), so it changes nothing up to 11. At 30 the
+        model's 95 % of variance keeps 12-15 modes; the trailing ones carried false flags.
+        Measured on 11 Gaussian populations of 30 through ``dm.align``: family-wise 18 % with
+        the model's 14 modes, 9 % with 7, 0 % with 4. A 5 SD timing outlier was flagged in 80 %
+        with 14 or 7 modes (10 populations) and 40 % with 4.
     realign : "auto" or bool
         Judge each sequence on a common time base made without it
         (:mod:`dynmodel.dynamics.realign`): needs an aligned dataset made by ``dm.align``.
@@ -421,7 +428,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
     full = DynamicsModel(**params).fit(aligned)
     if modes == "model":
-        q = full.n_modes_
+        q = min(full.n_modes_, MAX_MODES)
     elif modes == "all":
         q = K - 4
     elif isinstance(modes, int | np.integer) and not isinstance(modes, bool) and modes >= 1:

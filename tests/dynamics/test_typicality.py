@@ -190,3 +190,15 @@ def test_errors():
         typicality(DynamicsModel(), aligned, level=5)
     with pytest.raises(ValueError, match="'n_bootstrap'"):
         typicality(DynamicsModel(), aligned, n_bootstrap=3)
+
+
+def test_the_distance_uses_at_most_seven_modes_by_default():
+    """At 30 sequences the model keeps more modes than the distance is measured in (MAX_MODES)."""
+    from dynmodel.dynamics.typicality import MAX_MODES
+
+    aligned, _ = simulate_aligned(n_sequences=30, seed=4, n_modes=6, amplitude_modes=10, timing_modes=10,
+                                  amplitude_sd=0.6, noise=0.05)
+    assert DynamicsModel().fit(aligned).n_modes_ > MAX_MODES
+    table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=49, realign=False)
+    assert (table["modes used"] == MAX_MODES).all()
+    assert (loo_statistics(DynamicsModel(), aligned, n_bootstrap=49, realign=False, modes=9)["modes used"] == 9).all()
