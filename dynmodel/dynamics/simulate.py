@@ -124,7 +124,8 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     for k in range(n_sequences):
         b = coefficients(timing_modes)
         a = coefficients(amplitude_modes)
-        speed = speed_sd * float(coefficients(1)[0])
+        z_speed = float(coefficients(1)[0])
+        speed = speed_sd * z_speed
         if plant is not None and plant[0] == k:
             if plant[1] == "timing":
                 b = b + plant[2] * np.sign(b + 1e-12)
@@ -132,7 +133,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                 a = a + plant[2] * np.sign(a + 1e-12)
             else:
                 check_option("plant[1]", plant[1], ("timing", "amplitude"))
-        norms.append(float(np.sqrt(b @ b + a @ a + (speed / speed_sd) ** 2)))
+        norms.append(float(np.sqrt(b @ b + a @ a + z_speed ** 2)))
         log_rate = (b * t_sd) @ cosines
         n_k = max(8, int(round(n_frames * np.exp(speed))))
         w = np.concatenate([[0.0], np.cumsum(0.5 * (np.exp(log_rate[1:]) + np.exp(log_rate[:-1])))])
