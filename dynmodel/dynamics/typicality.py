@@ -356,9 +356,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         estimate well ("all", ``K - 4``), or a number. Each is capped at ``K - 4``. The cap of 7
         is what 11 sequences allow (``K - 4``), so it changes nothing up to 11. At 30 the
         model's 95 % of variance keeps 12-15 modes; the trailing ones carried false flags.
-        Measured on 11 Gaussian populations of 30 through ``dm.align``: family-wise 18 % with
-        the model's 14 modes, 9 % with 7, 0 % with 4. A 5 SD timing outlier was flagged in 80 %
-        with 14 or 7 modes (10 populations) and 40 % with 4.
+        Measured on 20 Gaussian populations of 30 through ``dm.align``, with the model's 14
+        modes, 7 and 4: family-wise 30 %, 10 % and 5 %; at 0.05, 9.5 %, 6.7 % and 5.3 %. A 5 SD
+        timing outlier (10 populations) was flagged in 80 %, 80 % and 40 %.
     realign : "auto" or bool
         Judge each sequence on a common time base made without it
         (:mod:`dynmodel.dynamics.realign`): needs an aligned dataset made by ``dm.align``.
