@@ -5,10 +5,13 @@ once with ``dm.align`` (as ``calibrate_typicality.py`` does) and then judged by
 ``loo_statistics`` with several simulated nulls -- Gaussian (the default) and multivariate t with
 ``ν`` = 8, 5, 3 (``tails=``) -- so the nulls are compared on the same alignments. For each it
 prints the family-wise rate (any Holm flag at 5 %), the rate at 0.05 and how often the planted
-sequence (``s1``) is flagged, with binomial 95 % intervals.
+sequence (``s1``) is flagged, with binomial 95 % intervals. ``--vary modes`` compares the
+number of modes of the distance instead (the model's, 7 -- the default cap -- and 4), with the
+Gaussian null.
 
 Run:  python benchmarks/typicality_null_tails.py --sequences 11 --populations 40 --population t3
       python benchmarks/typicality_null_tails.py --sequences 11 --populations 20 --plant timing:5
+      python benchmarks/typicality_null_tails.py --sequences 30 --populations 20 --vary modes --seed 0
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import dynmodel as dm
 from dynmodel.dynamics import DynamicsModel, loo_statistics, simulate_aligned
 
 NULLS = ("gaussian", 8.0, 5.0, 3.0)
+MODES = (10_000, 7, 4)  # 10,000: as many as the model keeps (no cap)
 
 
 def interval(k, n):
@@ -38,25 +42,32 @@ def main(argv=None):
     ap.add_argument("--population", default="gaussian", help="gaussian or t3 (speaker effects)")
     ap.add_argument("--plant", default=None, help="e.g. timing:5 or amplitude:5 (planted in s1)")
     ap.add_argument("--bootstrap", type=int, default=999)
+    ap.add_argument("--vary", choices=("tails", "modes"), default="tails")
+    ap.add_argument("--seed", type=int, default=None, help="first seed (default 200, planted 100000)")
     args = ap.parse_args(argv)
+    variants = NULLS if args.vary == "tails" else MODES
     tails = None if args.population == "gaussian" else 3.0
     plant = None if args.plant is None else (0, args.plant.split(":")[0], float(args.plant.split(":")[1]))
-    flags = {nu: [] for nu in NULLS}
-    rate = {nu: [] for nu in NULLS}
+    flags = {v: [] for v in variants}
+    rate = {v: [] for v in variants}
     for i in range(args.populations):
-        seed = (200 if plant is None else 100_000) + i
+        seed = (args.seed if args.seed is not None else 200 if plant is None else 100_000) + i
         _, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
         aligned = dm.align(trajectories, features="face", smoothing=0)
-        for nu in NULLS:
+        for v in variants:
+            option = {"tails": v} if args.vary == "tails" else {"modes": min(v, args.sequences - 4)}
+            if v == 10_000:  # the model's own number of modes, without the default cap
+                option = {"modes": int(DynamicsModel().fit(aligned).n_modes_)}
             p = loo_statistics(DynamicsModel(), aligned, n_bootstrap=args.bootstrap, random_state=seed,
-                               tails=nu)["typicality p-value"].values
-            flags[nu].append(multipletests(p, 0.05, "holm")[0])
-            rate[nu].append(p <= 0.05)
+                               **option)["typicality p-value"].values
+            flags[v].append(multipletests(p, 0.05, "holm")[0])
+            rate[v].append(p <= 0.05)
     rows = []
-    for nu in NULLS:
-        f = np.array(flags[nu])
-        fw, s1, r = int(f.any(1).sum()), int(f[:, 0].sum()), np.concatenate(rate[nu])
-        rows.append({"null": nu, "populations": args.populations,
+    for v in variants:
+        f = np.array(flags[v])
+        fw, s1, r = int(f.any(1).sum()), int(f[:, 0].sum()), np.concatenate(rate[v])
+        name = v if args.vary == "tails" else ("the model's" if v == 10_000 else v)
+        rows.append({args.vary: name, "populations": args.populations,
                      "family-wise (%)": 100 * fw / len(f), "family-wise CI": interval(fw, len(f)),
                      "p <= 0.05 (%)": 100 * r.mean(), "p <= 0.05 CI": interval(r.sum(), r.size),
                      "s1 flagged (%)": 100 * s1 / len(f), "s1 flagged CI": interval(s1, len(f))})
