@@ -98,7 +98,9 @@ caught in 16 %). The default therefore stays the Gaussian null widened by the da
 Gaussian populations of 11, it is the one that finds a 5 SD timing outlier. ``tails=ν`` is
 the option for a user who knows the population is heavy-tailed and accepts the lost power.
 Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
-its alignment's frozen fraction.
+its alignment's frozen fraction. The distance is measured in at most 7 modes
+(``MAX_MODES``; see ``modes`` in :func:`loo_statistics`). This brought Gaussian populations of 30
+from 30 % to 10 % family-wise, with the same timing power.
 
 The quality of the alignment that put each sequence on the time base it was judged on (its path,
 cost and frozen-frame fraction) is reported next to every p-value, and
