@@ -79,6 +79,29 @@ populations with a flag):
 9. *heavy tails* (``tails=ν``): the simulated population becomes a multivariate t (each row
    scaled by ``sqrt((ν - 2)/χ²_ν)``), for populations whose speakers are not Gaussian.
 
+**Which null is the default, and why (Gaussian, widened by the data).** Measured on the public
+path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
+in ``benchmarks/README.md``). With heavy-tailed speakers (Student t, df = 3, per coefficient)
+the Gaussian null flags at least one member in 37-45 % of homogeneous populations of 11. The
+flagged members are not mainly alignment failures: their frozen fraction is higher than the
+others' (median 0.20 against 0.11), but two in three are the population's most extreme member
+in the *true* coefficients (median true norm 4.4 SD against 1.9): heavy-tailed populations
+contain speakers as far out as a planted outlier. So no quality gate fixes the rate. A
+heavier null does, but at the price of the power the test exists for. On the same alignments,
+a multivariate-t null with ν = 8 brings the t3 family-wise rate to 12 % and ν = 5 to 5 %, but
+the planted 5 SD timing outlier in a Gaussian population is then flagged in 5 % and 0 % of
+populations instead of 70 %. Fitting the tail shape to the members' own upper quantiles
+(tried) gave 30 % under t3 and 40 % power. At n = 30 the bound is
+tighter still: even a test that knew every speaker's *true* coefficients could not keep the
+family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
+caught in 16 %). The default therefore stays the Gaussian null widened by the data: nominal on
+Gaussian populations of 11, it is the one that finds a 5 SD timing outlier. ``tails=ν`` is
+the option for a user who knows the population is heavy-tailed and accepts the lost power.
+Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
+its alignment's frozen fraction. The distance is measured in at most 7 modes
+(``MAX_MODES``; see ``modes`` in :func:`loo_statistics`). This brought Gaussian populations of 30
+from 30 % to 10 % family-wise, with the same timing power.
+
 The quality of the alignment that put each sequence on the time base it was judged on (its path,
 cost and frozen-frame fraction) is reported next to every p-value, and
 :func:`dynmodel.dynamics.results.explain_typicality` says in plain words what each can and
@@ -100,6 +123,7 @@ Examples
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pandas as pd
 import scipy.stats as st
@@ -113,6 +137,8 @@ from .model import DynamicsModel
 
 __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
 
+#: the most modes the distance is measured in by default (``modes="model"``; see loo_statistics)
+MAX_MODES = 7
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
 
@@ -149,19 +175,74 @@ def _residual_level(coords_train, q, centred=False):
 
     Each row is judged against the other ``n - 1`` exactly as a new sequence is judged against
     the training set (``q`` modes refitted without it), so this is an honest, out-of-sample
-    measure of how large a residual is *in this set*. The rows are first reduced to their
-    coordinates in their own centred span (exact: every row minus the others' mean lies in it).
+    measure of how large a residual is *in this set*.
+
+    No PCA is refitted: leaving row ``i`` out changes the scatter matrix by a rank-one downdate,
+    ``S_{-i} = S - ρ c cᵀ`` (``c`` the row minus the mean of all, ``ρ = n/(n-1)``), and the
+    left-out row minus the others' mean is ``ρ c``. In the eigenbasis of ``S`` (eigenvalues
+    ``λ``, the row's coordinates ``a``) the downdated eigenvalues ``μ_k`` are the roots of the
+    secular equation ``ρ Σ_l a_l²/(λ_l - μ) = 1``, one in each ``(λ_{k+1}, λ_k)``, found by
+    bisection; the row's squared projection on the ``k``-th eigenvector of the others is
+    ``1 / Σ_l a_l²/(λ_l - μ_k)²`` (Golub 1973; Bunch, Nielsen & Sorensen 1978). One SVD of the
+    whole set instead of ``n`` (tests check it against refitting each set). With ``centred``
+    the rows are already their coordinates in their own centred span, in decreasing order of
+    variance (``U S`` of the set's SVD).
     """
-    rows = coords_train
+    x = np.asarray(coords_train, dtype=float)
     if not centred:
-        u, s, _ = np.linalg.svd(coords_train - coords_train.mean(1, keepdims=True), full_matrices=False)
-        rows = u * s[:, None, :]
-    n = rows.shape[1]
-    total = np.zeros(rows.shape[0])
-    for i in range(n):
-        _, q_i = _in_span_stats(np.delete(rows, i, 1), rows[:, i], q)
-        total += q_i
-    return total / n
+        u, s, _ = np.linalg.svd(x - x.mean(1, keepdims=True), full_matrices=False)
+        x = u * s[:, None, :]
+    n = x.shape[1]
+    return _downdated_residuals(x, min(int(q), x.shape[2] - 1)).mean(1)
+
+
+@numba.njit(cache=True)
+def _downdated_residuals(x, q):  # pragma: no cover (numba)
+    """Leave-one-out residual of every row, by the rank-one downdate (see :func:`_residual_level`)."""
+    nb_, n, r = x.shape
+    rho = n / (n - 1.0)
+    out = np.zeros((nb_, n))
+    lam = np.zeros(r)
+    for b in range(nb_):
+        for l in range(r):
+            acc = 0.0
+            for i in range(n):
+                acc += x[b, i, l] ** 2
+            lam[l] = acc
+        for i in range(n):
+            total = 0.0
+            for l in range(r):
+                total += x[b, i, l] ** 2
+            total *= rho * rho
+            for k in range(q):
+                lo, hi = lam[k + 1], lam[k]
+                if hi <= lo:
+                    continue
+                mu = 0.5 * (lo + hi)
+                for _ in range(60):  # Newton's steps, kept inside the bracket (else bisection)
+                    f, slope = -1.0, 0.0
+                    for l in range(r):
+                        t = x[b, i, l] ** 2 / (lam[l] - mu)
+                        f += rho * t
+                        slope += rho * t / (lam[l] - mu)
+                    if f > 0.0:  # f increases with the root: it is below mu
+                        hi = mu
+                    else:
+                        lo = mu
+                    step = mu - f / slope if slope > 0.0 else 0.5 * (lo + hi)
+                    if not lo < step < hi:
+                        step = 0.5 * (lo + hi)
+                    if abs(step - mu) <= 1e-12 * abs(mu) or hi - lo <= 1e-14 * abs(hi):
+                        mu = step
+                        break
+                    mu = step
+                weight = 0.0
+                for l in range(r):
+                    weight += x[b, i, l] ** 2 / (lam[l] - mu) ** 2
+                if weight > 0.0 and np.isfinite(weight):
+                    total -= 1.0 / weight
+            out[b, i] = max(total, 0.0)
+    return out
 
 
 def _outside_null(train):
@@ -273,16 +354,24 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     random_state : int or numpy.random.Generator
     modes : "model", "all" or int
         Modes in which the distance is measured: as many as the model keeps when fitted on all
-        sequences ("model"), every mode the leave-one-out fit can estimate well ("all", ``K - 4``),
-        or a number. Each is capped at ``K - 4``.
+        sequences, at most ``MAX_MODES`` = 7 ("model"), every mode the leave-one-out fit can
+        estimate well ("all", ``K - 4``), or a number. Each is capped at ``K - 4``. The cap of 7
+        is what 11 sequences allow (``K - 4``), so it changes nothing up to 11. At 30 the
+        model's 95 % of variance keeps 12-15 modes; the trailing ones carried false flags.
+        Measured on 20 Gaussian populations of 30 through ``dm.align``, with the model's 14
+        modes, 7 and 4: family-wise 30 %, 10 % and 5 %; at 0.05, 9.5 %, 6.7 % and 5.3 %. A 5 SD
+        timing outlier (10 populations) was flagged in 80 %, 80 % and 40 %.
     realign : "auto" or bool
         Judge each sequence on a common time base made without it
         (:mod:`dynmodel.dynamics.realign`): needs an aligned dataset made by ``dm.align``.
         ``"auto"``: when the dataset allows it. False: every sequence stays on the given time
         base (the reference then judges itself on its own frames: not advised).
     tails : "gaussian" or float
-        Tails of the simulated population: Gaussian, or a scale mixture (multivariate t with
-        that many degrees of freedom, > 2) for heavy-tailed populations.
+        Tails of the simulated population: Gaussian (default), or a scale mixture (multivariate
+        t with that many degrees of freedom, > 2) for heavy-tailed populations. Measured on
+        populations of 11 (module docstring): ``tails=5`` holds the family-wise rate under t3
+        speakers (5 %, against 45 % with the Gaussian null) but flags a 5 SD timing outlier
+        almost never (0 of 20, against 70 %); it is not the default for that reason.
     null_scale : {"data", "model"}
         "data" (default): widen the simulated null when the sequences' own statistics are, in
         their median, larger than it says (the alignment adds variation the model lacks); never
@@ -341,7 +430,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
     full = DynamicsModel(**params).fit(aligned)
     if modes == "model":
-        q = full.n_modes_
+        q = min(full.n_modes_, MAX_MODES)
     elif modes == "all":
         q = K - 4
     elif isinstance(modes, int | np.integer) and not isinstance(modes, bool) and modes >= 1:
