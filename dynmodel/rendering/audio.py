@@ -63,6 +63,7 @@ from .._validation import check_option, check_range, check_type
 from ..alignment.timemap import check_time_map
 from ..io.media import Audio
 from .pitch import lowest_f0 as lowest_f0_of
+from .psola import psola
 
 __all__ = ["warp_audio", "voice_parameters", "sample_time_map", "time_map_duration"]
 
@@ -73,6 +74,8 @@ MIN_WINDOW = 0.032
 #: smallest search tolerance, seconds: a search spanning just one period of a high voice can
 #: miss the in-phase position at its ends (a 440 Hz tone stretched 1.5x: 0.195 % off, 0.06 % at 4 ms)
 MIN_TOLERANCE = 0.004
+#: ``method="psola"`` uses TD-PSOLA where the local stretch is below this (a speed-up)
+PSOLA_BELOW = 0.8
 #: rate of the coarse first pass of the search, Hz (the search ends at full rate)
 COARSE_RATE = 5500
 
@@ -325,6 +328,7 @@ def warp_audio(
     tolerance: float | None = None,
     overlap: int = 4,
     lowest_f0: float | None = None,
+    method: str = "wsola",
 ) -> Audio:
     """Time-scale the speech of a sequence by its video time map, keeping the pitch (WSOLA).
 
@@ -371,6 +375,17 @@ def warp_audio(
         keeps short events (plosives, clicks) that a speed-up would otherwise drop.
     lowest_f0 : float, optional
         The lowest f0 of the voice in Hz, if known (default: estimated from ``audio``).
+    method : {"wsola", "psola"}
+        ``"psola"``: where the map speeds the speech up (local stretch below ``PSOLA_BELOW``,
+        0.8) and the voice is voiced (YIN), pitch-synchronous overlap-add
+        (:mod:`dynmodel.rendering.psola`, pitch marks from the YIN estimate) instead of WSOLA;
+        WSOLA elsewhere and around transients, so clicks stay in sync and the length exact.
+        Measured on the 36 clip x map cases of ``benchmarks/bench_audio.py`` it is no better
+        than WSOLA, not even where it was meant to help (GRID ``bbaf2n`` at x0.5: 76.6 % of
+        the frames within 50 cents, WSOLA 77.1 %), and TD-PSOLA in stretched parts too was
+        worse (a stretched creaky voice repeats its irregular periods: ``bbaf2n`` at x2.5
+        72.7 %, WSOLA 83.3 %): so WSOLA is the default. The share of the output made by PSOLA
+        is in ``attrs["psola_share"]``.
 
     Returns
     -------
@@ -397,6 +412,7 @@ def warp_audio(
         raise ValueError("Invalid value for 'audio': the samples contain NaN or infinite values.")
     fps = check_range("fps", fps, low=0.0, low_inclusive=False)
     check_option("overlap", overlap, (2, 4, 8))
+    check_option("method", method, ("wsola", "psola"))
     if lowest_f0 is None:
         if window is None or tolerance is None:
             lowest, source = lowest_f0_of(audio), "estimated"
@@ -429,7 +445,8 @@ def warp_audio(
     q = max(1, int(rate // COARSE_RATE))
     coarse = signal.resample_poly(mono, 1, q) if q > 1 else mono
     coarse = np.ascontiguousarray(np.pad(coarse, (0, n_win // q + 2)))
-    fixed = _transient_starts(_transients(mono, rate) - pad, centres, n_win, hop, tol)
+    onsets = _transients(mono, rate) - pad
+    fixed = _transient_starts(onsets, centres, n_win, hop, tol)
     starts = _wsola_positions(mono, coarse, q, centres, n_win, hop, tol, fixed)
     win = np.hanning(n_win + 1)[:-1]  # periodic Hann: constant overlap-add at 1/2, 1/4, 1/8 hops
     out = np.stack(
@@ -437,7 +454,14 @@ def warp_audio(
          for c in range(channels.shape[1])],
         axis=1,
     )
+    if method == "psola":
+        voiced, weight = psola(channels, np.ascontiguousarray(channels.mean(axis=1)), rate, src,
+                               onsets, n_win, PSOLA_BELOW, out.mean(axis=1))
+        out = weight[:, None] * voiced + (1 - weight[:, None]) * out
     out = out[:, 0] if samples.ndim == 1 else out
-    attrs = {"warp_method": "WSOLA", "wsola_window_s": n_win / rate, "wsola_tolerance_s": tol / rate,
+    attrs = {"warp_method": "WSOLA" if method == "wsola" else "TD-PSOLA (voiced) + WSOLA", "wsola_window_s": n_win / rate, "wsola_tolerance_s": tol / rate,
              "wsola_overlap": int(overlap), "lowest_f0_hz": lowest, "lowest_f0_from": source}
+    if method == "psola":
+        attrs["psola_share"] = float(weight.mean())
+        attrs["psola_below_stretch"] = PSOLA_BELOW
     return Audio(samples=out.astype(np.float32), rate=rate, attrs=attrs)
