@@ -11,6 +11,9 @@ See ``tests/rendering/audio_quality.py`` for how each is measured.
 
 Methods:
 - ``dynmodel``: :func:`dynmodel.rendering.warp_audio`, window and search from the voice.
+- ``dynmodel-psola``: ``warp_audio(method="psola")``, TD-PSOLA (YIN pitch marks) for the
+  voiced parts sped up (local stretch < 0.8), WSOLA elsewhere; ``psola-voiced``: the same with
+  TD-PSOLA in every voiced part.
 - ``dynmodel-fixed``: the former fixed defaults (32 ms window, 5 ms tolerance, overlap 4), in
   today's code (so with the transient handling, which the former code did not have).
 - ``pytsmod-wsola``: pytsmod 0.3 WSOLA, the same anchor points (one per output window),
@@ -117,6 +120,17 @@ def run_tdpsola(audio, factor, source_pitch):
     return Audio(np.asarray(y, np.float32).ravel(), audio.rate)
 
 
+def psola_everywhere(audio, tm):
+    """``method="psola"`` with TD-PSOLA in every voiced part, not only where sped up."""
+    from dynmodel.rendering import audio as A
+
+    below, A.PSOLA_BELOW = A.PSOLA_BELOW, None
+    try:
+        return warp_audio(audio, tm, FPS, method="psola")
+    finally:
+        A.PSOLA_BELOW = below
+
+
 def fit_length(out: Audio, n: int) -> Audio:
     x = out.samples[:n]
     return Audio(np.pad(x, (0, n - x.shape[0])), out.rate) if x.shape[0] < n else Audio(x, out.rate)
@@ -125,6 +139,8 @@ def fit_length(out: Audio, n: int) -> Audio:
 def methods(has_rubberband):
     m = {
         "dynmodel": lambda a, tm, p: warp_audio(a, tm, FPS),
+        "dynmodel-psola": lambda a, tm, p: warp_audio(a, tm, FPS, method="psola"),
+        "psola-voiced": lambda a, tm, p: psola_everywhere(a, tm),
         "dynmodel-fixed": lambda a, tm, p: warp_audio(a, tm, FPS, window=0.032, tolerance=0.005,
                                                     overlap=4),
         "pytsmod-wsola": lambda a, tm, p: run_pytsmod_wsola(a, tm, p),
@@ -190,6 +206,7 @@ def speed(args, has_rubberband):
     params = warp_audio(audio, tm, FPS).attrs  # also compiles the kernels
     run = methods(has_rubberband)
     run.pop("dynmodel-fixed")
+    run.pop("psola-voiced")
     run["pytsmod-wsola"](audio, tm, params)
     best = {k: np.inf for k in run}
     for _ in range(args.repeat):  # interleaved: each round runs every method once

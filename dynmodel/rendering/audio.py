@@ -28,6 +28,9 @@ Why WSOLA, and our own (measured in ``benchmarks/bench_audio.py``, see benchmark
   stretch 0.5-2.5: median f0 change per frame within 0.6 %, 94-100 % of the voiced frames stay
   voiced, >= 80 % within 50 cents but on one fast-gliding clip at x0.5), and its anchors keep
   sync. pytsmod's TD-PSOLA with pyin pitch marks did no better on pitch at a constant x1.5.
+  Our own TD-PSOLA along the time map (``method="psola"``, :mod:`dynmodel.rendering.psola`)
+  for the voiced sped-up parts passes the same 35 of the 36 benchmark cases and misses the
+  same one (76.6 % within 50 cents, WSOLA 77.1 %); in every voiced part it passes 32.
 
 WSOLA needs nothing beyond numpy, scipy and numba; its kernels below are private and compiled.
 

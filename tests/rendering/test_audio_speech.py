@@ -99,7 +99,8 @@ def test_a_pitch_shifted_output_fails_the_checks():
 
 #: measured misses, left open: 77 % (37 of the 48 frames left by this x2 speed-up) within 50
 #: cents; no frame hears a source f0 steady to 50 cents (creaky voice, 150-190-115 Hz glides);
-#: the former settings 78 %, pytsmod's WSOLA 73 %, Rubber Band 63 %; other windows, overlaps
+#: the former settings 78 %, pytsmod's WSOLA 73 %, Rubber Band 63 %, warp_audio's TD-PSOLA
+#: option (method="psola") 76.6 %, TD-PSOLA in every voiced part 76.6 %; other windows, overlaps
 #: and searches 69-84 %. A pulse voice gliding as fast matches its ideal warp at x0.5 in 100 %
 #: of frames (tests/rendering/test_audio.py)
 NOT_WITHIN_50_CENTS = {("GRID male bbaf2n", "fast middle x0.5")}
