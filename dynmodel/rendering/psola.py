@@ -42,6 +42,27 @@ def pitch_marks(mono: np.ndarray, rate: int) -> list[np.ndarray]:
     The runs are the YIN frames with an f0 (at least ``MIN_RUN`` in a row); inside each, a mark
     every period, each on the highest peak of the low-passed waveform within ``MARK_SEARCH``
     periods of where the previous mark and the local period predict it.
+
+    Parameters
+    ----------
+    mono : ndarray (sample,)
+        The recording, one channel.
+    rate : int
+        Its sample rate.
+
+    Returns
+    -------
+    list of ndarray
+        The marks of each voiced run, increasing sample indices.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.zeros(16000)
+    >>> x[::160] = 1.0                                  # a 100 Hz pulse train
+    >>> marks = np.concatenate(pitch_marks(x, 16000))
+    >>> int(np.median(np.diff(marks)))                  # one period apart
+    160
     """
     times, f0 = estimate_f0(Audio(mono.astype(np.float32), rate), threshold=YIN_THRESHOLD)
     if f0.size == 0:
@@ -178,12 +199,28 @@ def psola(channels: np.ndarray, mono: np.ndarray, rate: int, src: np.ndarray,
     stretch_below : float, optional
         Use PSOLA only where the local stretch is below this (None: wherever voiced).
 
+    guide : ndarray (sample,), optional
+        The output that PSOLA replaces (WSOLA's, channels averaged): each voiced run starts in
+        phase with it.
+
     Returns
     -------
     out : ndarray (sample, channel)
         Normalised PSOLA output (0 where no segment reaches).
     weight : ndarray (sample,)
         Share of PSOLA in the warp's output.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.zeros(16000)
+    >>> x[::160] = 1.0                                  # a 100 Hz pulse train
+    >>> src = np.arange(8000) * 2.0                     # twice as fast
+    >>> out, weight = psola(x[:, None], x, 16000, src, np.zeros(0, dtype=int), 512)
+    >>> bool(weight.mean() > 0.9)
+    True
+    >>> int(np.median(np.diff(np.flatnonzero(out[:, 0] > 0.5))))   # the pitch kept
+    160
     """
     n_out = src.size
     guide = np.zeros(0) if guide is None else np.ascontiguousarray(guide, dtype=float)

@@ -31,7 +31,8 @@ def test_identity_map_gives_back_a_voice():
     np.testing.assert_allclose(out[weight > 0, 0], x[weight > 0], atol=1e-5)
 
 
-FASTER = {"faster x2": np.arange(0, 74.0 / 2 + 1) * 2, "faster x1.4": np.arange(0, 74.0 / 1.4 + 1) * 1.4}
+FASTER = {"faster x2": np.arange(0, 74.0 / 2 + 1) * 2,
+          "faster x1.4": np.arange(0, 74.0 / 1.4 + 1) * 1.4}
 
 
 @pytest.mark.parametrize("name", ["fast middle x0.5", "sweep 0.5 to 2.5"])
@@ -97,3 +98,13 @@ def test_method_is_checked_and_recorded():
     assert warp_audio(x, np.arange(25.0), FPS).attrs["warp_method"] == "WSOLA"
     assert warp_audio(x, np.arange(25.0), FPS, method="psola").attrs["warp_method"] == \
         "TD-PSOLA (voiced) + WSOLA"
+
+
+def test_stereo_channels_are_warped_alike():
+    """The marks and the switch to WSOLA come from the channels' mean: both channels of a stereo
+    voice get the same segments at the same places."""
+    voice, _ = pulse_voice(90.0, 140.0)
+    stereo = Audio(np.stack([voice.samples, 0.5 * voice.samples], axis=1), RATE)
+    out = warp_audio(stereo, FASTER["faster x2"], FPS, method="psola")
+    assert out.attrs["psola_share"] > 0.8
+    np.testing.assert_allclose(out.samples[:, 1], 0.5 * out.samples[:, 0], atol=1e-6)
