@@ -42,6 +42,7 @@ import xarray as xr
 from .. import _dims as D
 from ..alignment import timemap as tm
 from ..alignment.common import PIPELINE_DEFAULTS, _check_method, alignment_features
+from .._validation import check_option
 from ..alignment.consensus import consensus_warp
 from ..datasets import frame_rate
 from ..alignment.graph import (AlignmentGraph, WarpAlongPath, alignment_graph, medoid, path_text, shortest_path,
@@ -120,7 +121,7 @@ def _subgraph(graph, keep):
                           graph.dense_cost()[np.ix_(keep, keep)], results, graph.normalized, graph.parameters)
 
 
-def leave_one_out_alignments(aligned) -> dict:
+def leave_one_out_alignments(aligned, consensus=None) -> dict:
     """Every sequence on a common time base made without it (see the module docstring).
 
     Parameters
@@ -128,6 +129,10 @@ def leave_one_out_alignments(aligned) -> dict:
     aligned : xarray.Dataset
         An ``aligned`` dataset made by ``dm.align`` (it carries ``source_trajectory`` and
         ``attrs["align_arguments"]``), with at least 3 sequences.
+    consensus : bool or None
+        Average each time map over the graph's routes (:mod:`dynmodel.alignment.consensus`), or
+        take the shortest path (the direct edge for ``method="wddtw"``). None: as ``dm.align``
+        did. Typicality passes False (see :func:`~dynmodel.dynamics.typicality.loo_statistics`).
 
     Returns
     -------
@@ -155,7 +160,8 @@ def leave_one_out_alignments(aligned) -> dict:
     features = str(args.pop("features", "face"))
     smoothing = int(args.pop("smoothing", 0))
     audio_balance = float(args.pop("audio_balance", PIPELINE_DEFAULTS["audio_balance"]))
-    consensus = bool(args.pop("consensus", False))
+    consensus_used = bool(args.pop("consensus", False))
+    consensus = consensus_used if consensus is None else bool(check_option("consensus", consensus, (True, False)))
     trajectories = source_trajectories(aligned)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     if len(names) < 3:

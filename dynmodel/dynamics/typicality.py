@@ -66,7 +66,13 @@ populations with a flag):
 
 5. *leave-one-out re-alignment* (``realign``, default when the dataset was made by ``dm.align``):
    each sequence is put on a common time base made without it (:mod:`dynmodel.dynamics.realign`),
-   so the reference, too, is judged with its alignment errors like everyone else;
+   so the reference, too, is judged with its alignment errors like everyone else. The
+   re-alignment takes the graph's shortest paths even when ``dm.align`` averaged the routes
+   (``consensus=True``, its default): the consensus pulls every time map towards the group's and
+   the null no longer matches. Measured on the public path
+   (``benchmarks/calibrate_typicality.py``, Gaussian populations; consensus LOO against shortest
+   paths): n = 11, rate at 0.05 8.2 % against 6.4 %, family-wise 13 % against 7 % (60
+   populations); n = 30, 8.8 % against 6.2 %, family-wise 28 % against 13 % (40 populations);
 6. *a rate floor* (``rate_floor=0.45``): where a DTW path freezes, the time map's rate collapses
    and its log dominates the distance; rates below the floor are floored before judging;
 7. *the null checked against the data* (``null_scale="data"``): under homogeneity the
@@ -316,7 +322,8 @@ def _judged(model, aligned, realign):
     if realign:
         from .realign import leave_one_out_alignments
 
-        for name, case in leave_one_out_alignments(aligned).items():
+        # shortest paths, never consensus routes: see item 5 of the module docstring
+        for name, case in leave_one_out_alignments(aligned, consensus=False).items():
             yield name, case.others, case.trajectory, case.time_map, {
                 "alignment path": case.path, "alignment cost": case.cost, "frozen frames": case.frozen_fraction}
         return
@@ -365,7 +372,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         Judge each sequence on a common time base made without it
         (:mod:`dynmodel.dynamics.realign`): needs an aligned dataset made by ``dm.align``.
         ``"auto"``: when the dataset allows it. False: every sequence stays on the given time
-        base (the reference then judges itself on its own frames: not advised).
+        base (the reference then judges itself on its own frames: not advised). The
+        re-alignment uses shortest paths, also for a dataset aligned with consensus routes
+        (module docstring, item 5).
     tails : "gaussian" or float
         Tails of the simulated population: Gaussian (default), or a scale mixture (multivariate
         t with that many degrees of freedom, > 2) for heavy-tailed populations. Measured on

@@ -36,6 +36,25 @@ def test_leave_one_out_alignment_is_dm_align_without_the_sequence(aligned):
     assert ref_case.others.attrs["reference"] != aligned.attrs["reference"] and "→" in ref_case.path
 
 
+def test_typicality_judges_on_shortest_paths_even_after_consensus_alignment(aligned):
+    """dm.align averages routes by default; typicality's re-alignment takes the shortest paths
+    (the consensus pulls every map towards the group's and the null no longer matches)."""
+    assert aligned.attrs["consensus"]  # the default of dm.align
+    names = [str(s) for s in aligned.sequence.values]
+    left_out = names[2]
+    cases = leave_one_out_alignments(aligned, consensus=False)
+    others = aligned.source_trajectory.sel(sequence=[n for n in names if n != left_out])
+    traj = others.to_dataset(name="trajectory").assign(n_frames=aligned.n_frames.sel(sequence=others.sequence))
+    direct = align_to_common_time_base(traj.assign_attrs(fps=aligned.attrs["fps"]), consensus=False)
+    np.testing.assert_allclose(cases[left_out].others.time_map.values, direct.time_map.values, atol=1e-9)
+    averaged = leave_one_out_alignments(aligned)[left_out]  # as dm.align did: consensus routes
+    assert not np.allclose(averaged.others.time_map.values, direct.time_map.values, atol=1e-3)
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
+    np.testing.assert_allclose(table["frozen frames"].values, [cases[n].frozen_fraction for n in names])
+    with pytest.raises(ValueError, match="consensus"):
+        leave_one_out_alignments(aligned, consensus="yes")
+
+
 def test_typicality_realigns_when_it_can(aligned):
     assert can_realign(aligned)
     result = typicality(DynamicsModel(), aligned, n_bootstrap=99)
