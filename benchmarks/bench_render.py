@@ -369,7 +369,7 @@ def write_report(path, rows, sheets, args):
         part = table[table["clip"] == label].drop(columns="clip")
         section = report.section(label)
         section.figure(fig, f"{label}: the source (top row) and each condition through the warp path, cropped "
-                            "to the face; a column is one source time.")
+                            "to the face; a column is one source time (under each frame: the source's frame number in the top row, the stimulus's own frame number below; the HD stimuli start at source frame 23, after the cross-fade).")
         section.table(part.round(3), f"{label}: speed and quality of every condition and mode.")
     return report.write(path)
 
