@@ -168,3 +168,31 @@ def test_pairs_without_a_path_get_no_edge_and_paths_go_around():
     assert len(w.time_map) == 70 and w.time_map[-1] == 24
     with pytest.raises(ValueError, match="not aligned"):
         G.warp_along_path(g, ["n25", "n70"])
+
+
+@pytest.mark.parametrize("density", [1.0, 0.3])
+def test_numba_dijkstra_kernels_are_scipys_distances_bit_for_bit(density):
+    """The medoid's kernels (dense, CSR, and CSR with the pruning bound) against scipy's dijkstra."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from dynmodel.alignment import _shortest_paths as SP
+
+    rng = np.random.default_rng(3)
+    n = 40
+    cost = rng.gamma(2.0, 1.0, (n, n))
+    cost = np.triu(cost, 1) + np.triu(cost, 1).T
+    off = np.triu(rng.random((n, n)) > density, 1)
+    cost[off | off.T] = np.inf
+    np.fill_diagonal(cost, 0.0)
+    want = dijkstra(np.where(np.isfinite(cost), cost, 0.0), directed=False)
+    sources = np.arange(n, dtype=np.int64)
+    dense, sparse, bounded = (np.empty((n, n)) for _ in range(3))
+    SP.dense_distances(cost, sources, dense)
+    indptr, indices, data = G._csr(cost)
+    SP.sparse_distances(indptr, indices, data, sources, sparse)
+    complete, best = np.empty(n, np.bool_), np.full(1, np.inf)
+    SP.sparse_distances_bounded(indptr, indices, data, sources, bounded, complete, best, 1.0)
+    assert np.array_equal(dense, want) and np.array_equal(sparse, want)
+    # pruned rows stop early; the complete ones are exact and the smallest sum is among them
+    assert np.array_equal(bounded[complete], want[complete])
+    assert want.sum(axis=1).argmin() in np.flatnonzero(complete)
