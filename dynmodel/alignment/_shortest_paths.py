@@ -58,68 +58,13 @@ def dense_distances(cost, sources, out):
 
 @nb.njit(cache=True, nogil=True)
 def sparse_distances(indptr, indices, data, sources, out):
-    """As :func:`dense_distances` on a symmetric CSR graph (``indptr``, ``indices``, ``data``)."""
-    n = indptr.shape[0] - 1
-    done = np.empty(n, np.bool_)
-    cap = indices.shape[0] + n + 1
-    heap_d = np.empty(cap)
-    heap_v = np.empty(cap, np.int64)
-    for k in range(sources.shape[0]):
-        s = sources[k]
-        dist = out[k]
-        for v in range(n):
-            dist[v] = np.inf
-            done[v] = False
-        dist[s] = 0.0
-        size = 1
-        heap_d[0] = 0.0
-        heap_v[0] = s
-        while size > 0:
-            d = heap_d[0]
-            u = heap_v[0]
-            size -= 1
-            # pop: move the last item to the root and sift it down
-            if size > 0:
-                ld = heap_d[size]
-                lv = heap_v[size]
-                i = 0
-                while True:
-                    c = 2 * i + 1
-                    if c >= size:
-                        break
-                    if c + 1 < size and heap_d[c + 1] < heap_d[c]:
-                        c += 1
-                    if heap_d[c] < ld:
-                        heap_d[i] = heap_d[c]
-                        heap_v[i] = heap_v[c]
-                        i = c
-                    else:
-                        break
-                heap_d[i] = ld
-                heap_v[i] = lv
-            if done[u] or d > dist[u]:
-                continue
-            done[u] = True
-            for e in range(indptr[u], indptr[u + 1]):
-                v = indices[e]
-                if done[v] or v == u:
-                    continue
-                c = d + data[e]
-                if c < dist[v]:
-                    dist[v] = c
-                    # push, sift up
-                    i = size
-                    size += 1
-                    while i > 0:
-                        p = (i - 1) // 2
-                        if heap_d[p] > c:
-                            heap_d[i] = heap_d[p]
-                            heap_v[i] = heap_v[p]
-                            i = p
-                        else:
-                            break
-                    heap_d[i] = c
-                    heap_v[i] = v
+    """As :func:`dense_distances` on a symmetric CSR graph (``indptr``, ``indices``, ``data``):
+    :func:`sparse_distances_bounded` with an infinite margin, so that no source is ever pruned
+    (``best * inf`` is inf, or nan for a zero sum: the bound test is false either way) and every
+    row is complete, the same bits."""
+    complete = np.empty(sources.shape[0], np.bool_)
+    best = np.full(1, np.inf)
+    sparse_distances_bounded(indptr, indices, data, sources, out, complete, best, np.inf)
 
 
 @nb.njit(cache=True, nogil=True)
