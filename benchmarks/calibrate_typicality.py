@@ -47,7 +47,7 @@ def judged(args, seed, tails, plant=None):
         aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0)
     start = time.perf_counter()
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
-                             rate_floor=args.rate_floor)
+                             rate_floor=args.rate_floor, null_scale=args.null_scale)
     seconds = time.perf_counter() - start
     table = result.typicality.to_dataframe()
     table.attrs["seconds"] = seconds
@@ -60,8 +60,8 @@ def judged(args, seed, tails, plant=None):
 
 def homogeneous(args, population):
     tails = None if population == "gaussian" else 3.0
-    tables = [judged(args, seed, tails) for seed in range(args.populations)]
-    all_p = pd.concat([t.assign(seed=seed) for seed, t in enumerate(tables)])
+    tables = [judged(args, seed, tails) for seed in range(args.first_seed, args.first_seed + args.populations)]
+    all_p = pd.concat([t.assign(seed=args.first_seed + i) for i, t in enumerate(tables)])
     p = all_p["typicality p-value"].values
     ref = all_p.loc[all_p["is reference"], "typicality p-value"].values
     others = all_p.loc[~all_p["is reference"], "typicality p-value"].values
@@ -84,6 +84,7 @@ def homogeneous(args, population):
             100 * flagged["most extreme (true)"].mean() if len(flagged) else np.nan,
         "flagged: median true norm": flagged["true norm"].median() if len(flagged) else np.nan,
         "all: median true norm": all_p["true norm"].median(),
+        "mean modes used": all_p["modes used"].mean(),
         "seconds per population": np.mean([t.attrs.get("seconds", np.nan) for t in tables]),
     }, all_p
 
@@ -91,16 +92,19 @@ def homogeneous(args, population):
 def planted(args, population, part, size):
     tails = None if population == "gaussian" else 3.0
     hit = other = 0
+    modes = []
     for i in range(args.planted):
         seed = 100_000 + i
         table = judged(args, seed, tails, plant=(0, part, size))
+        modes.append(table["modes used"].iloc[0])
         flag = table["atypical at 5 %"]
         hit += bool(flag.iloc[0])
         other += int(flag.iloc[1:].sum())
     return {"population": population, "sequences": args.sequences, "planted in": part, "size (SD)": size,
             "populations": args.planted, "planted flagged (%)": 100 * hit / args.planted,
             "flagged CI": interval(hit, args.planted),
-            "others flagged (%)": 100 * other / (args.planted * (args.sequences - 1))}
+            "others flagged (%)": 100 * other / (args.planted * (args.sequences - 1)),
+            "mean modes used": float(np.mean(modes))}
 
 
 def main(argv=None):
@@ -112,6 +116,9 @@ def main(argv=None):
     ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], help="gaussian and/or t3")
     ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
     ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option")
+    ap.add_argument("--null-scale", default="data", help="the typicality's 'null_scale' option")
+    ap.add_argument("--parts", nargs="+", default=["timing", "amplitude"], help="planted in timing and/or amplitude")
+    ap.add_argument("--first-seed", type=int, default=0, help="first seed of the homogeneous populations")
     ap.add_argument("--rate-floor", type=lambda v: None if v == "none" else float(v), default=0.45)
     ap.add_argument("--reference", default=None,
                     help="align to this sequence (e.g. s1, a random member) instead of the medoid")
@@ -127,7 +134,7 @@ def main(argv=None):
         calib.append(row)
         print(json.dumps(row, default=str), flush=True)
     for population in args.populations_of:
-        for part in ("timing", "amplitude"):
+        for part in args.parts:
             for size in args.sizes:
                 if args.planted:
                     power.append(planted(args, population, part, size))

@@ -49,7 +49,7 @@ from ..alignment.graph import (AlignmentGraph, WarpAlongPath, alignment_graph, m
                                shortest_path_tree)
 from .manipulate import source_trajectories
 
-__all__ = ["LeaveOneOut", "leave_one_out_alignments", "can_realign"]
+__all__ = ["LeaveOneOut", "leave_one_out_alignments", "realignments", "can_realign"]
 
 
 @dataclass
@@ -147,6 +147,42 @@ def leave_one_out_alignments(aligned, consensus=None) -> dict:
     >>> list(leave_one_out_alignments(aligned)) == [str(s) for s in aligned.sequence.values]
     True
     """
+    return realignments(aligned, consensus)[1]
+
+
+def realignments(aligned, consensus=None):
+    """All sequences re-aligned among themselves, and each one on a time base made without it.
+
+    The same graph and warps serve both, so the first (what a model "fitted on all sequences"
+    sees) is made exactly as every leave-one-out set is: typicality takes its number of modes
+    from it (:func:`~dynmodel.dynamics.typicality.loo_statistics`), so that it matches the time
+    maps the members are judged on, whatever ``dm.align`` averaged.
+
+    Parameters
+    ----------
+    aligned : xarray.Dataset
+        As for :func:`leave_one_out_alignments`.
+    consensus : bool or None
+        As for :func:`leave_one_out_alignments`.
+
+    Returns
+    -------
+    everyone : xarray.Dataset
+        All sequences aligned among themselves (reference: the medoid of the whole graph), an
+        ``aligned`` dataset; with ``consensus=None`` and a dataset from ``dm.align`` it has the
+        time maps ``dm.align`` gave.
+    cases : dict of str to LeaveOneOut
+        As :func:`leave_one_out_alignments` returns.
+
+    Examples
+    --------
+    >>> import dynmodel as dm
+    >>> from dynmodel.dynamics.simulate import simulate_aligned
+    >>> aligned = dm.align(simulate_aligned(n_sequences=5, seed=3)[1], features="face", smoothing=0)
+    >>> everyone, cases = realignments(aligned, consensus=False)
+    >>> everyone.attrs["reference"] == aligned.attrs["reference"], len(cases)
+    (True, 5)
+    """
     if not can_realign(aligned):
         raise ValueError("'aligned' cannot be re-aligned: it carries no source trajectories or no "
                          "'align_arguments' (made by an older dynmodel, by hand, or with method='linear'), "
@@ -183,12 +219,12 @@ def leave_one_out_alignments(aligned, consensus=None) -> dict:
     graph = alignment_graph(compared, weights=w, normalized=normalized, **args)
     warps = _Warps(graph, smooth)
     modes = aligned[D.MODE].values
-    out = {}
-    for k, name in enumerate(names):
-        keep = [i for i in range(len(names)) if i != k]
-        sub = _subgraph(graph, keep)
-        # what dm.align does on the others (align_to_common_time_base with this graph), with the
-        # warps shared between the leave-one-out sets (tests check the two agree)
+    fps = frame_rate(aligned)
+
+    def among_themselves(keep):
+        # what dm.align does on these sequences (align_to_common_time_base with this graph), with
+        # the warps shared between the sets (tests check the two agree)
+        sub = graph if len(keep) == len(names) else _subgraph(graph, keep)
         reference = medoid(sub)
         if consensus:
             rows = [consensus_warp(sub, n, reference, smooth=smooth, warp=warps) for n in sub.names]
@@ -198,15 +234,21 @@ def leave_one_out_alignments(aligned, consensus=None) -> dict:
             else:
                 tree = {n: ([reference] if n == reference else [n, reference]) for n in sub.names}
             rows = [warps(tree[n]) for n in sub.names]
-        others = xr.Dataset(
+        return xr.Dataset(
             {"trajectory": ((D.SEQUENCE, D.REF_FRAME, D.MODE), np.stack([tm.resample(seqs[n], r.time_map) for n, r in zip(sub.names, rows)])),
              "time_map": ((D.SEQUENCE, D.REF_FRAME), np.stack([r.time_map for r in rows])),
              "cost": ((D.SEQUENCE,), np.array([r.cost for r in rows])),
              "frozen_fraction": ((D.SEQUENCE,), np.array([r.frozen_fraction for r in rows])),
              "path": ((D.SEQUENCE,), [path_text(r.path) for r in rows])},
             coords={D.SEQUENCE: sub.names, D.MODE: modes},
-            attrs={"reference": reference, "fps": frame_rate(aligned)},
+            attrs={"reference": reference, "fps": fps},
         )
+
+    everyone = among_themselves(list(range(len(names))))
+    out = {}
+    for k, name in enumerate(names):
+        others = among_themselves([i for i in range(len(names)) if i != k])
+        reference = others.attrs["reference"]
         if consensus:  # the routes through the others (the judged sequence is no pivot of theirs)
             warp = consensus_warp(graph, name, reference, smooth=smooth, warp=warps)
             path = warp.path
@@ -216,7 +258,7 @@ def leave_one_out_alignments(aligned, consensus=None) -> dict:
         out[name] = LeaveOneOut(others=others, trajectory=tm.resample(seqs[name], warp.time_map),
                                 time_map=np.asarray(warp.time_map, dtype=float), path=path_text(path),
                                 cost=float(warp.cost), frozen_fraction=float(warp.frozen_fraction))
-    return out
+    return everyone, out
 
 
 class _Warps:

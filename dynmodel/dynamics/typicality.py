@@ -316,17 +316,23 @@ def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
 
 
 def _judged(model, aligned, realign):
-    """Per sequence: (training dataset, its trajectory (R, M), time map (R,), alignment quality)."""
+    """All sequences as judged, and per sequence: (training dataset, its trajectory (R, M),
+    time map (R,), alignment quality)."""
+    if realign:
+        from .realign import realignments
+
+        # shortest paths, never consensus routes: see item 5 of the module docstring; the
+        # sequences re-aligned all together (for the number of modes) the same way, item 10
+        everyone, cases = realignments(aligned, consensus=False)
+        return everyone, [(name, case.others, case.trajectory, case.time_map, {
+            "alignment path": case.path, "alignment cost": case.cost, "frozen frames": case.frozen_fraction})
+            for name, case in cases.items()]
+    return aligned, _judged_as_given(model, aligned)
+
+
+def _judged_as_given(model, aligned):
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     K = len(names)
-    if realign:
-        from .realign import leave_one_out_alignments
-
-        # shortest paths, never consensus routes: see item 5 of the module docstring
-        for name, case in leave_one_out_alignments(aligned, consensus=False).items():
-            yield name, case.others, case.trajectory, case.time_map, {
-                "alignment path": case.path, "alignment cost": case.cost, "frozen frames": case.frozen_fraction}
-        return
     x, h = model._check_aligned(aligned)
     cost = aligned["cost"].values if "cost" in aligned else np.full(K, np.nan)
     frozen = aligned["frozen_fraction"].values if "frozen_fraction" in aligned else np.full(K, np.nan)
@@ -437,7 +443,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     params = model.get_params()
     if params.get("min_rate") is None and rate_floor is not None:
         params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
-    full = DynamicsModel(**params).fit(aligned)
+    everyone, judged = _judged(model, aligned, realign)
+    full = DynamicsModel(**params).fit(everyone)
     if modes == "model":
         q = min(full.n_modes_, MAX_MODES)
     elif modes == "all":
@@ -448,7 +455,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         raise ValueError(f"Invalid value for 'modes': allowed are 'model', 'all' or an integer >= 1, got {modes!r}.")
     q = int(min(q, K - 4))
     rows, nulls = [], []
-    for name, others, x_k, h_k, quality in _judged(model, aligned, realign):
+    for name, others, x_k, h_k, quality in judged:
         loo = DynamicsModel(**{**params, "n_modes": q}).fit(others)
         qk = loo.n_modes_
         f = loo._features(x_k[None], h_k[None])[0]
