@@ -55,6 +55,8 @@ def judged(args, seed, tails, plant=None):
     truth = simulated.attrs["coefficient_norm"]
     table["true norm"] = truth
     table["most extreme (true)"] = truth == truth.max()
+    table["most central (true)"] = truth == truth.min()
+    table["true medoid"] = table.index == simulated.attrs["true_medoid"]
     return table
 
 
@@ -76,12 +78,20 @@ def homogeneous(args, population):
         "reference p <= 0.05 (%)": 100 * (ref <= 0.05).mean(), "reference mean p": ref.mean(),
         "others mean p": others.mean(), "KS p (reference vs others)": st.ks_2samp(ref, others).pvalue,
         "p >= 0.9 (%)": 100 * (p >= 0.9).mean(),
+        # selection or privilege? the members an alignment that saw the truth would find central
+        "true medoid mean p": all_p.loc[all_p["true medoid"], "typicality p-value"].mean(),
+        "most central (true) mean p": all_p.loc[all_p["most central (true)"], "typicality p-value"].mean(),
+        "KS p (reference vs true medoid)": st.ks_2samp(
+            ref, all_p.loc[all_p["true medoid"], "typicality p-value"].values).pvalue,
+        "reference is the true medoid (%)": 100 * all_p.loc[all_p["is reference"], "true medoid"].mean(),
         "flagged: mean frozen frames": flagged["frozen frames"].mean() if len(flagged) else np.nan,
         "all: mean frozen frames": all_p["frozen frames"].mean(),
         "rank corr(p, frozen frames)": st.spearmanr(all_p["typicality p-value"], all_p["frozen frames"]).statistic,
         "rank corr(p, true norm)": st.spearmanr(all_p["typicality p-value"], all_p["true norm"]).statistic,
         "flagged: the population's most extreme (true) (%)":
             100 * flagged["most extreme (true)"].mean() if len(flagged) else np.nan,
+        "flagged: median distance p": flagged["distance p-value"].median() if len(flagged) else np.nan,
+        "flagged: median residual p": flagged["residual p-value"].median() if len(flagged) else np.nan,
         "flagged: median true norm": flagged["true norm"].median() if len(flagged) else np.nan,
         "all: median true norm": all_p["true norm"].median(),
         "mean modes used": all_p["modes used"].mean(),

@@ -28,11 +28,21 @@ from dynmodel.dynamics import DynamicsModel, loo_statistics, simulate_aligned
 
 NULLS = ("gaussian", 8.0, 5.0, 3.0)
 MODES = (10_000, 7, 4)  # 10,000: as many as the model keeps (no cap)
+VARIANTS = {"tails": NULLS, "modes": MODES, "null_scale": ("data", "model"), "rate_floor": (0.45, 0.33, 0.25, None)}
 
 
 def interval(k, n):
     lo, hi = st.binomtest(int(k), int(n)).proportion_ci(0.95)
     return f"{100 * lo:.1f}-{100 * hi:.1f}"
+
+
+def _value(text):
+    if text == "none":
+        return None
+    try:
+        return int(text) if text.isdigit() else float(text)
+    except ValueError:
+        return text
 
 
 def main(argv=None):
@@ -42,35 +52,40 @@ def main(argv=None):
     ap.add_argument("--population", default="gaussian", help="gaussian or t3 (speaker effects)")
     ap.add_argument("--plant", default=None, help="e.g. timing:5 or amplitude:5 (planted in s1)")
     ap.add_argument("--bootstrap", type=int, default=999)
-    ap.add_argument("--vary", choices=("tails", "modes"), default="tails")
+    ap.add_argument("--vary", choices=tuple(VARIANTS), default="tails")
+    ap.add_argument("--values", nargs="+", default=None,
+                    help="the values of the varied option (default: all of VARIANTS[vary]); 'auto', numbers or names")
     ap.add_argument("--seed", type=int, default=None, help="first seed (default 200, planted 100000)")
     args = ap.parse_args(argv)
-    variants = NULLS if args.vary == "tails" else MODES
+    variants = VARIANTS[args.vary] if args.values is None else tuple(_value(v) for v in args.values)
     tails = None if args.population == "gaussian" else 3.0
     plant = None if args.plant is None else (0, args.plant.split(":")[0], float(args.plant.split(":")[1]))
     flags = {v: [] for v in variants}
     rate = {v: [] for v in variants}
+    s1_parts = {v: [] for v in variants}  # the planted member's distance and residual p-values
     for i in range(args.populations):
         seed = (args.seed if args.seed is not None else 200 if plant is None else 100_000) + i
         _, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
         aligned = dm.align(trajectories, features="face", smoothing=0)
         for v in variants:
-            option = {"tails": v} if args.vary == "tails" else {"modes": min(v, args.sequences - 4)}
-            if v == 10_000:  # the model's own number of modes, without the default cap
+            option = {"modes": min(v, args.sequences - 4)} if args.vary == "modes" else {args.vary: v}
+            if args.vary == "modes" and v == 10_000:  # the model's own number of modes, without the default cap
                 option = {"modes": int(DynamicsModel().fit(aligned).n_modes_)}
-            p = loo_statistics(DynamicsModel(), aligned, n_bootstrap=args.bootstrap, random_state=seed,
-                               **option)["typicality p-value"].values
+            table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=args.bootstrap, random_state=seed, **option)
+            p = table["typicality p-value"].values
+            s1_parts[v].append(table[["distance p-value", "residual p-value"]].values[0])
             flags[v].append(multipletests(p, 0.05, "holm")[0])
             rate[v].append(p <= 0.05)
     rows = []
     for v in variants:
         f = np.array(flags[v])
         fw, s1, r = int(f.any(1).sum()), int(f[:, 0].sum()), np.concatenate(rate[v])
-        name = v if args.vary == "tails" else ("the model's" if v == 10_000 else v)
+        name = "the model's" if (args.vary == "modes" and v == 10_000) else v
         rows.append({args.vary: name, "populations": args.populations,
                      "family-wise (%)": 100 * fw / len(f), "family-wise CI": interval(fw, len(f)),
                      "p <= 0.05 (%)": 100 * r.mean(), "p <= 0.05 CI": interval(r.sum(), r.size),
-                     "s1 flagged (%)": 100 * s1 / len(f), "s1 flagged CI": interval(s1, len(f))})
+                     "s1 flagged (%)": 100 * s1 / len(f), "s1 flagged CI": interval(s1, len(f)),
+                     "s1 median p (distance; residual)": "{:.3f}; {:.3f}".format(*np.median(s1_parts[v], 0))})
     print(f"{args.population} populations of {args.sequences}, planted {args.plant or 'nothing'}")
     print(pd.DataFrame(rows).to_string(index=False, float_format=lambda v: f"{v:.1f}"))
 

@@ -54,6 +54,10 @@ def _patterns(rng, n_modes, n_patterns, grid):
     return out
 
 
+def _distance_sums(points):
+    return np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1)).sum(1)
+
+
 def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3,
                      timing_modes: int = 3, amplitude_modes: int = 3, timing_sd: float = 0.25,
                      speed_sd: float = 0.1, amplitude_sd: float = 0.3, noise: float = 0.02,
@@ -90,7 +94,9 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         An ``aligned`` dataset (true time maps, trajectories resampled on the reference's frames).
         ``attrs["coefficient_norm"]``: each sequence's true distance from the population centre,
         the norm of its timing, speed and amplitude coefficients in SD units (the ground truth a
-        typicality test tries to recover).
+        typicality test tries to recover); ``attrs["true_medoid"]``: the sequence whose
+        coefficients have the smallest sum of distances to the others' (the medoid an alignment
+        would pick if it saw the truth).
     trajectories : xarray.Dataset
         The original ``trajectories`` dataset of the same sequences.
 
@@ -112,7 +118,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     t_sd = timing_sd / np.arange(1, timing_modes + 1)
     a_sd = amplitude_sd / np.arange(1, amplitude_modes + 1)
     names = [f"s{k + 1}" for k in range(n_sequences)]
-    warps, contents, frames, norms = [], [], {}, []
+    warps, contents, frames, norms, coefficients_all = [], [], {}, [], []
     if tails is not None and not (isinstance(tails, int | float) and tails > 2):
         raise ValueError(f"Invalid value for 'tails': allowed are None or a number > 2, got {tails!r}.")
 
@@ -134,6 +140,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
             else:
                 check_option("plant[1]", plant[1], ("timing", "amplitude"))
         norms.append(float(np.sqrt(b @ b + a @ a + z_speed ** 2)))
+        coefficients_all.append(np.concatenate([b, [z_speed], a]))
         log_rate = (b * t_sd) @ cosines
         n_k = max(8, int(round(n_frames * np.exp(speed))))
         w = np.concatenate([[0.0], np.cumsum(0.5 * (np.exp(log_rate[1:]) + np.exp(log_rate[:-1])))])
@@ -178,6 +185,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                "planted": "" if plant is None else f"{names[plant[0]]} {plant[1]} +{plant[2]:g} SD",
                "population": "gaussian" if tails is None else f"t (df={tails:g})",
                "coefficient_norm": np.array(norms),
+               "true_medoid": names[int(np.argmin(_distance_sums(np.array(coefficients_all))))],
                "dynmodel_version": __version__},
     )
     return aligned, trajectories

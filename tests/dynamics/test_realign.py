@@ -102,3 +102,23 @@ def test_realignment_with_the_default_audio_and_smoothed_features_is_dm_align_wi
     np.testing.assert_allclose(case.others.time_map.values, direct.time_map.values, atol=1e-9)
     result = typicality(DynamicsModel(), aligned, n_bootstrap=99)
     assert result.realigned
+
+
+def test_typicality_takes_its_number_of_modes_from_the_shortest_path_time_maps():
+    """The consensus maps of dm.align vary less than the shortest-path maps every member is judged
+    on, so a model fitted on them keeps fewer modes (here 5 against 6); the number of modes of the
+    distance comes from all sequences re-aligned on shortest paths (typicality module, item 10)."""
+    from dynmodel.dynamics.realign import realignments
+
+    _, trajectories = simulate_aligned(n_sequences=11, seed=1)
+    aligned = dm.align(trajectories, features="face", smoothing=0)
+    everyone, cases = realignments(aligned, consensus=False)
+    direct = align_to_common_time_base(trajectories, consensus=False)
+    assert everyone.attrs["reference"] == direct.attrs["reference"] == aligned.attrs["reference"]
+    np.testing.assert_allclose(everyone.time_map.values, direct.time_map.values, atol=1e-9)
+    assert list(cases) == [str(s) for s in aligned.sequence.values]
+    on_consensus = DynamicsModel(min_rate=0.45).fit(aligned).n_modes_
+    on_shortest_paths = DynamicsModel(min_rate=0.45).fit(everyone).n_modes_
+    assert on_consensus < on_shortest_paths <= 7
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
+    assert (table["modes used"] == on_shortest_paths).all()
