@@ -145,9 +145,6 @@ __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
 
 #: the most modes the distance is measured in by default (``modes="model"``; see loo_statistics)
 MAX_MODES = 7
-#: the nulls ``tails="auto"`` chooses from, lightest first (see loo_statistics)
-AUTO_TAILS = ("gaussian", 20.0, 10.0, 7.0, 5.0, 4.0, 3.0)
-KURTOSIS_MODES = 3  # the leading modes whose kurtosis tells the tails (7 modes of 10 rows tell nothing)
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
 
@@ -160,13 +157,12 @@ def _span(features):
     return mu, u[:, keep] * s[keep], vt[keep], s[keep] ** 2 / (len(features) - 1)
 
 
-def _in_span_stats(coords_train, coords_new, q, level=False, kurtosis=False):
+def _in_span_stats(coords_train, coords_new, q, level=False):
     """D² and in-span residual of new rows against training rows, batched.
 
     ``coords_train`` (B, n, d), ``coords_new`` (B, d): coordinates in a common basis of the span.
     With ``level``, also the training rows' own leave-one-out residual level
-    (:func:`_residual_level`); with ``kurtosis``, also their multivariate kurtosis in the ``q``
-    modes (:func:`_mardia_kurtosis`).
+    (:func:`_residual_level`).
     """
     mu = coords_train.mean(1, keepdims=True)
     _, s, vt = np.linalg.svd(coords_train - mu, full_matrices=False)
@@ -178,23 +174,7 @@ def _in_span_stats(coords_train, coords_new, q, level=False, kurtosis=False):
     out = (d2, q_in)
     if level:
         out += (_residual_level(_ * s[:, None, :], q, centred=True),)
-    if kurtosis:
-        out += (_mardia_kurtosis(_, min(q, int(kurtosis))),)
     return out
-
-
-def _mardia_kurtosis(u, q):
-    """Mardia's multivariate kurtosis ``b₂ = mean_i r_i²`` of a set of rows in its ``q`` leading modes.
-
-    ``u`` (B, n, r): the left singular vectors of the centred rows, so that row ``i``'s squared
-    Mahalanobis distance from the mean (covariance divided by ``n``) is ``r_i = n Σ_{j≤q} u_ij²``.
-    ``b₂`` is about ``q(q+2)`` for Gaussian rows and larger for heavy-tailed ones (Mardia 1970);
-    with few rows it is biased low and bounded, which is why ``tails="auto"`` compares it with
-    the same statistic of simulated sets of the same size, not with a formula.
-    """
-    n = u.shape[1]
-    r = n * (u[..., :q] ** 2).sum(-1)
-    return (r ** 2).mean(-1)
 
 
 def _residual_level(coords_train, q, centred=False):
@@ -439,9 +419,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     check_int("n_bootstrap", n_bootstrap, low=19)
     check_option("realign", realign, ("auto", True, False))
     check_option("null_scale", null_scale, ("data", "model"))
-    if tails not in ("gaussian", "auto"):
-        if isinstance(tails, str):
-            check_option("tails", tails, ("gaussian", "auto"))
+    if tails != "gaussian":
         check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     K = len(names)
@@ -492,35 +470,24 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
         level = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
-        scale = np.linalg.norm(coords, axis=0)
-        b2 = float(_mardia_kurtosis((coords / np.where(scale > 0, scale, 1.0))[None], min(qk, KURTOSIS_MODES))[0])
         g, hh = _outside_null(coords)
         nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
         F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
         rows.append({"sequence": name, "distance (Mahalanobis)": np.sqrt(d2), "residual": residual,
-                     "_d2": d2, "_ratio": residual / level, "_b2": b2,
+                     "_d2": d2, "_ratio": residual / level,
                      "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
                      "modes used": qk, **quality})
     # one simulated null for all sequences: the population model of every leave-one-out set (the
     # median of each of its parameters over the sets, so one far sequence barely moves it), n
     # training sequences plus one new, the PCA refitted on every draw (see the module docstring)
-    d2, ratio, b2 = (np.array([r.pop(key) for r in rows]) for key in ("_d2", "_ratio", "_b2"))
-    if tails == "auto":  # item 10 of the module docstring: each member's tails from its own LOO set
-        per_tails = [_p_values(d2, ratio, nulls, n_bootstrap, rng, nu, null_scale) for nu in AUTO_TAILS]
-        choice = _auto_tails(b2, [pv["_b2 null"] for pv in per_tails])
-        pv = {key: np.array([per_tails[c][key][k] for k, c in enumerate(choice)])
-              for key in per_tails[0] if key != "_b2 null"}
-        pv["null tails"] = np.array([str(AUTO_TAILS[c]) for c in choice])
-    else:
-        pv = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale)
-        pv["null tails"] = np.full(K, str(tails))
+    d2, ratio = (np.array([r.pop(key) for r in rows]) for key in ("_d2", "_ratio"))
+    pv = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale)
     for k, row in enumerate(rows):
         for key in ("distance p-value", "residual p-value", "typicality p-value (model null)", "typicality p-value",
-                    "null widened by", "null tails"):
+                    "null widened by"):
             row[key] = pv[key][k]
-        row["kurtosis of the others"] = b2[k]
     order = ["distance (Mahalanobis)", "residual", "distance p-value", "residual p-value", "typicality p-value",
-             "typicality p-value (model null)", "null widened by", "null tails", "kurtosis of the others",
+             "typicality p-value (model null)", "null widened by",
              "distance p-value (Hotelling F, modes fixed)", "modes used", "alignment path", "alignment cost",
              "frozen frames"]
     table = pd.DataFrame(rows).set_index("sequence")[order]
@@ -531,37 +498,40 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
 
 
 def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
-    """Every member's p-values against one simulated null (``tails``), and the null's kurtosis draws."""
-    d2_b, ratio_b, b2_b = _simulated_null(nulls, n_bootstrap, rng, tails)
-    m_d = max(float(np.median(d2_b)), 1e-300)
-    m_q = max(float(np.median(ratio_b)), 1e-300)
-    combined_b = d2_b / m_d + ratio_b / m_q
+    """Every member's p-values against one simulated null (``tails``): distance, residual and
+    their min-P combination (module docstring, items 7 and 11)."""
+    d2_b, ratio_b = _simulated_null(nulls, n_bootstrap, rng, tails)
 
     def tail(values, null):
         return (1 + (null[None, :] >= values[:, None]).sum(1)) / (n_bootstrap + 1)
+
+    def own(null):  # each draw's tail among the draws (itself counted once, as an observation is)
+        return (len(null) - np.searchsorted(np.sort(null), null, side="left")) / len(null)
 
     # the null's scale checked against the data: the sequences' own statistics, judged one by one,
     # are (under homogeneity) draws from the null. When their median lies above the null's --
     # the alignment adds variation the Gaussian model of the population does not have -- the null
     # is widened by that factor (never narrowed: a population that looks more alike than the model
     # says is not evidence against anyone). The median: one atypical sequence barely moves it.
-    observed = d2 / m_d + ratio / m_q
-    widen = max(float(np.median(observed) / np.median(combined_b)), 1.0) if null_scale == "data" else 1.0
-    return {"distance p-value": tail(d2, d2_b), "residual p-value": tail(ratio, ratio_b),
-            "typicality p-value (model null)": tail(observed, combined_b),
-            "typicality p-value": tail(observed, combined_b * widen),
-            "null widened by": np.full(len(d2), widen), "_b2 null": b2_b}
+    # Each part is checked on its own; scaling a null does not change its draws' order.
+    def widen(observed, null):
+        if null_scale != "data":
+            return 1.0
+        return max(float(np.median(observed) / max(float(np.median(null)), 1e-300)), 1.0)
 
+    w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
+    # min-P: the smaller of the two p-values, judged against the distribution of the smaller of a
+    # null draw's two (the draws' own tails), so that either part alone can flag
+    smallest_b = np.minimum(own(d2_b), own(ratio_b))
 
-def _auto_tails(b2, b2_nulls):
-    """Index into ``AUTO_TAILS`` of each member's null: the lightest whose simulated sets are, in
-    their median, at least as heavy-tailed (kurtosis) as the member's own leave-one-out set."""
-    medians = np.array([np.median(b) for b in b2_nulls])
-    choice = np.empty(len(b2), dtype=int)
-    for k, value in enumerate(b2):
-        heavy_enough = np.flatnonzero(medians >= value)
-        choice[k] = heavy_enough[0] if heavy_enough.size else len(medians) - 1
-    return choice
+    def combined(p_d, p_r):
+        return (1 + (smallest_b[None, :] <= np.minimum(p_d, p_r)[:, None]).sum(1)) / (n_bootstrap + 1)
+
+    p_d, p_r = tail(d2, d2_b * w_d), tail(ratio, ratio_b * w_r)
+    return {"distance p-value": p_d, "residual p-value": p_r,
+            "typicality p-value (model null)": combined(tail(d2, d2_b), tail(ratio, ratio_b)),
+            "typicality p-value": combined(p_d, p_r),
+            "null widened by": np.full(len(d2), max(w_d, w_r))}
 
 
 def _isotropic_rows(rng, b, rows, dims):
@@ -582,8 +552,7 @@ def _isotropic_rows(rng, b, rows, dims):
 
 
 def _simulated_null(nulls, n_draws, rng, tails):
-    """Draws of (D², Q/Q̄) for one new sequence against ``n`` simulated training sequences, and
-    the training sets' kurtosis (:func:`_mardia_kurtosis`)."""
+    """Draws of (D², Q/Q̄) for one new sequence against ``n`` simulated training sequences."""
     sizes = {len(v) for v, *_ in nulls}
     width = min(sizes)
     honest = np.median(np.array([v[:width] for v, *_ in nulls]), axis=0)
@@ -594,7 +563,7 @@ def _simulated_null(nulls, n_draws, rng, tails):
     unique = int(min(max(round(hh), 1), _MAX_UNIQUE)) if g > 0 else 0
     g_unique = g * hh / unique if unique else 0.0
     d = len(honest)
-    d2_b, ratio_b, b2_b = [], [], []
+    d2_b, ratio_b = [], []
     with threadpool_limits(1):  # many small SVDs: one BLAS thread is faster (and spares the machine)
         for start in range(0, n_draws, 250):  # in blocks: bounded memory for large populations
             b = min(250, n_draws - start)
@@ -603,11 +572,10 @@ def _simulated_null(nulls, n_draws, rng, tails):
             sim[:, :, :d] = rng.standard_normal((b, n + 1, d)) * np.sqrt(var_shared)
             sim[:, :, d:] = _isotropic_rows(rng, b, n + 1, unique) * np.sqrt(var_unique)
             sim *= _tail_scales(tails, (b, n + 1, 1), rng)
-            d2, q_b, level_b, b2 = _in_span_stats(sim[:, 1:], sim[:, 0], qk, level=True, kurtosis=KURTOSIS_MODES)
+            d2, q_b, level_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk, level=True)
             d2_b.append(d2)
             ratio_b.append(q_b / np.maximum(level_b, 1e-300))
-            b2_b.append(b2)
-    return np.concatenate(d2_b), np.concatenate(ratio_b), np.concatenate(b2_b)
+    return np.concatenate(d2_b), np.concatenate(ratio_b)
 
 
 def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
