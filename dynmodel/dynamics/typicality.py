@@ -51,11 +51,11 @@ sequences and the choice of modes are accounted for). The model has two parts:
    estimator (a fiducial distribution of a scale), so the null is that of a population *given
    the estimates* rather than one equal to them; without this the tail was a little liberal.
 
-The **typicality statistic** is the distance plus the studentized residual, each in units of
-its simulated null median (``D²/med + (Q/Q̄)/med``); the same combination is computed on
-every simulated draw, and the **typicality p-value** is its Monte Carlo tail
-``(1 + #{≥})/(B + 1)``. The distance and the studentized residual also get their own p-values
-from the same draws (the residual's alone is the least well matched, see the calibration).
+The distance and the studentized residual each get a Monte Carlo p-value from the same draws,
+``(1 + #{≥})/(B + 1)``. The **typicality p-value** combines them by *min-P* (the min-P of
+Westfall & Young, 1993): the smaller of the two, judged against the distribution of the smaller
+of each simulated draw's own two, so that either part alone can flag and the result is a
+p-value (item 11 says why).
 
 ``benchmarks/calibrate_typicality.py`` measures all three references on simulated
 populations (uniformity, false-flag rate, power against a planted atypical sequence).
@@ -83,7 +83,21 @@ populations with a flag):
    ``n + 1`` rows' isotropic unique variation is drawn in ``n + 1`` dimensions with the same
    inner products (Bartlett), so 30 sequences take seconds rather than minutes;
 9. *heavy tails* (``tails=ν``): the simulated population becomes a multivariate t (each row
-   scaled by ``sqrt((ν - 2)/χ²_ν)``), for populations whose speakers are not Gaussian.
+   scaled by ``sqrt((ν - 2)/χ²_ν)``), for populations whose speakers are not Gaussian;
+10. *the number of modes from the time maps that are judged*: ``q`` comes from a fit on all
+    sequences re-aligned among themselves on shortest paths (the same graph and warps as the
+    leave-one-out sets, :func:`dynmodel.dynamics.realign.realignments`), not from ``dm.align``'s
+    consensus maps, which vary less (a model on them keeps 5 modes where the maps members are
+    judged on keep 6-7). A timing outlier outside the kept modes shows only in the residual.
+    Gaussian populations of 11, 5 SD timing outlier: flagged in 55 % of 60 populations with
+    ``q`` from the consensus maps, 65 % with ``q`` from shortest paths;
+11. *min-P instead of a sum*: the planted timing outlier that the kept modes miss has a residual
+    p-value of 0.001 (the smallest 999 draws give) in the median, but the sum ``D²/med +
+    (Q/Q̄)/med`` of round two diluted it with an ordinary distance, and Holm over 11 needs
+    ``p ≤ 0.0045``. On the same alignments (60 populations with the outlier, 120 without;
+    ``benchmarks/README.md``): the sum flagged it in 65 %, Fisher's combination in 48 %, min-P
+    in 78 %; family-wise rate on homogeneous populations 6.7 %, 7.5 % and 5.0 %. Each part's
+    null is widened by the data on its own (item 7).
 
 **Which null is the default, and why (Gaussian, widened by the data).** Measured on the public
 path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
@@ -505,9 +519,6 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
     def tail(values, null):
         return (1 + (null[None, :] >= values[:, None]).sum(1)) / (n_bootstrap + 1)
 
-    def own(null):  # each draw's tail among the draws (itself counted once, as an observation is)
-        return (len(null) - np.searchsorted(np.sort(null), null, side="left")) / len(null)
-
     # the null's scale checked against the data: the sequences' own statistics, judged one by one,
     # are (under homogeneity) draws from the null. When their median lies above the null's --
     # the alignment adds variation the Gaussian model of the population does not have -- the null
@@ -520,18 +531,23 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
         return max(float(np.median(observed) / max(float(np.median(null)), 1e-300)), 1.0)
 
     w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
-    # min-P: the smaller of the two p-values, judged against the distribution of the smaller of a
-    # null draw's two (the draws' own tails), so that either part alone can flag
-    smallest_b = np.minimum(own(d2_b), own(ratio_b))
-
-    def combined(p_d, p_r):
-        return (1 + (smallest_b[None, :] <= np.minimum(p_d, p_r)[:, None]).sum(1)) / (n_bootstrap + 1)
-
     p_d, p_r = tail(d2, d2_b * w_d), tail(ratio, ratio_b * w_r)
     return {"distance p-value": p_d, "residual p-value": p_r,
-            "typicality p-value (model null)": combined(tail(d2, d2_b), tail(ratio, ratio_b)),
-            "typicality p-value": combined(p_d, p_r),
+            "typicality p-value (model null)": _min_p(tail(d2, d2_b), tail(ratio, ratio_b), d2_b, ratio_b),
+            "typicality p-value": _min_p(p_d, p_r, d2_b, ratio_b),
             "null widened by": np.full(len(d2), max(w_d, w_r))}
+
+
+def _min_p(p_distance, p_residual, d2_b, ratio_b):
+    """Min-P combination: the smaller of a member's two p-values, judged against the smaller of
+    each null draw's own two (a draw's tail among the draws, itself counted once as an observed
+    value is), so that either part alone can flag and the result is still a p-value."""
+    def own(null):
+        return (len(null) - np.searchsorted(np.sort(null), null, side="left")) / len(null)
+
+    smallest_b = np.minimum(own(d2_b), own(ratio_b))
+    observed = np.minimum(p_distance, p_residual)
+    return (1 + (smallest_b[None, :] <= observed[:, None]).sum(1)) / (len(d2_b) + 1)
 
 
 def _isotropic_rows(rng, b, rows, dims):

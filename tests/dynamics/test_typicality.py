@@ -202,3 +202,20 @@ def test_the_distance_uses_at_most_seven_modes_by_default():
     table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=49, realign=False)
     assert (table["modes used"] == MAX_MODES).all()
     assert (loo_statistics(DynamicsModel(), aligned, n_bootstrap=49, realign=False, modes=9)["modes used"] == 9).all()
+
+
+def test_min_p_combination_against_a_direct_count():
+    """The typicality p-value: the smaller of the two p-values, judged against the smaller of each
+    null draw's own two (a slow obvious loop; ties in the draws included)."""
+    from dynmodel.dynamics.typicality import _min_p
+
+    rng = np.random.default_rng(3)
+    d2_b, ratio_b = rng.chisquare(3, 199), np.round(rng.chisquare(5, 199), 1)  # ties in the second
+    p_d, p_r = rng.uniform(0.001, 1, 40), rng.uniform(0.001, 1, 40)
+    B = len(d2_b)
+    own = [min(sum(d2_b >= d2_b[b]) / B, sum(ratio_b >= ratio_b[b]) / B) for b in range(B)]
+    expected = [(1 + sum(o <= min(a, c) for o in own)) / (B + 1) for a, c in zip(p_d, p_r)]
+    np.testing.assert_allclose(_min_p(p_d, p_r, d2_b, ratio_b), expected)
+    # independent parts: P(min(U, V) <= 0.5) = 0.75 (199 draws: binomial SD 0.03)
+    observed = _min_p(np.array([0.5]), np.array([1.0]), d2_b, ratio_b)[0]
+    assert abs(observed - 0.75) < 0.09
