@@ -9,9 +9,14 @@ sequence (``s1``) is flagged, with binomial 95 % intervals. ``--vary modes`` com
 number of modes of the distance instead (the model's, 7 -- the default cap -- and 4), with the
 Gaussian null.
 
+``--tail-information`` measures whether a leave-one-out set can tell the tails (the idea behind a
+per-member tail estimate): the kurtosis of the set without a t3 population's most extreme member
+against that of the set without a planted 5 SD timing outlier (Gaussian population), as an AUC.
+
 Run:  python benchmarks/typicality_null_tails.py --sequences 11 --populations 40 --population t3
       python benchmarks/typicality_null_tails.py --sequences 11 --populations 20 --plant timing:5
       python benchmarks/typicality_null_tails.py --sequences 30 --populations 20 --vary modes --seed 0
+      python benchmarks/typicality_null_tails.py --sequences 11 --populations 30 --tail-information
 """
 
 from __future__ import annotations
@@ -45,6 +50,48 @@ def _value(text):
         return text
 
 
+def _loo_coordinates(aligned):
+    """Each member's leave-one-out set in the coordinates typicality judges it in (its span)."""
+    from dynmodel.dynamics.realign import realignments
+
+    everyone, cases = realignments(aligned, consensus=False)
+    q = min(DynamicsModel(min_rate=0.45).fit(everyone).n_modes_, 7, aligned.sizes["sequence"] - 4)
+    out = []
+    for case in cases.values():
+        loo = DynamicsModel(min_rate=0.45, n_modes=q).fit(case.others)
+        train = loo._features(*loo._check_same_base(case.others))
+        out.append(train - train.mean(0))
+    return out
+
+
+def _kurtosis(rows):
+    u = np.linalg.svd(rows, full_matrices=False)[0]
+    n, out = len(rows), {}
+    for m in (1, 2, 3, 7):
+        r = n * (u[:, :m] ** 2).sum(1)
+        out[f"Mardia, {m} modes"] = (r ** 2).mean()
+        out[f"largest / median distance, {m} modes"] = r.max() / np.median(r)
+    return out
+
+
+def tail_information(args):
+    planted, extreme = [], []
+    for i in range(args.populations):
+        _, trajectories = simulate_aligned(n_sequences=args.sequences, seed=100_000 + i, plant=(0, "timing", 5.0))
+        planted.append(_kurtosis(_loo_coordinates(dm.align(trajectories, features="face", smoothing=0))[0]))
+        truth, trajectories = simulate_aligned(n_sequences=args.sequences, seed=200 + i, tails=3.0)
+        k = int(np.argmax(truth.attrs["coefficient_norm"]))
+        extreme.append(_kurtosis(_loo_coordinates(dm.align(trajectories, features="face", smoothing=0))[k]))
+    rows = []
+    for key in planted[0]:
+        a, b = np.array([p[key] for p in planted]), np.array([e[key] for e in extreme])
+        auc = (b[:, None] > a[None]).mean() + 0.5 * (b[:, None] == a[None]).mean()
+        rows.append({"statistic of the leave-one-out set": key, "without a planted outlier (median)": np.median(a),
+                     "without a t3 population's most extreme (median)": np.median(b), "AUC": auc})
+    print(f"Can a leave-one-out set of {args.sequences - 1} tell the tails? ({args.populations} populations each)")
+    print(pd.DataFrame(rows).to_string(index=False, float_format=lambda v: f"{v:.2f}"))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sequences", type=int, default=11)
@@ -56,7 +103,10 @@ def main(argv=None):
     ap.add_argument("--values", nargs="+", default=None,
                     help="the values of the varied option (default: all of VARIANTS[vary]); 'auto', numbers or names")
     ap.add_argument("--seed", type=int, default=None, help="first seed (default 200, planted 100000)")
+    ap.add_argument("--tail-information", action="store_true", help="see the module docstring")
     args = ap.parse_args(argv)
+    if args.tail_information:
+        return tail_information(args)
     variants = VARIANTS[args.vary] if args.values is None else tuple(_value(v) for v in args.values)
     tails = None if args.population == "gaussian" else 3.0
     plant = None if args.plant is None else (0, args.plant.split(":")[0], float(args.plant.split(":")[1]))

@@ -97,7 +97,13 @@ populations with a flag):
     ``p ≤ 0.0045``. On the same alignments (60 populations with the outlier, 120 without;
     ``benchmarks/README.md``): the sum flagged it in 65 %, Fisher's combination in 48 %, min-P
     in 78 %; family-wise rate on homogeneous populations 6.7 %, 7.5 % and 5.0 %. Each part's
-    null is widened by the data on its own (item 7).
+    null is widened by the data on its own (item 7);
+12. *the null's tail checked too*: from 12 members the null of each part is also checked at the
+    members' 75th percentile, from 30 at their 90th (quantiles at least three members lie
+    above, so one atypical member cannot move them), and widened by the largest of the ratios.
+    At n = 30 the median alone left the rate at 0.05 at 7.7 %; with the quantiles, 5.0 % (40
+    populations). At n = 11 it changes nothing (there, the 90th percentile would cost timing
+    power: 78 % -> 72 %).
 
 **Which null is the default, and why (Gaussian, widened by the data).** Measured on the public
 path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
@@ -107,11 +113,18 @@ flagged members are not mainly alignment failures: their frozen fraction is high
 others' (median 0.20 against 0.11), but two in three are the population's most extreme member
 in the *true* coefficients (median true norm 4.4 SD against 1.9): heavy-tailed populations
 contain speakers as far out as a planted outlier. So no quality gate fixes the rate. A
-heavier null does, but at the price of the power the test exists for. On the same alignments,
-a multivariate-t null with ν = 8 brings the t3 family-wise rate to 12 % and ν = 5 to 5 %, but
-the planted 5 SD timing outlier in a Gaussian population is then flagged in 5 % and 0 % of
-populations instead of 70 %. Fitting the tail shape to the members' own upper quantiles
-(tried) gave 30 % under t3 and 40 % power. At n = 30 the bound is
+heavier null does, but at the price of the power the test exists for. On the same alignments
+(min-P, 60 populations each), a multivariate-t null with ν = 8 brings the t3 family-wise rate
+of populations of 11 from 42 % to 10 %, ν = 6 to 8 % and ν = 5 to 5 %, but the planted 5 SD
+timing outlier in a Gaussian population is then flagged in 33 %, 25 % and 12 % of populations
+instead of 78 %. Two data-driven tails were tried and not kept: fitting the tail shape to the
+members' own upper quantiles (30 % under t3, 40 % power), and choosing each member's null
+tails from the multivariate (Mardia) kurtosis of *its own* leave-one-out set, so that a
+planted outlier cannot make its own null heavier (t3 family-wise 17 %, Gaussian timing power
+48 %). Ten sequences cannot tell a t3 population from a Gaussian one: the kurtosis of the
+set without the t3 population's most extreme member and that of the set without a planted
+outlier overlap (AUC 0.51-0.67 for the kurtosis statistics tried, 30 populations each;
+``benchmarks/typicality_null_tails.py --tail-information``). At n = 30 the bound is
 tighter still: even a test that knew every speaker's *true* coefficients could not keep the
 family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
 caught in 16 %). The default therefore stays the Gaussian null widened by the data: nominal on
@@ -159,6 +172,8 @@ __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
 
 #: the most modes the distance is measured in by default (``modes="model"``; see loo_statistics)
 MAX_MODES = 7
+#: quantiles of the members' statistics the null is checked against (null_scale="data")
+WIDEN_QUANTILES = (0.5, 0.75, 0.9)
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
 
@@ -528,7 +543,11 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
     def widen(observed, null):
         if null_scale != "data":
             return 1.0
-        return max(float(np.median(observed) / max(float(np.median(null)), 1e-300)), 1.0)
+        # the median, and the upper quantiles that at least 3 members lie above (so that one
+        # atypical member cannot move them): 0.75 from 12 members, 0.9 from 30 (item 12)
+        quantiles = [u for u in WIDEN_QUANTILES if u == 0.5 or (1 - u) * len(observed) >= 3 - 1e-9]
+        return max([float(np.quantile(observed, u) / max(float(np.quantile(null, u)), 1e-300))
+                    for u in quantiles] + [1.0])
 
     w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
     p_d, p_r = tail(d2, d2_b * w_d), tail(ratio, ratio_b * w_r)
