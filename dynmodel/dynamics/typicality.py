@@ -8,7 +8,7 @@ far it lies from the others, in the refitted model's units:
 - **residual**: ``Q = ‖f - Σ_{j≤q} z_j e_j‖²``, what the kept modes do not describe.
 
 A sequence can be atypical in the way the others vary (a large distance) or in a way none of
-them does (a large residual); the typicality p-value combines the two.
+them does (a large residual); the typicality p-value combines the two (min-P, item 11).
 
 **Reference distribution.** With ten or so sequences and hundreds of features, the textbook
 references are wrong. Hotelling's prediction form ``T² ~ q(n+1)(n-1)/(n(n-q)) F(q, n-q)``
@@ -414,13 +414,15 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     tails : "gaussian" or float
         Tails of the simulated population: Gaussian (default), or a scale mixture (multivariate
         t with that many degrees of freedom, > 2) for heavy-tailed populations. Measured on
-        populations of 11 (module docstring): ``tails=5`` holds the family-wise rate under t3
-        speakers (5 %, against 45 % with the Gaussian null) but flags a 5 SD timing outlier
-        almost never (0 of 20, against 70 %); it is not the default for that reason.
+        populations of 11 (module docstring, 60 populations each): ``tails=5`` holds the
+        family-wise rate under t3 speakers (5 %, against 42 % with the Gaussian null) but flags
+        a 5 SD timing outlier in 12 % of Gaussian populations (against 78 %); ``tails=8``: 10 %
+        and 33 %. It is not the default for that reason.
     null_scale : {"data", "model"}
-        "data" (default): widen the simulated null when the sequences' own statistics are, in
-        their median, larger than it says (the alignment adds variation the model lacks); never
-        narrowed. "model": the simulated null as it is.
+        "data" (default): widen the simulated null of each part (distance, residual) when the
+        sequences' own statistics are, in their median (and, from 12 sequences, their 75th and,
+        from 30, their 90th percentile), larger than it says (the alignment adds variation the
+        model lacks); never narrowed. "model": the simulated null as it is.
     rate_floor : float or None
         Rates (source frames per reference frame) below this are floored before judging, when
         the model sets no ``min_rate`` of its own: where a DTW path freezes, the time map's rate
