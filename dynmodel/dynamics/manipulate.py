@@ -485,6 +485,18 @@ def transfer_timing(aligned, content, timing, trajectories=None):
     common time base); this function adds the source trajectories and the fields the renderer
     reads (``amplitude_changed`` False: retime the real frames).
 
+    **How much of the timing it carries** is how well the alignment recovers it: the transfer
+    *is* the alignment (``benchmarks/bench_transfer.py``, ``dm.align`` defaults). On the 11 GRID
+    clips (every ordered pair, a's forced-aligned word boundaries against b's) the boundaries
+    land 1.86 frames from b's, against 5.02 for stretching a to b's length: 63 % of the timing
+    difference is carried. Where the two speakers' timing differs by more than 3 frames (70
+    pairs) it is 71 %, and no pair ends worse than stretching; where it differs by less (40
+    pairs), the difference is within the alignment's own error and 45 % of those pairs end a
+    little worse (1.59 frames against 1.86 on average). On synthetic families with known warps,
+    73 % is carried (83 % with ``dm.align(..., consensus=False)``, which is better there and worse
+    on real speech: ``benchmarks/README.md``). Transfer between speakers whose timing differs
+    more than the alignment's error.
+
     Parameters
     ----------
     aligned : xarray.Dataset

@@ -82,6 +82,22 @@ def test_default_pipeline_beats_linear_on_real_speech():
     assert aligned.attrs["frozen_fraction_raw_path"] <= 0.10  # the averaged correspondence (0.010 published)
     assert aligned.attrs["frozen_fraction_time_map"] == 0.0
     assert aligned.attrs["consensus"].startswith("time maps averaged")
+    # the same through dm.transfer_timing (a's movement on b's timing), the stimulus path: of the 70
+    # pairs whose timing differs by > 3 frames, 71 % of the difference is carried and none ends worse
+    # than stretching (benchmarks/bench_transfer.py)
+    b, names = word_boundaries(), [str(s) for s in aligned.sequence.values]
+    got, far = [], lin > 3.0
+    for i, a in enumerate(names):
+        for j, c in enumerate(names):
+            if i != j:
+                out = dm.transfer_timing(aligned, content=a, timing=c)
+                tau = out["time_map"].values[0, : int(out["n_frames"].values[0])]
+                got.append(np.abs(np.interp(b[a], tau, np.arange(tau.size)) - b[c]).mean())
+    got = np.array(got)
+    off = ~np.eye(len(names), dtype=bool)
+    np.testing.assert_allclose(got, err[off], atol=0.05)  # the transfer is the alignment, frame for frame
+    assert 1 - got[far[off]].mean() / lin[off][far[off]].mean() >= 0.71 / 1.1
+    assert (got[far[off]] > lin[off][far[off]]).mean() <= 0.03
 
 
 def _per_clip(e):
