@@ -256,10 +256,8 @@ def pair_weights(signals, pairs, method: str = "permutation", seed=0, metric: st
     >>> bool(np.all(w[2] == automatic_weights(s[1], s[2], seed=5)))
     True
     """
-    if metric not in ("sqeuclidean", "euclidean"):
-        raise ValueError(f"Invalid value for 'metric': allowed are ['sqeuclidean', 'euclidean'], got {metric!r}.")
-    if method not in WEIGHT_METHODS:
-        raise ValueError(f"Invalid value for 'method': allowed are {list(WEIGHT_METHODS)}, got {method!r}.")
+    check_option("metric", metric, ("sqeuclidean", "euclidean"))
+    check_option("method", method, WEIGHT_METHODS)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     names = [f"sequence {k}" for k in range(len(signals))] if names is None else list(names)
     shared = method == "expectation" or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool))

@@ -43,6 +43,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .._validation import check_option
 from ..face.warp import _warp_maps, delaunay_triangles, remap, texture_image, warp_to_shape
 
 __all__ = ["FaceWarp", "warp_frame", "anchor_ring", "INTERPOLATIONS"]
@@ -221,8 +222,7 @@ class FaceWarp:
             if not isinstance(motion, MotionSpace):
                 raise TypeError("'motion' must be the fitted dynmodel.face.motion.MotionSpace of the trajectories "
                                 f"for space='motion', got {type(motion).__name__}.")
-            if speaker not in motion.speakers_:
-                raise ValueError(f"Invalid value for 'speaker': allowed are {motion.speakers_}, got {speaker!r}.")
+            check_option("speaker", speaker, motion.speakers_)
         self.model, self.space, self.motion, self.speaker = model, space, motion, speaker
         self.interpolation, self.texture = interpolation, bool(texture)
         self.texture_region = texture_region
