@@ -46,6 +46,7 @@ Examples
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -64,7 +65,7 @@ from .retime import FrameInterpolator
 from .synthesis import POSE_NAMES, aam_synthesiser, synthesise_frames
 from .sync import mouth_opening
 
-__all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence",
+__all__ = ["RenderedSequence", "choose_mode", "manipulated_dataset", "render_sequence", "source_path",
            "render_dataset"]
 
 MODES = ("auto", "warp", "retime", "synthesis")
@@ -368,6 +369,41 @@ def _check_extrapolation(trajectory, face, max_sd, clamp, sequence, attrs, sourc
     return trajectory
 
 
+def source_path(ds: xr.Dataset, source: str) -> str:
+    """Where a dataset's source video is: a relative ``source`` is relative to the dataset's file.
+
+    Stimulus sets archive their datasets with the source relative to ``datasets/``
+    (no machine paths); a dataset made in memory keeps the path it was given.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset (``ds.encoding["source"]`` is its file, when it was read from one).
+    source : str
+        The path stored in its ``source`` variable.
+
+    Returns
+    -------
+    str
+        ``source`` resolved against the dataset file's folder when it is relative and the
+        dataset came from a file; otherwise ``source`` unchanged.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> ds = xr.Dataset()
+    >>> ds.encoding["source"] = "/study/set/datasets/s1.nc"
+    >>> source_path(ds, "../../videos/s1.mp4")
+    '/study/set/datasets/../../videos/s1.mp4'
+    >>> source_path(ds, "/data/s1.mp4")
+    '/data/s1.mp4'
+    """
+    file = ds.encoding.get("source")
+    if source and file and not os.path.isabs(source):
+        return str(Path(file).parent / source)
+    return source
+
+
 def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesiser=None,
                     source_frames: np.ndarray | None = None, source_audio: media.Audio | None = None,
                     interpolator: FrameInterpolator | None = None, flow: str = "dis",
@@ -450,7 +486,7 @@ def render_sequence(ds: xr.Dataset, sequence: str, mode: str = "auto", synthesis
     check_option("mode", mode, MODES)
     one = ds.sel({D.SEQUENCE: sequence})
     manipulation = str(one["manipulation"].values)
-    source = str(one[D.SOURCE].values)
+    source = source_path(ds, str(one[D.SOURCE].values))
     speaker = str(one[D.SPEAKER].values)
     space = str(ds.attrs.get("space", "appearance"))
     fps = float(ds.attrs["fps"])
@@ -594,7 +630,7 @@ def render_dataset(ds: xr.Dataset, folder, mode: str = "auto", synthesiser=None,
     cache: dict[str, FrameInterpolator] = {}
     written = {}
     for name in [str(n) for n in ds[D.SEQUENCE].values]:
-        source = str(ds[D.SOURCE].sel({D.SEQUENCE: name}).values)
+        source = source_path(ds, str(ds[D.SOURCE].sel({D.SEQUENCE: name}).values))
         if source not in cache:
             cache[source] = FrameInterpolator(media.read_video(source).frames, method=flow)
         out = render_sequence(ds, name, mode=mode, synthesiser=synthesiser,

@@ -36,7 +36,9 @@ The conditions files have one row per trial in presentation order and columns th
 Python identifiers (``trial``, ``stimulus_id``, ``video_file``, ``audio_file``, ...), which is what
 PsychoPy's ``data.importConditions`` requires. Every path in the manifest, the conditions files
 and ``plan.json`` is relative to the set's folder (``source_file`` is the source video's file
-name only), so a set copied to another machine still works; an experiment saved in the set's
+name only; each ``datasets/<id>.nc`` holds its source video's path relative to ``datasets/``, and
+rendering it again resolves it from there), so a set copied to another machine still works and
+holds no machine paths; an experiment saved in the set's
 folder finds the videos. ``dynmodel experiment`` turns a set into an online (jsPsych) study.
 
 A plan may also say what participants are asked (used by :mod:`dynmodel.experiment`)::
@@ -566,6 +568,28 @@ def _one_sequence(ds: xr.Dataset, spec: StimulusSpec) -> str:
                      f"expected one, or one named {spec.sequence!r}.")
 
 
+def _relative_source(ds: xr.Dataset, folder: Path) -> xr.Dataset:
+    """The dataset with its source video's path relative to ``folder`` (where it is archived).
+
+    A set holds no machine paths: moved or shared with the videos beside it in the same relative
+    place, ``dm.render`` of the archived dataset finds them (relative sources are resolved against
+    the dataset file's folder, :func:`dynmodel.rendering.sequence.source_path`).
+    """
+    def rel(path):
+        if not path or not os.path.isabs(path):
+            return path
+        try:
+            return Path(os.path.relpath(path, os.path.abspath(folder))).as_posix()
+        except ValueError:  # another drive (Windows): no relative path exists
+            return path
+
+    sources = [rel(str(v)) for v in np.atleast_1d(ds[D.SOURCE].values)]
+    out = ds.copy()
+    out[D.SOURCE] = (ds[D.SOURCE].dims, np.array(sources, dtype=object).reshape(ds[D.SOURCE].shape))
+    out[D.SOURCE].attrs = {**ds[D.SOURCE].attrs, "relative_to": "the folder of this file"}
+    return out
+
+
 def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], folder,
                       synthesiser=None, mode: str | None = None, flow: str = "dis",
                       progress: bool = True, max_sd: float = 4.0, clamp: bool = False) -> StimulusSet:
@@ -644,7 +668,8 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
             validate(ds, "manipulated", where=f"stimulus {spec.stimulus_id!r}")
             name = _one_sequence(ds, spec)
             one = ds.sel({D.SEQUENCE: [name]})
-            store.save_dataset(one, tmp / "datasets" / f"{spec.stimulus_id}.nc", kind="manipulated")
+            store.save_dataset(_relative_source(one, Path(folder) / "datasets"),
+                               tmp / "datasets" / f"{spec.stimulus_id}.nc", kind="manipulated")
             out = render_sequence(one, name, mode=mode, synthesiser=synthesiser, flow=flow, max_sd=max_sd,
                                   clamp=bool(clamp))
             paths = out.write(tmp / "videos", spec.stimulus_id)

@@ -6,6 +6,8 @@ import csv
 import itertools
 import json
 import keyword
+import os
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -159,6 +161,31 @@ def test_stimulus_set_is_written_with_manifest_and_conditions(tmp_path, small_cl
     assert len({tuple(o) for o in orders[:4]}) == 4  # the first four rows of the 4x4 square differ
     long = pd.read_csv(folder / "orders.csv")
     assert long.groupby("participant")["stimulus_id"].apply(list).tolist() == orders
+
+
+def test_archived_datasets_hold_no_machine_paths_and_render_again(tmp_path, small_clip, monkeypatch):
+    """datasets/<id>.nc keeps the source video relative to its own folder; rendered again from
+    another working directory it finds the video and gives the same frames."""
+    from dynmodel.io import store
+    from dynmodel.rendering.sequence import render_dataset, source_path
+
+    path, _ = small_clip
+    folder = tmp_path / "set"
+    make_stimulus_set(PLAN, _manipulator(path), folder)
+    man = pd.read_csv(folder / "manifest.csv", keep_default_na=False)
+    row = man.iloc[0]
+    ds = store.open_dataset(folder / row["dataset_file"])
+    stored = str(ds["source"].values[0])
+    assert not os.path.isabs(stored) and str(tmp_path) not in stored, stored
+    assert Path(source_path(ds, stored)).resolve() == Path(path).resolve()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    written = render_dataset(ds, tmp_path / "again")
+    again = media.read_video(written[str(ds.sequence.values[0])]["video"]).frames
+    first = media.read_video(folder / row["video_file"]).frames
+    assert again.shape == first.shape
+    np.testing.assert_array_equal(again, first)  # the same render, the same encoder settings
 
 
 def test_stimulus_set_refuses_a_foreign_folder_and_bad_manipulators(tmp_path, small_clip):
