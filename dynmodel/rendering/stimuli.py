@@ -36,8 +36,9 @@ The conditions files have one row per trial in presentation order and columns th
 Python identifiers (``trial``, ``stimulus_id``, ``video_file``, ``audio_file``, ...), which is what
 PsychoPy's ``data.importConditions`` requires. Every path in the manifest, the conditions files
 and ``plan.json`` is relative to the set's folder (``source_file`` is the source video's file
-name only; each ``datasets/<id>.nc`` holds its source video's path relative to ``datasets/``, and
-rendering it again resolves it from there), so a set copied to another machine still works and
+name only; each ``datasets/<id>.nc`` holds its source video's path relative to ``datasets/`` when
+the video lies in the folder holding the set, its file name otherwise, and rendering it again
+resolves it from there), so a set copied to another machine still works and
 holds no machine paths; an experiment saved in the set's
 folder finds the videos. ``dynmodel experiment`` turns a set into an online (jsPsych) study.
 
@@ -568,20 +569,31 @@ def _one_sequence(ds: xr.Dataset, spec: StimulusSpec) -> str:
                      f"expected one, or one named {spec.sequence!r}.")
 
 
+#: how far above ``datasets/`` an archived source may lie and keep a relative path: the set's
+#: folder and the folder holding it, the study's (``../../videos/x.mp4``)
+_UP_LEVELS = 2
+
+
 def _relative_source(ds: xr.Dataset, folder: Path) -> xr.Dataset:
     """The dataset with its source video's path relative to ``folder`` (where it is archived).
 
-    A set holds no machine paths: moved or shared with the videos beside it in the same relative
-    place, ``dm.render`` of the archived dataset finds them (relative sources are resolved against
-    the dataset file's folder, :func:`dynmodel.rendering.sequence.source_path`).
+    A set holds no machine paths. A source within ``_UP_LEVELS`` folders above ``folder`` (the
+    study's folder, holding both the videos and the set) keeps its path relative to ``folder``: moved or
+    shared with the videos in the same relative place, rendering the archived dataset finds them
+    (relative sources are resolved against the dataset file's folder,
+    :func:`dynmodel.rendering.sequence.source_path`). A source further away keeps its file name
+    only (the video put beside the dataset file is found).
     """
     def rel(path):
         if not path or not os.path.isabs(path):
             return path
         try:
-            return Path(os.path.relpath(path, os.path.abspath(folder))).as_posix()
+            relative = Path(os.path.relpath(path, os.path.abspath(folder)))
         except ValueError:  # another drive (Windows): no relative path exists
-            return path
+            return Path(path).name
+        if relative.parts[:_UP_LEVELS + 1].count("..") > _UP_LEVELS:
+            return Path(path).name
+        return relative.as_posix()
 
     sources = [rel(str(v)) for v in np.atleast_1d(ds[D.SOURCE].values)]
     out = ds.copy()

@@ -169,14 +169,18 @@ def test_archived_datasets_hold_no_machine_paths_and_render_again(tmp_path, smal
     from dynmodel.io import store
     from dynmodel.rendering.sequence import render_dataset, source_path
 
-    path, _ = small_clip
+    import shutil
+
+    path = tmp_path / "videos" / "clip.mp4"  # a study's folder: its videos and the set side by side
+    path.parent.mkdir()
+    shutil.copy(small_clip[0], path)
     folder = tmp_path / "set"
     make_stimulus_set(PLAN, _manipulator(path), folder)
     man = pd.read_csv(folder / "manifest.csv", keep_default_na=False)
     row = man.iloc[0]
     ds = store.open_dataset(folder / row["dataset_file"])
     stored = str(ds["source"].values[0])
-    assert not os.path.isabs(stored) and str(tmp_path) not in stored, stored
+    assert stored == "../../videos/clip.mp4", stored
     assert Path(source_path(ds, stored)).resolve() == Path(path).resolve()
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -199,3 +203,17 @@ def test_stimulus_set_refuses_a_foreign_folder_and_bad_manipulators(tmp_path, sm
     with pytest.raises(TypeError, match="manipulator"):
         make_stimulus_set(PLAN, lambda spec: None, tmp_path / "x")
     assert not (tmp_path / "x").exists()  # nothing half-written
+
+
+def test_a_source_far_from_the_set_keeps_its_file_name_only(tmp_path):
+    import xarray as xr
+
+    from dynmodel.rendering.stimuli import _relative_source
+
+    folder = tmp_path / "study" / "set" / "datasets"
+    near = tmp_path / "study" / "videos" / "s1.mp4"           # in the project: relative
+    far = tmp_path / "home" / "jane" / "private" / "s1.mp4"     # elsewhere on the machine: name only
+    ds = xr.Dataset({"source": (("sequence",), np.array([str(near), str(far)], dtype=object))})
+    out = _relative_source(ds, folder)
+    assert out["source"].values.tolist() == ["../../videos/s1.mp4", "s1.mp4"]
+    assert ds["source"].values[0] == str(near)  # the caller's dataset is not changed
