@@ -21,6 +21,10 @@ Methods:
 - ``rubberband``: the Rubber Band command-line program (Debian ``rubberband-cli``) with
   ``--timemap`` (one key frame per video frame) and ``-D`` for the total length; ``-3`` for
   the R3 engine. Its output length is measured as it comes, then cut/padded for the other checks.
+- ``pv-locked``: a phase vocoder with identity phase locking (Laroche & Dolson 1999) along the
+  time map, everywhere (``benchmarks/phase_vocoder.py``, window four periods of the lowest f0,
+  hop an eighth of it); ``wsola+pv``: the same only in the voiced parts sped up (local stretch
+  < 0.8), dynmodel's WSOLA elsewhere and around transients.
 - ``librosa-pv`` (phase vocoder, ``librosa.effects.time_stretch``) and ``pytsmod-tdpsola``
   (pitch marks from pyin): a constant rate only, so only on the constant map.
 
@@ -50,6 +54,9 @@ from dynmodel.io import media  # noqa: E402
 from dynmodel.io.media import Audio  # noqa: E402
 from dynmodel.rendering.audio import sample_time_map, warp_audio  # noqa: E402
 from tests.rendering import audio_quality as Q  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import phase_vocoder as PV  # noqa: E402
 
 FPS = 25.0
 CLIPS = {
@@ -144,6 +151,8 @@ def methods(has_rubberband):
         "dynmodel-fixed": lambda a, tm, p: warp_audio(a, tm, FPS, window=0.032, tolerance=0.005,
                                                     overlap=4),
         "pytsmod-wsola": lambda a, tm, p: run_pytsmod_wsola(a, tm, p),
+        "pv-locked": lambda a, tm, p: PV.warp_everywhere(a, tm, FPS),
+        "wsola+pv": lambda a, tm, p: PV.warp_hybrid(a, tm, FPS),
     }
     if has_rubberband:
         m["rubberband"] = lambda a, tm, p: run_rubberband(a, tm)

@@ -1,0 +1,53 @@
+"""The phase-vocoder anchor of ``benchmarks/bench_audio.py`` (``benchmarks/phase_vocoder.py``).
+
+It is a measuring instrument for issue #13 (the identity-locked phase vocoder that the warp was
+compared with), so it is checked as one: at a stretch of 1 it gives its input back, and along a
+time map it keeps a tone's pitch (checked against the tone's known frequency) and an exact length.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dynmodel.rendering.audio import sample_time_map
+
+from .audio_quality import STRETCHES, map_from_stretch
+from .conftest import FPS, RATE
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+PV = pytest.importorskip("phase_vocoder")
+
+
+def speech_like(rng, seconds=1.0, rate=RATE):
+    t = np.arange(int(seconds * rate)) / rate
+    f0 = 110 + 30 * np.sin(2 * np.pi * 1.5 * t)
+    phase = 2 * np.pi * np.cumsum(f0) / rate
+    return sum(np.cos(k * phase) / k for k in range(1, 20)) + 0.01 * rng.standard_normal(t.size)
+
+
+def test_at_a_stretch_of_one_it_gives_its_input_back(rng):
+    """Every analysis frame is the synthesis frame: the locked phases are the analysis phases."""
+    x = speech_like(rng)
+    n_fft, hop = PV.vocoder_window(RATE, 70.0)
+    y = PV.phase_vocoder(x, np.arange(x.size, dtype=float), n_fft, hop)
+    inner = slice(n_fft, x.size - n_fft)
+    np.testing.assert_allclose(y[inner], x[inner], atol=1e-6 * np.abs(x).max())
+
+
+@pytest.mark.parametrize("name", ["fast middle x0.5", "slow middle x2.5"])
+def test_along_a_map_a_tone_keeps_its_pitch_and_the_length_is_exact(name):
+    seconds, f = 3.0, 220.0
+    x = 0.5 * np.sin(2 * np.pi * f * np.arange(int(seconds * RATE)) / RATE)
+    tm = map_from_stretch(int(seconds * FPS), STRETCHES[name])
+    n_out = int(round(len(tm) / FPS * RATE))
+    n_fft, hop = PV.vocoder_window(RATE, 70.0)
+    y = PV.phase_vocoder(x, sample_time_map(tm, FPS, RATE, n_out), n_fft, hop)
+    assert y.size == n_out
+    inner = y[n_fft : n_out - n_fft]
+    spectrum = np.abs(np.fft.rfft(inner * np.hanning(inner.size), n=1 << 20))
+    peak = np.argmax(spectrum) * RATE / (1 << 20)
+    assert abs(peak / f - 1) < 0.002  # the tone test's 0.2 %
