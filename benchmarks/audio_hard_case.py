@@ -161,6 +161,13 @@ def settings_spread(audio, tm, pitch):
                    f"{100 * g['voiced_kept']:.0f})")
     print("phase vocoder with identity phase locking, everywhere, window in periods of the lowest "
           "f0, hop 1/8:\n  " + "; ".join(got))
+    for label, kw in [("in the voiced parts sped up (stretch < 0.8)", {}),
+                      ("wherever sped up (stretch < 1)", dict(below=1.0, voiced_only=False))]:
+        out = PV.warp_hybrid(audio, tm, FPS, **kw)
+        g = Q.pitch_agreement(audio, out, tm, FPS, source_pitch=pitch)
+        print(f"the vocoder {label}, WSOLA elsewhere and around transients: "
+              f"{100 * g['within_50_cents']:.1f} % (kept {100 * g['voiced_kept']:.0f}; vocoder "
+              f"{100 * out.attrs['vocoder_share']:.0f} % of the output)")
 
 
 def pyin_on_glides():
@@ -195,6 +202,8 @@ def main():
     show_frames(audio, warp_audio(audio, tm, FPS), tm, pitch, "dynmodel warp_audio (WSOLA)")
     show_frames(audio, PV.warp_everywhere(audio, tm, FPS), tm, pitch,
                 "phase vocoder, identity phase locking, everywhere")
+    show_frames(audio, PV.warp_everywhere(audio, tm, FPS, pin_transients=True), tm, pitch,
+                "the same, transients read at rate 1 (pinned)")
     try:
         import pyworld  # noqa: F401
     except ImportError:

@@ -23,8 +23,11 @@ Methods:
   the R3 engine. Its output length is measured as it comes, then cut/padded for the other checks.
 - ``pv-locked``: a phase vocoder with identity phase locking (Laroche & Dolson 1999) along the
   time map, everywhere (``benchmarks/phase_vocoder.py``, window four periods of the lowest f0,
-  hop an eighth of it); ``wsola+pv``: the same only in the voiced parts sped up (local stretch
-  < 0.8), dynmodel's WSOLA elsewhere and around transients.
+  hop an eighth of it); ``pv-pinned``: the same with the frames around each transient (found
+  as ``warp_audio`` finds them) read at rate 1 from reset phases; ``wsola+pv``: the vocoder
+  only in the voiced parts sped up (local stretch < 0.8), dynmodel's WSOLA elsewhere and around
+  transients; ``pv-compressed``: the vocoder wherever the map speeds up (stretch < 1, voiced or
+  not), WSOLA elsewhere and around transients.
 - ``librosa-pv`` (phase vocoder, ``librosa.effects.time_stretch``) and ``pytsmod-tdpsola``
   (pitch marks from pyin): a constant rate only, so only on the constant map.
 
@@ -152,7 +155,9 @@ def methods(has_rubberband):
                                                     overlap=4),
         "pytsmod-wsola": lambda a, tm, p: run_pytsmod_wsola(a, tm, p),
         "pv-locked": lambda a, tm, p: PV.warp_everywhere(a, tm, FPS),
+        "pv-pinned": lambda a, tm, p: PV.warp_everywhere(a, tm, FPS, pin_transients=True),
         "wsola+pv": lambda a, tm, p: PV.warp_hybrid(a, tm, FPS),
+        "pv-compressed": lambda a, tm, p: PV.warp_hybrid(a, tm, FPS, below=1.0, voiced_only=False),
     }
     if has_rubberband:
         m["rubberband"] = lambda a, tm, p: run_rubberband(a, tm)

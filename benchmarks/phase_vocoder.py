@@ -75,8 +75,9 @@ def _frames(x: np.ndarray, starts: np.ndarray, n: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _lock_phases(mag, phase, advance, follow, guide_phase):  # pragma: no cover - compiled
-    """Synthesis phases, frame by frame: the guide's where ``follow``, else identity locking.
+def _lock_phases(mag, phase, advance, follow, guide_phase, reset):  # pragma: no cover - compiled
+    """Synthesis phases, frame by frame: the guide's where ``follow``, the analysis phases where
+    ``reset``, else identity locking.
 
     ``phase[k]``: the analysis phases of output frame ``k``; ``advance[k]``: each bin's phase
     advance in the source over one synthesis hop, ending at that frame (principal value around
@@ -90,7 +91,7 @@ def _lock_phases(mag, phase, advance, follow, guide_phase):  # pragma: no cover 
     prev = np.zeros(n_bins)
     peaks = np.empty(n_bins, dtype=np.int64)
     for k in range(n_frames):
-        if follow[k] or k == 0:
+        if follow[k] or reset[k] or k == 0:
             for b in range(n_bins):
                 out[k, b] = guide_phase[k, b] if follow[k] else phase[k, b]
             prev = out[k]
@@ -116,7 +117,8 @@ def _lock_phases(mag, phase, advance, follow, guide_phase):  # pragma: no cover 
 
 
 def phase_vocoder(x: np.ndarray, src: np.ndarray, n_fft: int, hop: int,
-                  guide: np.ndarray | None = None, follow: np.ndarray | None = None) -> np.ndarray:
+                  guide: np.ndarray | None = None, follow: np.ndarray | None = None,
+                  onsets: np.ndarray | None = None) -> np.ndarray:
     """One channel time-scaled along ``src`` by a phase vocoder with identity phase locking.
 
     Parameters
@@ -131,6 +133,11 @@ def phase_vocoder(x: np.ndarray, src: np.ndarray, n_fft: int, hop: int,
         An output of the same length whose phases the vocoder takes where ``follow`` is true.
     follow : ndarray of bool (sample,), optional
         Output samples where the vocoder follows ``guide`` (read at its frames' centres).
+    onsets : ndarray, optional
+        Source samples of transients. The frames whose windows reach the output time where the
+        map sends one read the source at rate 1 around it, from phases reset to the analysis
+        phases: there the output is the source itself, the transient lands at its mapped time,
+        once (otherwise frames read at other rates would each hold a copy of it).
 
     Returns
     -------
@@ -152,6 +159,16 @@ def phase_vocoder(x: np.ndarray, src: np.ndarray, n_fft: int, hop: int,
     window = np.hanning(n_fft + 1)[:-1]
     centres = np.arange(0, n_out + hop, hop)
     pos = np.interp(centres, np.arange(n_out), src)
+    reset = np.zeros(centres.size, dtype=np.bool_)
+    reach = OVERLAP // 2
+    for p in ([] if onsets is None else onsets):
+        if not src[0] <= p <= src[-1]:
+            continue
+        mapped = np.interp(p, src, np.arange(n_out))  # output sample where the map sends it
+        k = int(round(mapped / hop))
+        run = np.arange(max(0, k - reach), min(centres.size, k + reach + 1))
+        pos[run] = p + (centres[run] - mapped)
+        reset[run[0]] = True
     pos = np.floor(pos + 0.5).astype(np.int64)
     pad = n_fft + hop
     xp = np.pad(np.asarray(x, float), (pad, pad + max(0, int(pos.max()) - x.size) + n_fft))
@@ -167,7 +184,7 @@ def phase_vocoder(x: np.ndarray, src: np.ndarray, n_fft: int, hop: int,
         follow_frames = np.asarray(follow, bool)[np.minimum(centres, n_out - 1)]
         gp = np.pad(np.asarray(guide, float), (pad, pad + n_fft))
         guide_phase = np.angle(fft.rfft(_frames(gp, centres - half + pad, n_fft) * window, axis=1))
-    phases = _lock_phases(np.abs(spec), np.angle(spec), advance, follow_frames, guide_phase)
+    phases = _lock_phases(np.abs(spec), np.angle(spec), advance, follow_frames, guide_phase, reset)
     frames = fft.irfft(np.abs(spec) * np.exp(1j * phases), n=n_fft, axis=1) * window
     y = np.zeros(n_out + n_fft + hop)
     wsum = np.zeros_like(y)
@@ -184,13 +201,20 @@ def _lowest(audio: Audio) -> float:
     return lowest_f0(audio)
 
 
-def warp_everywhere(audio: Audio, time_map, fps: float) -> Audio:
-    """The whole recording along ``time_map`` (as ``warp_audio``'s) by the locked phase vocoder."""
+def warp_everywhere(audio: Audio, time_map, fps: float, pin_transients: bool = False) -> Audio:
+    """The whole recording along ``time_map`` (as ``warp_audio``'s) by the locked phase vocoder
+    (with ``pin_transients``, the transients that ``warp_audio`` finds read at rate 1)."""
     x = np.asarray(audio.samples, float)
     n_out = int(round(len(time_map) / fps * audio.rate))
     src = sample_time_map(time_map, fps, audio.rate, n_out)
     n_fft, hop = vocoder_window(audio.rate, _lowest(audio))
-    y = phase_vocoder(x if x.ndim == 1 else x.mean(axis=1), src, n_fft, hop)
+    mono = x if x.ndim == 1 else x.mean(axis=1)
+    onsets = None
+    if pin_transients:
+        from dynmodel.rendering.audio import _transients
+
+        onsets = _transients(mono, audio.rate)
+    y = phase_vocoder(mono, src, n_fft, hop, onsets=onsets)
     return Audio(y.astype(np.float32), audio.rate)
 
 

@@ -51,3 +51,22 @@ def test_along_a_map_a_tone_keeps_its_pitch_and_the_length_is_exact(name):
     spectrum = np.abs(np.fft.rfft(inner * np.hanning(inner.size), n=1 << 20))
     peak = np.argmax(spectrum) * RATE / (1 << 20)
     assert abs(peak / f - 1) < 0.002  # the tone test's 0.2 %
+
+
+def test_pinned_transients_land_once_at_their_mapped_time(rng):
+    """Sped up x0.5, a vocoder reading every frame at the map's rate holds copies of a click in
+    several frames; read at rate 1 around it (``onsets``), the click is found once, on time."""
+    from dynmodel.io.media import Audio
+    from dynmodel.rendering.sync import detect_clicks
+
+    x = speech_like(rng, seconds=3.0) * 0.05
+    clicks = np.array([0.7, 1.5, 2.3])
+    for t in clicks:
+        x[int(t * RATE)] += 0.9
+    tm = np.arange(int(3.0 * FPS / 2)) * 2.0
+    n_out = int(round(len(tm) / FPS * RATE))
+    src = sample_time_map(tm, FPS, RATE, n_out)
+    n_fft, hop = PV.vocoder_window(RATE, 70.0)
+    y = PV.phase_vocoder(x, src, n_fft, hop, onsets=(clicks * RATE).astype(int))
+    got = detect_clicks(Audio(y.astype(np.float32), RATE), threshold=0.25, min_separation=0.05)
+    np.testing.assert_allclose(got, clicks / 2, atol=0.001)
