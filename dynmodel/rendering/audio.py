@@ -31,6 +31,13 @@ Why WSOLA, and our own (measured in ``benchmarks/bench_audio.py``, see benchmark
   Our own TD-PSOLA along the time map (``method="psola"``, :mod:`dynmodel.rendering.psola`)
   for the voiced sped-up parts passes the same 35 of the 36 benchmark cases and misses the
   same one (76.6 % within 50 cents, WSOLA 77.1 %); in every voiced part it passes 32.
+- A phase vocoder with identity phase locking (Laroche & Dolson 1999) along the map
+  (``benchmarks/phase_vocoder.py``) keeps the pitch as well or better (worst median f0 change
+  0.0 %) but smears or doubles clicks where the map speeds up; with the frames around each
+  transient read at rate 1 it keeps clicks within 0.6 ms and passes the same 35 cases, misses
+  the same one by one frame (79.6 %), at 3.3x WSOLA's time. That one (GRID ``bbaf2n`` at x0.5)
+  is decided by frames whose pyin window hears >= 270 cents of glide, which an exact warp
+  misses too (``benchmarks/audio_hard_case.py``).
 
 WSOLA needs nothing beyond numpy, scipy and numba; its kernels below are private and compiled.
 

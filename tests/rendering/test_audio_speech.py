@@ -97,12 +97,18 @@ def test_a_pitch_shifted_output_fails_the_checks():
     assert 0.025 < got["median_f0_change"] < 0.045, got
 
 
-#: measured misses, left open: 77 % (37 of the 48 frames left by this x2 speed-up) within 50
-#: cents; no frame hears a source f0 steady to 50 cents (creaky voice, 150-190-115 Hz glides);
-#: the former settings 78 %, pytsmod's WSOLA 73 %, Rubber Band 63 %, warp_audio's TD-PSOLA
-#: option (method="psola") 76.6 %, TD-PSOLA in every voiced part 76.6 %; other windows, overlaps
-#: and searches 69-84 %. A pulse voice gliding as fast matches its ideal warp at x0.5 in 100 %
-#: of frames (tests/rendering/test_audio.py)
+#: measured misses, left open (``python benchmarks/audio_hard_case.py``): 77.1 % (37 of 48
+#: frames) within 50 cents. Every miss is a frame whose pyin window hears >= 270 cents of source
+#: glide (150-190-115 Hz in 0.3 s): 11 of those 21 frames are within 50 cents, 26 of the other 27.
+#: An exact warp (WORLD resynthesis with the source's pyin f0 carried through the map) misses the
+#: same frames: 66.7 % against the real source, 85.7 % against its own resynthesised source (WSOLA
+#: on that source 79.2 %); pyin reads clean glides at the output's rate (10 cents/ms) 40 cents
+#: high, at the source's (5 cents/ms) 13. Anchors: former settings 78 %, pytsmod WSOLA 73 %,
+#: Rubber Band 63 %, TD-PSOLA (method="psola") 76.6 %, an identity-locked phase vocoder
+#: 80.0-82.6 % by window but smearing clicks (79.6 % with its transients pinned), the vocoder in
+#: the sped-up parts with WSOLA around transients 66.7-77.1 %; 3 of 51 WSOLA settings reach 80 %.
+#: A pulse voice gliding as fast matches its ideal warp at x0.5 in 100 % of frames
+#: (tests/rendering/test_audio.py)
 NOT_WITHIN_50_CENTS = {("GRID male bbaf2n", "fast middle x0.5")}
 
 
