@@ -36,7 +36,10 @@ The conditions files have one row per trial in presentation order and columns th
 Python identifiers (``trial``, ``stimulus_id``, ``video_file``, ``audio_file``, ...), which is what
 PsychoPy's ``data.importConditions`` requires. Every path in the manifest, the conditions files
 and ``plan.json`` is relative to the set's folder (``source_file`` is the source video's file
-name only), so a set copied to another machine still works; an experiment saved in the set's
+name only; each ``datasets/<id>.nc`` holds its source video's path relative to ``datasets/`` when
+the video lies in the folder holding the set, its file name otherwise, and rendering it again
+resolves it from there), so a set copied to another machine still works and
+holds no machine paths; an experiment saved in the set's
 folder finds the videos. ``dynmodel experiment`` turns a set into an online (jsPsych) study.
 
 A plan may also say what participants are asked (used by :mod:`dynmodel.experiment`)::
@@ -566,6 +569,39 @@ def _one_sequence(ds: xr.Dataset, spec: StimulusSpec) -> str:
                      f"expected one, or one named {spec.sequence!r}.")
 
 
+#: how far above ``datasets/`` an archived source may lie and keep a relative path: the set's
+#: folder and the folder holding it, the study's (``../../videos/x.mp4``)
+_UP_LEVELS = 2
+
+
+def _relative_source(ds: xr.Dataset, folder: Path) -> xr.Dataset:
+    """The dataset with its source video's path relative to ``folder`` (where it is archived).
+
+    A set holds no machine paths. A source within ``_UP_LEVELS`` folders above ``folder`` (the
+    study's folder, holding both the videos and the set) keeps its path relative to ``folder``: moved or
+    shared with the videos in the same relative place, rendering the archived dataset finds them
+    (relative sources are resolved against the dataset file's folder,
+    :func:`dynmodel.rendering.sequence.source_path`). A source further away keeps its file name
+    only (the video put beside the dataset file is found).
+    """
+    def rel(path):
+        if not path or not os.path.isabs(path):
+            return path
+        try:
+            relative = Path(os.path.relpath(path, os.path.abspath(folder)))
+        except ValueError:  # another drive (Windows): no relative path exists
+            return Path(path).name
+        if relative.parts[:_UP_LEVELS + 1].count("..") > _UP_LEVELS:
+            return Path(path).name
+        return relative.as_posix()
+
+    sources = [rel(str(v)) for v in np.atleast_1d(ds[D.SOURCE].values)]
+    out = ds.copy()
+    out[D.SOURCE] = (ds[D.SOURCE].dims, np.array(sources, dtype=object).reshape(ds[D.SOURCE].shape))
+    out[D.SOURCE].attrs = {**ds[D.SOURCE].attrs, "relative_to": "the folder of this file"}
+    return out
+
+
 def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], folder,
                       synthesiser=None, mode: str | None = None, flow: str = "dis",
                       progress: bool = True, max_sd: float = 4.0, clamp: bool = False) -> StimulusSet:
@@ -644,7 +680,8 @@ def make_stimulus_set(plan, manipulator: Callable[[StimulusSpec], xr.Dataset], f
             validate(ds, "manipulated", where=f"stimulus {spec.stimulus_id!r}")
             name = _one_sequence(ds, spec)
             one = ds.sel({D.SEQUENCE: [name]})
-            store.save_dataset(one, tmp / "datasets" / f"{spec.stimulus_id}.nc", kind="manipulated")
+            store.save_dataset(_relative_source(one, Path(folder) / "datasets"),
+                               tmp / "datasets" / f"{spec.stimulus_id}.nc", kind="manipulated")
             out = render_sequence(one, name, mode=mode, synthesiser=synthesiser, flow=flow, max_sd=max_sd,
                                   clamp=bool(clamp))
             paths = out.write(tmp / "videos", spec.stimulus_id)
