@@ -18,8 +18,9 @@ from dynmodel.rendering.audio import sample_time_map
 from .audio_quality import STRETCHES, map_from_stretch
 from .conftest import FPS, RATE
 
+# the anchor lives beside the benchmark that uses it (bench_audio.py imports it the same way)
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-PV = pytest.importorskip("phase_vocoder")
+import phase_vocoder as PV  # noqa: E402
 
 
 def speech_like(rng, seconds=1.0, rate=RATE):
