@@ -418,11 +418,18 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         family-wise rate under t3 speakers (5 %, against 42 % with the Gaussian null) but flags
         a 5 SD timing outlier in 12 % of Gaussian populations (against 78 %); ``tails=8``: 10 %
         and 33 %. It is not the default for that reason.
-    null_scale : {"data", "model"}
+    null_scale : {"data", "spread", "model"}
         "data" (default): widen the simulated null of each part (distance, residual) when the
         sequences' own statistics are, in their median (and, from 12 sequences, their 75th and,
         from 30, their 90th percentile), larger than it says (the alignment adds variation the
-        model lacks); never narrowed. "model": the simulated null as it is.
+        model lacks); never narrowed. "spread": in log scale, shift the null to the members'
+        median and stretch it about the median to their upper quantile (from 12 sequences; the
+        same as "data" below that): a wider far tail where the members spread more than the
+        null. Measured on Gaussian populations of 30 (the same alignments, 130 populations;
+        ``benchmarks/README.md``): family-wise 8.5 % against 13.1 % with "data", but the rate at
+        0.05 falls to 3.8 % (4.6 % with "data") and a 5 SD timing outlier is flagged in 75 %
+        instead of 82 % (60 populations): an option, not the default (the table's "null widened
+        by" is then the stretch). "model": the simulated null as it is.
     rate_floor : float or None
         Rates (source frames per reference frame) below this are floored before judging, when
         the model sets no ``min_rate`` of its own: where a DTW path freezes, the time map's rate
@@ -449,7 +456,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     check_type("model", model, DynamicsModel)
     check_int("n_bootstrap", n_bootstrap, low=19)
     check_option("realign", realign, ("auto", True, False))
-    check_option("null_scale", null_scale, ("data", "model"))
+    check_option("null_scale", null_scale, ("data", "model", "spread"))
     if tails != "gaussian":
         check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
@@ -551,12 +558,37 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
         return max([float(np.quantile(observed, u) / max(float(np.quantile(null, u)), 1e-300))
                     for u in quantiles] + [1.0])
 
-    w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
-    p_d, p_r = tail(d2, d2_b * w_d), tail(ratio, ratio_b * w_r)
+    if null_scale == "spread":
+        (wide_d, w_d), (wide_r, w_r) = _spread_null(d2, d2_b), _spread_null(ratio, ratio_b)
+    else:
+        w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
+        wide_d, wide_r = d2_b * w_d, ratio_b * w_r
+    p_d, p_r = tail(d2, wide_d), tail(ratio, wide_r)
     return {"distance p-value": p_d, "residual p-value": p_r,
             "typicality p-value (model null)": _min_p(tail(d2, d2_b), tail(ratio, ratio_b), d2_b, ratio_b),
             "typicality p-value": _min_p(p_d, p_r, d2_b, ratio_b),
             "null widened by": np.full(len(d2), max(w_d, w_r))}
+
+
+def _spread_null(observed, null):
+    """``null_scale="spread"``: one part's null draws made as wide as the members' statistics.
+
+    In log scale the draws are shifted to the members' median (never down) and stretched about
+    it so that their upper quantile -- the highest of ``WIDEN_QUANTILES`` that at least three
+    members lie above, as for "data" -- matches the members' (never narrowed). Below 12 members
+    no such quantile exists and it is the median shift alone, the same as "data". Returns the
+    widened draws and the stretch.
+    """
+    lo, lb = np.log(np.maximum(observed, 1e-300)), np.log(np.maximum(null, 1e-300))
+    # the medians as "data" takes them (of the statistics, then the log), so that below 12
+    # members the two are the same
+    m_o, m_b = np.log(max(float(np.median(observed)), 1e-300)), np.log(max(float(np.median(null)), 1e-300))
+    quantiles = [u for u in WIDEN_QUANTILES if u > 0.5 and (1 - u) * len(observed) >= 3 - 1e-9]
+    stretch = 1.0
+    if quantiles:
+        u = quantiles[-1]
+        stretch = max(1.0, float((np.quantile(lo, u) - m_o) / max(np.quantile(lb, u) - m_b, 1e-12)))
+    return np.exp(m_b + max(m_o - m_b, 0.0) + stretch * (lb - m_b)), stretch
 
 
 def _min_p(p_distance, p_residual, d2_b, ratio_b):
@@ -637,7 +669,7 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         by ``dm.align``; see :func:`loo_statistics`).
     tails : "gaussian" or float
         Tails of the simulated null population (see :func:`loo_statistics`).
-    null_scale : {"data", "model"}
+    null_scale : {"data", "spread", "model"}
     rate_floor : float or None
         See :func:`loo_statistics`.
 

@@ -219,3 +219,38 @@ def test_min_p_combination_against_a_direct_count():
     # independent parts: P(min(U, V) <= 0.5) = 0.75 (199 draws: binomial SD 0.03)
     observed = _min_p(np.array([0.5]), np.array([1.0]), d2_b, ratio_b)[0]
     assert abs(observed - 0.75) < 0.09
+
+
+def test_spread_null_matches_the_members_spread_and_never_narrows():
+    """null_scale="spread": in log scale the null is shifted to the members' median and stretched
+    to their upper quantile (the 90th from 30 members); below 12 members the shift alone."""
+    from dynmodel.dynamics.typicality import _spread_null
+
+    rng = np.random.default_rng(3)
+    null = np.exp(rng.standard_normal(20_000))
+    wide_members = np.exp(0.5 + 2.0 * rng.standard_normal(30))
+    wide, stretch = _spread_null(wide_members, null)
+    lo = np.log(wide_members)
+    expected = ((np.quantile(lo, 0.9) - np.log(np.median(wide_members)))
+                / (np.quantile(np.log(null), 0.9) - np.log(np.median(null))))
+    assert stretch == pytest.approx(expected) and stretch > 1.3
+    assert np.quantile(np.log(wide), 0.9) == pytest.approx(np.quantile(lo, 0.9), abs=0.02)
+    assert np.median(np.log(wide)) == pytest.approx(np.median(lo), abs=0.02)
+    # members narrower than the null: not narrowed (stretch 1, no downward shift)
+    narrow, stretch = _spread_null(np.exp(-0.5 + 0.3 * rng.standard_normal(30)), null)
+    assert stretch == 1.0
+    np.testing.assert_allclose(narrow, null, rtol=1e-12)
+    # 11 members: no quantile above the median has three members beyond it: the shift alone
+    members = np.exp(2.0 + 2.0 * rng.standard_normal(11))
+    assert np.median(members) > np.median(null)
+    shifted, stretch = _spread_null(members, null)
+    assert stretch == 1.0
+    np.testing.assert_allclose(shifted, null * np.median(members) / np.median(null), rtol=1e-12)
+
+
+def test_spread_null_equals_the_data_null_below_twelve_sequences():
+    aligned, _ = simulate_aligned(n_sequences=8, seed=4, plant=(1, "timing", 4.0))
+    kw = dict(n_bootstrap=199, random_state=1, realign=False)
+    data = loo_statistics(DynamicsModel(n_modes=2), aligned, null_scale="data", **kw)
+    spread = loo_statistics(DynamicsModel(n_modes=2), aligned, null_scale="spread", **kw)
+    np.testing.assert_array_equal(data["typicality p-value"].values, spread["typicality p-value"].values)
