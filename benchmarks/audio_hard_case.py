@@ -37,47 +37,14 @@ MAP = "fast middle x0.5"
 
 
 def per_frame(original, warped, tm, pitch):
-    """pitch_agreement's per-frame figures, recomputed as it does (its reference, its glide)."""
-    f_out, v_out = Q._pyin(np.asarray(warped.samples, float), warped.rate)
-    f_src, v_src = pitch
+    """pitch_agreement's per-frame figures (its reference, its glide), from the same code."""
     got = Q.pitch_agreement(original, warped, tm, FPS, source_pitch=pitch)
-    # the same reference, frame by frame: pitch_agreement on one frame at a time is too slow, so
-    # repeat its span computation here (kept equal: the totals are checked below)
-    rate = warped.rate
-    n_out = warped.samples.shape[0]
-    src = sample_time_map(tm, FPS, rate, n_out)
-    t_out = np.arange(f_out.size) * Q.HOP / Q.PYIN_RATE
-
-    def source_frame(t):
-        i = np.clip(np.round(t * rate).astype(int), 0, n_out - 1)
-        return src[i] / original.rate * Q.PYIN_RATE / Q.HOP
-
-    pos = source_frame(t_out)
-    lo = np.clip(np.floor(pos).astype(int), 0, f_src.size - 1)
-    hi = np.clip(lo + 1, 0, f_src.size - 1)
-    w = pos - lo
-    ok = v_src[lo] & v_src[hi] & (pos <= f_src.size - 1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ref = np.exp((1 - w) * np.log(f_src[lo]) + w * np.log(f_src[hi]))
-    half = Q.FRAME / 2 / Q.PYIN_RATE
-    first = np.ceil(source_frame(t_out - half) + Q.FRAME / 2 / Q.HOP).astype(int)
-    last = np.floor(source_frame(t_out + half) - Q.FRAME / 2 / Q.HOP).astype(int)
-    span = (last > first) & (first >= 0) & (last < f_src.size)
-    log_f = np.where(v_src, np.log(np.where(v_src, f_src, 1.0)), 0.0)
-    cum = np.concatenate([[0.0], np.cumsum(log_f)])
-    cum_v = np.concatenate([[0], np.cumsum(v_src)])
-    a, b = np.clip(first, 0, f_src.size), np.clip(last + 1, 0, f_src.size)
-    ref = np.where(span, np.exp((cum[b] - cum[a]) / np.maximum(b - a, 1)), ref)
-    ok = np.where(span, ((cum_v[b] - cum_v[a]) == (b - a)) & ok, ok)
-    a = np.minimum(np.clip(np.floor(source_frame(t_out - half)).astype(int), 0, f_src.size - 1), lo)
-    b = np.maximum(np.clip(np.ceil(source_frame(t_out + half)).astype(int), 0, f_src.size - 1), hi)
-    log_v = np.where(v_src, np.log2(np.where(v_src, f_src, 1.0)), np.nan)
-    glide = np.array([np.nanmax(log_v[i : j + 1]) - np.nanmin(log_v[i : j + 1]) if
-                      np.isfinite(log_v[i : j + 1]).any() else np.nan for i, j in zip(a, b)]) * 1200
-    both = ok & v_out & np.isfinite(ref) & np.isfinite(f_out)
+    c = Q.frame_comparison(original, warped, tm, FPS, source_pitch=pitch)
+    ref, f_out = c["f_map"], c["f_out"]
+    both = c["ok_src"] & c["v_out"] & np.isfinite(ref) & np.isfinite(f_out)
     cents = 1200 * np.log2(f_out[both] / ref[both])
     assert abs(np.mean(np.abs(cents) < 50) - got["within_50_cents"]) < 1e-9, "not the test's measure"
-    return np.flatnonzero(both), ref[both], f_out[both], cents, glide[both], got
+    return np.flatnonzero(both), ref[both], f_out[both], cents, c["glide"][both], got
 
 
 def show_frames(audio, out, tm, pitch, label):

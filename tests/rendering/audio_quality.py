@@ -84,26 +84,12 @@ def _pyin(x: np.ndarray, rate: int):
     return f0, voiced & loud
 
 
-def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
-                    source_pitch=None) -> dict:
-    """pyin f0 of the output against the original's, carried through the map, frame by frame.
+def frame_comparison(original: Audio, warped: Audio, time_map, fps: float, source_pitch=None) -> dict:
+    """Per output pyin frame: its f0, the reference it is judged against and what it hears.
 
-    Every 10 ms output frame is compared with the original's pyin f0 at the source time the map
-    gives for it (linear in log f0 between the two nearest source frames, both voiced). Where the
-    map speeds the speech up, an output frame's 64 ms pyin window hears more than 64 ms of the
-    source, the span of several source frames: there the reference is the mean log f0 of the
-    source frames whose windows lie in that span (all voiced): pyin on the output averages over
-    the same stretch of the source (GRID ``bbaf2n`` at x0.5, glides of 150-190-115 Hz in 0.3 s:
-    70 % of frames within 50 cents of the point reference, 77 % of this one).
-    ``within_50_cents_steady`` is the share among the frames whose source f0 moves by at most
-    ``STEADY_CENTS`` over what they hear (``n_steady`` of them).
-
-    Returns ``median_f0_change`` (median of the per-frame ratios, minus 1),
-    ``ratio_of_medians`` (median output f0 / median reference f0 over the same frames, minus 1:
-    on ~100 frames of two or three pitch levels a few frames at the gap move it by 2 %),
-    ``within_50_cents``, ``n_voiced_both`` and ``voiced_kept`` (the share of frames voiced in the
-    reference that are voiced in the output too: an output joined out of phase loses its
-    periodicity, and pyin calls it unvoiced).
+    The frame-by-frame part of :func:`pitch_agreement` (see there for the reference): returns
+    arrays ``f_out``, ``v_out`` (the output's pyin), ``f_map`` (the reference), ``ok_src`` (the
+    reference is voiced) and ``glide`` (cents the source's f0 moves over what the frame hears).
     """
     x = np.asarray(original.samples, float)
     y = np.asarray(warped.samples, float)
@@ -149,6 +135,32 @@ def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
         warnings.simplefilter("ignore", RuntimeWarning)
         glide = np.array([np.nanmax(log_v[i : j + 1]) - np.nanmin(log_v[i : j + 1])
                           for i, j in zip(a, b)]) * 1200
+    return {"f_out": f_out, "v_out": v_out, "f_map": f_map, "ok_src": ok_src, "glide": glide}
+
+
+def pitch_agreement(original: Audio, warped: Audio, time_map, fps: float,
+                    source_pitch=None) -> dict:
+    """pyin f0 of the output against the original's, carried through the map, frame by frame.
+
+    Every 10 ms output frame is compared with the original's pyin f0 at the source time the map
+    gives for it (linear in log f0 between the two nearest source frames, both voiced). Where the
+    map speeds the speech up, an output frame's 64 ms pyin window hears more than 64 ms of the
+    source, the span of several source frames: there the reference is the mean log f0 of the
+    source frames whose windows lie in that span (all voiced): pyin on the output averages over
+    the same stretch of the source (GRID ``bbaf2n`` at x0.5, glides of 150-190-115 Hz in 0.3 s:
+    70 % of frames within 50 cents of the point reference, 77 % of this one).
+    ``within_50_cents_steady`` is the share among the frames whose source f0 moves by at most
+    ``STEADY_CENTS`` over what they hear (``n_steady`` of them).
+
+    Returns ``median_f0_change`` (median of the per-frame ratios, minus 1),
+    ``ratio_of_medians`` (median output f0 / median reference f0 over the same frames, minus 1:
+    on ~100 frames of two or three pitch levels a few frames at the gap move it by 2 %),
+    ``within_50_cents``, ``n_voiced_both`` and ``voiced_kept`` (the share of frames voiced in the
+    reference that are voiced in the output too: an output joined out of phase loses its
+    periodicity, and pyin calls it unvoiced).
+    """
+    c = frame_comparison(original, warped, time_map, fps, source_pitch)
+    f_out, v_out, f_map, ok_src, glide = (c[k] for k in ("f_out", "v_out", "f_map", "ok_src", "glide"))
     both = ok_src & v_out & np.isfinite(f_map) & np.isfinite(f_out)
     ratio = f_out[both] / f_map[both]
     cents = 1200 * np.log2(ratio)

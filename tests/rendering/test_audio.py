@@ -235,6 +235,28 @@ def pulses(f0, rate=RATE):
     return (0.3 * y / np.abs(y).max()).astype(np.float32)
 
 
+def glide_f0(seconds):
+    """f0 of a voice gliding 150-190-115 Hz in 0.3 s (as fast as GRID bbaf2n), every 0.6 s."""
+    return np.interp(seconds % 0.6, [0, 0.1, 0.3, 0.6], [150, 190, 115, 150])
+
+
+def gliding_voice() -> Audio:
+    """Three seconds of a pulse voice at :func:`glide_f0`."""
+    return Audio(pulses(glide_f0(np.arange(3 * RATE) / RATE)), RATE)
+
+
+def against_ideal_warp(out, tm):
+    """pyin of a warped :func:`gliding_voice` against its ideal warp (the voice synthesised with
+    the f0 of the source time the map gives for each output sample): (cents of the frames voiced
+    in both, their count, the frames voiced in the ideal, the ideal's pyin)."""
+    from .audio_quality import _pyin
+
+    ideal = pulses(glide_f0(sample_time_map(tm, FPS, RATE, out.samples.shape[0]) / RATE))
+    (f_out, v_out), (f_ideal, v_ideal) = _pyin(out.samples.astype(float), RATE), _pyin(ideal, RATE)
+    both = v_out & v_ideal
+    return 1200 * np.log2(f_out[both] / f_ideal[both]), both.sum(), v_ideal.sum(), (f_ideal, v_ideal)
+
+
 @pytest.mark.parametrize("name", ["fast middle x0.5", "sweep 0.5 to 2.5"])
 def test_fast_glides_match_the_ideal_warp(name):
     """A pulse voice gliding 150-190-115 Hz in 0.3 s (as fast as GRID bbaf2n), warped, against
@@ -243,17 +265,11 @@ def test_fast_glides_match_the_ideal_warp(name):
     pitch error (measured 100 % of frames within 50 cents, median 0 cents)."""
     from .audio_quality import _pyin
 
-    def f0(seconds):
-        return np.interp(seconds % 0.6, [0, 0.1, 0.3, 0.6], [150, 190, 115, 150])
-
-    voice = Audio(pulses(f0(np.arange(3 * RATE) / RATE)), RATE)
+    voice = gliding_voice()
     tm = map_from_stretch(75, STRETCHES[name])
     out = warp_audio(voice, tm, FPS)
-    ideal = pulses(f0(sample_time_map(tm, FPS, RATE, out.samples.shape[0]) / RATE))
-    (f_out, v_out), (f_ideal, v_ideal) = _pyin(out.samples.astype(float), RATE), _pyin(ideal, RATE)
-    both = v_out & v_ideal
-    cents = 1200 * np.log2(f_out[both] / f_ideal[both])
-    assert both.sum() >= 0.9 * v_ideal.sum()
+    cents, n_both, n_ideal, (f_ideal, v_ideal) = against_ideal_warp(out, tm)
+    assert n_both >= 0.9 * n_ideal
     assert np.mean(np.abs(cents) < 50) >= 0.95 and abs(np.median(cents)) < 5
     # the check can fail: the source played through the map at varying speed (pitch x 1/stretch)
     src = sample_time_map(tm, FPS, RATE, out.samples.shape[0])

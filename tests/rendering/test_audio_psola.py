@@ -13,11 +13,11 @@ import pytest
 
 from dynmodel.io.media import Audio
 from dynmodel.rendering import psola as psola_module
-from dynmodel.rendering.audio import sample_time_map, warp_audio
+from dynmodel.rendering.audio import warp_audio
 
 from .audio_quality import STRETCHES, map_from_stretch
 from .conftest import FPS, RATE, tone
-from .test_audio import (MODERATE, click_errors, dominant_frequency, pulse_voice, pulses,
+from .test_audio import (MODERATE, against_ideal_warp, click_errors, dominant_frequency, gliding_voice, pulse_voice,
                          true_pitch_agreement)
 
 
@@ -39,21 +39,12 @@ FASTER = {"faster x2": np.arange(0, 74.0 / 2 + 1) * 2,
 def test_fast_glides_match_the_ideal_warp(name):
     """The pulse voice gliding 150-190-115 Hz in 0.3 s of ``test_audio.py``, against its ideal
     warp (the voice synthesised with the f0 of the source time the map gives), both by pyin."""
-    from .audio_quality import _pyin
-
-    def f0(seconds):
-        return np.interp(seconds % 0.6, [0, 0.1, 0.3, 0.6], [150, 190, 115, 150])
-
-    voice = Audio(pulses(f0(np.arange(3 * RATE) / RATE)), RATE)
     tm = map_from_stretch(75, STRETCHES[name])
-    out = warp_audio(voice, tm, FPS, method="psola")
+    out = warp_audio(gliding_voice(), tm, FPS, method="psola")
     assert out.samples.shape[0] == round(len(tm) / FPS * RATE)
     assert out.attrs["psola_share"] > 0.1  # the sped-up part (sweep: 11 %)
-    ideal = pulses(f0(sample_time_map(tm, FPS, RATE, out.samples.shape[0]) / RATE))
-    (f_out, v_out), (f_ideal, v_ideal) = _pyin(out.samples.astype(float), RATE), _pyin(ideal, RATE)
-    both = v_out & v_ideal
-    cents = 1200 * np.log2(f_out[both] / f_ideal[both])
-    assert both.sum() >= 0.9 * v_ideal.sum()
+    cents, n_both, n_ideal, _ = against_ideal_warp(out, tm)
+    assert n_both >= 0.9 * n_ideal
     assert np.mean(np.abs(cents) < 50) >= 0.95 and abs(np.median(cents)) < 5
 
 
