@@ -104,7 +104,7 @@ def planted(args, population, part, size):
     hit = other = 0
     modes = []
     for i in range(args.planted):
-        seed = 100_000 + i
+        seed = args.planted_first_seed + i
         table = judged(args, seed, tails, plant=(0, part, size))
         modes.append(table["modes used"].iloc[0])
         flag = table["atypical at 5 %"]
@@ -126,9 +126,10 @@ def main(argv=None):
     ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], help="gaussian and/or t3")
     ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
     ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option")
-    ap.add_argument("--null-scale", default="data", help="the typicality's 'null_scale' option")
+    ap.add_argument("--null-scale", default="auto", help="the typicality's 'null_scale' option")
     ap.add_argument("--parts", nargs="+", default=["timing", "amplitude"], help="planted in timing and/or amplitude")
     ap.add_argument("--first-seed", type=int, default=0, help="first seed of the homogeneous populations")
+    ap.add_argument("--planted-first-seed", type=int, default=100_000, help="first seed of the planted populations")
     ap.add_argument("--rate-floor", type=lambda v: None if v == "none" else float(v), default=0.45)
     ap.add_argument("--reference", default=None,
                     help="align to this sequence (e.g. s1, a random member) instead of the medoid")
@@ -139,7 +140,7 @@ def main(argv=None):
         args.null_tails = float(args.null_tails)
     t0 = time.time()
     calib, power = [], []
-    for population in args.populations_of:
+    for population in args.populations_of if args.populations else ():
         row, _ = homogeneous(args, population)
         calib.append(row)
         print(json.dumps(row, default=str), flush=True)

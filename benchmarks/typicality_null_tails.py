@@ -33,7 +33,7 @@ from dynmodel.dynamics import DynamicsModel, loo_statistics, simulate_aligned
 
 NULLS = ("gaussian", 8.0, 5.0, 3.0)
 MODES = (10_000, 7, 4)  # 10,000: as many as the model keeps (no cap)
-VARIANTS = {"tails": NULLS, "modes": MODES, "null_scale": ("data", "model"), "rate_floor": (0.45, 0.33, 0.25, None)}
+VARIANTS = {"tails": NULLS, "modes": MODES, "null_scale": ("members", "data", "model"), "rate_floor": (0.45, 0.33, 0.25, None)}
 
 
 def interval(k, n):

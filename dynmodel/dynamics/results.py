@@ -601,7 +601,7 @@ class DynamicsResults:
 
 def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
                  correction="holm", n_bootstrap=999, random_state=0, typicality=True, realign="auto",
-                 tails="gaussian", null_scale="data", rate_floor=0.45) -> DynamicsResults:
+                 tails="gaussian", null_scale="auto", rate_floor=0.45) -> DynamicsResults:
     """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
 
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
@@ -626,8 +626,9 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         Judge the typicality (False: only fit and score).
     realign, tails, null_scale, rate_floor
         The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
-        each sequence on a time base made without it, the null's tails, whether the null is
-        widened to the data's spread, and the floor of frozen time maps' rates.
+        each sequence on a time base made without it, the null's tails, which null each part is
+        judged against (the other members' own statistics from 20 sequences), and the floor of
+        frozen time maps' rates.
 
     Returns
     -------

@@ -104,8 +104,25 @@ populations with a flag):
     At n = 30 the median alone left the rate at 0.05 at 7.7 %; with the quantiles, 5.0 % (40
     populations). At n = 11 it changes nothing (there, the 90th percentile would cost timing
     power: 78 % -> 72 %).
+13. *from 20 sequences, the members' own null* (``null_scale="members"``, the default from
+    ``MEMBERS_NULL_FROM`` = 20 sequences): with many members the simulated null's far tail was
+    still too light (Gaussian populations of 30 through ``dm.align``: family-wise 17 % with
+    "data"). The flagged members were the population's most extreme in truth (true norm 3.4-5.1
+    SD, rank 1-3 of 30), with a residual p-value of 0.001, the smallest 999 draws give, although
+    their log residual lay a median of 3.2 SD above the others': the members' statistics spread
+    wider than any simulated population (DTW errors grow with a member's distance from the
+    rest). In log scale the members' statistics are close to normal, so each member is judged by
+    the prediction interval of the *other* members' log statistics (Student's t, exact for a
+    normal sample; :func:`_members_p_values`): the null then includes what the alignment does,
+    and it needs no simulation. On the cached alignments it was chosen on: family-wise 17 % -> 6
+    % (Gaussian, n = 30, 100 populations), 12 % -> 9 % at n = 20, timing power 82 % -> 73 % and
+    83 % -> 80 %; at n = 11 it would be worse than "data" (9.2 % against 5.0 %: with 10 others
+    the members' statistics are too few and too dependent), hence the threshold. Re-measured on
+    fresh seeds through the public path in ``benchmarks/README.md``. It is Gaussian in log scale,
+    so with ``tails=ν`` the simulated null is used.
 
-**Which null is the default, and why (Gaussian, widened by the data).** Measured on the public
+**Which null is the default, and why (from 20 sequences the members', below that the Gaussian
+simulated null widened by the data).** Measured on the public
 path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
 in ``benchmarks/README.md``). With heavy-tailed speakers (Student t, df = 3, per coefficient)
 the Gaussian null flags at least one member in 37-45 % of homogeneous populations of 11. The
@@ -127,8 +144,9 @@ outlier overlap (AUC 0.51-0.67 for the kurtosis statistics tried, 30 populations
 ``benchmarks/typicality_null_tails.py --tail-information``). At n = 30 the bound is
 tighter still: even a test that knew every speaker's *true* coefficients could not keep the
 family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
-caught in 16 %). The default therefore stays the Gaussian null widened by the data: nominal on
-Gaussian populations of 11, it is the one that finds a 5 SD timing outlier. ``tails=ν`` is
+caught in 16 %). The default therefore stays Gaussian: the simulated null widened by the data
+up to 19 sequences (nominal on Gaussian populations of 11, it is the one that finds a 5 SD
+timing outlier), the members' own null from 20 (item 13). ``tails=ν`` is
 the option for a user who knows the population is heavy-tailed and accepts the lost power.
 Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
 its alignment's frozen fraction. The distance is measured in at most 7 modes
@@ -160,6 +178,7 @@ import numba
 import numpy as np
 import pandas as pd
 import scipy.stats as st
+from scipy.special import owens_t
 from statsmodels.stats.multitest import multipletests
 
 from threadpoolctl import threadpool_limits
@@ -176,6 +195,10 @@ MAX_MODES = 7
 WIDEN_QUANTILES = (0.5, 0.75, 0.9)
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
+NULL_SCALES = ("auto", "members", "data", "model")
+#: from this many sequences, null_scale="auto" judges each part against the other members'
+#: own statistics ("members"); below, against the simulated null widened by the data ("data")
+MEMBERS_NULL_FROM = 20
 
 
 def _span(features):
@@ -382,7 +405,7 @@ def _tail_scales(tails, shape, rng):
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
-                   null_scale="data", rate_floor=0.45):
+                   null_scale="auto", rate_floor=0.45):
     """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
@@ -418,18 +441,19 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         family-wise rate under t3 speakers (5 %, against 42 % with the Gaussian null) but flags
         a 5 SD timing outlier in 12 % of Gaussian populations (against 78 %); ``tails=8``: 10 %
         and 33 %. It is not the default for that reason.
-    null_scale : {"data", "spread", "model"}
-        "data" (default): widen the simulated null of each part (distance, residual) when the
-        sequences' own statistics are, in their median (and, from 12 sequences, their 75th and,
-        from 30, their 90th percentile), larger than it says (the alignment adds variation the
-        model lacks); never narrowed. "spread": in log scale, shift the null to the members'
-        median and stretch it about the median to their upper quantile (from 12 sequences; the
-        same as "data" below that): a wider far tail where the members spread more than the
-        null. Measured on Gaussian populations of 30 (the same alignments, 130 populations;
-        ``benchmarks/README.md``): family-wise 8.5 % against 13.1 % with "data", but the rate at
-        0.05 falls to 3.8 % (4.6 % with "data") and a 5 SD timing outlier is flagged in 75 %
-        instead of 82 % (60 populations): an option, not the default (the table's "null widened
-        by" is then the stretch). "model": the simulated null as it is.
+    null_scale : {"auto", "members", "data", "model"}
+        The null each part (distance, residual) is judged against. "auto" (default): "members"
+        from ``MEMBERS_NULL_FROM`` = 20 sequences (with ``tails="gaussian"``), "data" below.
+        "members": each sequence's log statistic against the prediction interval of the *other*
+        sequences' own (Student's t; module docstring, item 13), which includes what the
+        alignment does to them; with 20-30 sequences it holds the family-wise rate where the
+        simulated null did not (Gaussian populations of 30: 17 % with "data"). "data": the
+        simulated null, widened when the sequences' own statistics are, in their median (and,
+        from 12 sequences, their 75th and, from 30, their 90th percentile), larger than it says
+        (the alignment adds variation the model lacks); never narrowed. "model": the simulated
+        null as it is. The table's "null widened by" is the widening factor ("data"); with
+        "members" nothing is simulated (faster: 100 sequences in seconds), and it and the
+        "typicality p-value (model null)" are NaN.
     rate_floor : float or None
         Rates (source frames per reference frame) below this are floored before judging, when
         the model sets no ``min_rate`` of its own: where a DTW path freezes, the time map's rate
@@ -456,13 +480,19 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     check_type("model", model, DynamicsModel)
     check_int("n_bootstrap", n_bootstrap, low=19)
     check_option("realign", realign, ("auto", True, False))
-    check_option("null_scale", null_scale, ("data", "model", "spread"))
+    check_option("null_scale", null_scale, NULL_SCALES)
     if tails != "gaussian":
         check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     K = len(names)
     if K < 5:
         raise ValueError(f"typicality needs at least 5 sequences (4 to judge each one), got {K}.")
+    if null_scale == "auto":  # the members' own null is Gaussian in log scale: tails= needs the simulated one
+        null_scale = "members" if K >= MEMBERS_NULL_FROM and tails == "gaussian" else "data"
+    if null_scale == "members" and tails != "gaussian":
+        raise ValueError(f"tails={tails!r} sets the tails of the simulated null, which null_scale='members' "
+                         f"does not use (it judges each sequence against the other members' own statistics). "
+                         f"Use null_scale='auto' or 'data' with tails=, or tails='gaussian' with 'members'.")
     from .realign import can_realign
 
     if realign == "auto":
@@ -508,8 +538,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
         level = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
-        g, hh = _outside_null(coords)
-        nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
+        if null_scale != "members":  # the members' null simulates nothing (and needs no n² SVDs)
+            g, hh = _outside_null(coords)
+            nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
         F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
         rows.append({"sequence": name, "distance (Mahalanobis)": np.sqrt(d2), "residual": residual,
                      "_d2": d2, "_ratio": residual / level,
@@ -531,6 +562,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     table = pd.DataFrame(rows).set_index("sequence")[order]
     table.attrs["realigned"] = bool(realign)
     table.attrs["tails"] = str(tails)
+    table.attrs["null_scale"] = null_scale
     table.attrs["rate_floor"] = params.get("min_rate")
     return table
 
@@ -538,6 +570,11 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
 def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
     """Every member's p-values against one simulated null (``tails``): distance, residual and
     their min-P combination (module docstring, items 7 and 11)."""
+    if null_scale == "members":  # nothing simulated: see _members_p_values
+        p_d, p_r, combined = _members_p_values(d2, ratio)
+        return {"distance p-value": p_d, "residual p-value": p_r,
+                "typicality p-value (model null)": np.full(len(d2), np.nan), "typicality p-value": combined,
+                "null widened by": np.full(len(d2), np.nan)}
     d2_b, ratio_b = _simulated_null(nulls, n_bootstrap, rng, tails)
 
     def tail(values, null):
@@ -558,37 +595,60 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
         return max([float(np.quantile(observed, u) / max(float(np.quantile(null, u)), 1e-300))
                     for u in quantiles] + [1.0])
 
-    if null_scale == "spread":
-        (wide_d, w_d), (wide_r, w_r) = _spread_null(d2, d2_b), _spread_null(ratio, ratio_b)
-    else:
-        w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
-        wide_d, wide_r = d2_b * w_d, ratio_b * w_r
+    model_p = _min_p(tail(d2, d2_b), tail(ratio, ratio_b), d2_b, ratio_b)
+    w_d, w_r = widen(d2, d2_b), widen(ratio, ratio_b)
+    wide_d, wide_r = d2_b * w_d, ratio_b * w_r
     p_d, p_r = tail(d2, wide_d), tail(ratio, wide_r)
     return {"distance p-value": p_d, "residual p-value": p_r,
-            "typicality p-value (model null)": _min_p(tail(d2, d2_b), tail(ratio, ratio_b), d2_b, ratio_b),
+            "typicality p-value (model null)": model_p,
             "typicality p-value": _min_p(p_d, p_r, d2_b, ratio_b),
             "null widened by": np.full(len(d2), max(w_d, w_r))}
 
 
-def _spread_null(observed, null):
-    """``null_scale="spread"``: one part's null draws made as wide as the members' statistics.
+def _leave_one_out_moments(x):
+    """Mean and SD (ddof 1) of ``x`` without each of its entries, and the others' count."""
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    m = (x.sum() - x) / (n - 1)
+    ss = ((x - x.mean()) ** 2).sum() - n / (n - 1) * (x - x.mean()) ** 2  # the others' sum of squares
+    return m, np.sqrt(np.maximum(ss, 0.0) / (n - 2)), n - 1
 
-    In log scale the draws are shifted to the members' median (never down) and stretched about
-    it so that their upper quantile -- the highest of ``WIDEN_QUANTILES`` that at least three
-    members lie above, as for "data" -- matches the members' (never narrowed). Below 12 members
-    no such quantile exists and it is the median shift alone, the same as "data". Returns the
-    widened draws and the stretch.
+
+def _members_p_values(d2, ratio):
+    """``null_scale="members"``: each part judged against the *other members'* own statistics.
+
+    Under homogeneity the members' statistics are draws from one null, and that null includes
+    everything the alignment does to them (which the simulated population lacks). In log scale
+    they are close to normal (Gaussian populations of 30 through ``dm.align``: pooled skewness
+    -0.15 and 0.00, excess kurtosis -0.08 and -0.04, for the distance and the residual), so
+    member ``k``'s log statistic is judged by the prediction interval of a normal sample: with the
+    others' mean ``m`` and SD ``s`` (``n`` others), ``t = (x_k - m) / (s sqrt(1 + 1/n))`` is
+    Student's ``t`` with ``n - 1`` degrees of freedom, exactly, for a normal sample. The judged
+    member takes no part in its own reference, so a planted outlier does not widen it.
+    The two parts are combined by min-P as with the simulated null, the smaller p-value judged
+    against two correlated uniform p-values (a Gaussian copula with the others' correlation of
+    the two log statistics). Returns the parts' and the combined p-values.
     """
-    lo, lb = np.log(np.maximum(observed, 1e-300)), np.log(np.maximum(null, 1e-300))
-    # the medians as "data" takes them (of the statistics, then the log), so that below 12
-    # members the two are the same
-    m_o, m_b = np.log(max(float(np.median(observed)), 1e-300)), np.log(max(float(np.median(null)), 1e-300))
-    quantiles = [u for u in WIDEN_QUANTILES if u > 0.5 and (1 - u) * len(observed) >= 3 - 1e-9]
-    stretch = 1.0
-    if quantiles:
-        u = quantiles[-1]
-        stretch = max(1.0, float((np.quantile(lo, u) - m_o) / max(np.quantile(lb, u) - m_b, 1e-12)))
-    return np.exp(m_b + max(m_o - m_b, 0.0) + stretch * (lb - m_b)), stretch
+    logs = [np.log(np.maximum(np.asarray(v, dtype=float), 1e-300)) for v in (d2, ratio)]
+    parts = []
+    for x in logs:
+        m, s, n = _leave_one_out_moments(x)
+        s = np.maximum(s, 1e-9 * (np.abs(m) + 1.0))  # constant statistics: no evidence either way
+        parts.append(st.t.sf((x - m) / (s * np.sqrt(1 + 1 / n)), n - 1))
+    p_d, p_r = parts
+    smallest = np.minimum(p_d, p_r)
+    rho = np.zeros(len(smallest))
+    for k in range(len(smallest)):  # the others' correlation of the two log statistics
+        a, b = (np.delete(x, k) - np.delete(x, k).mean() for x in logs)
+        norm = np.sqrt((a @ a) * (b @ b))
+        rho[k] = (a @ b) / norm if norm > 0 else 0.0
+    rho = np.clip(rho, -0.999, 0.999)
+    # P(min(U1, U2) <= m) = 1 - Φ2(z, z; ρ), z = Φ⁻¹(1 - m), and Φ2(z, z; ρ) = Φ(z) - 2 T(z, a)
+    # with Owen's T and a = sqrt((1 - ρ)/(1 + ρ))
+    z = st.norm.isf(smallest)
+    both_above = st.norm.cdf(z) - 2.0 * owens_t(z, np.sqrt((1.0 - rho) / (1.0 + rho)))
+    combined = np.clip(np.maximum(1.0 - both_above, smallest), 0.0, 1.0)
+    return p_d, p_r, combined
 
 
 def _min_p(p_distance, p_residual, d2_b, ratio_b):
@@ -648,7 +708,7 @@ def _simulated_null(nulls, n_draws, rng, tails):
 
 
 def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
-               realign="auto", tails="gaussian", null_scale="data", rate_floor=0.45):
+               realign="auto", tails="gaussian", null_scale="auto", rate_floor=0.45):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters
@@ -669,7 +729,9 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         by ``dm.align``; see :func:`loo_statistics`).
     tails : "gaussian" or float
         Tails of the simulated null population (see :func:`loo_statistics`).
-    null_scale : {"data", "spread", "model"}
+    null_scale : {"auto", "members", "data", "model"}
+        The null each part is judged against (see :func:`loo_statistics`); by default the other
+        members' own statistics from 20 sequences, the simulated null widened by the data below.
     rate_floor : float or None
         See :func:`loo_statistics`.
 

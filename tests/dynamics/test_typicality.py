@@ -221,36 +221,76 @@ def test_min_p_combination_against_a_direct_count():
     assert abs(observed - 0.75) < 0.09
 
 
-def test_spread_null_matches_the_members_spread_and_never_narrows():
-    """null_scale="spread": in log scale the null is shifted to the members' median and stretched
-    to their upper quantile (the 90th from 30 members); below 12 members the shift alone."""
-    from dynmodel.dynamics.typicality import _spread_null
+def test_leave_one_out_moments_against_a_loop():
+    from dynmodel.dynamics.typicality import _leave_one_out_moments
 
-    rng = np.random.default_rng(3)
-    null = np.exp(rng.standard_normal(20_000))
-    wide_members = np.exp(0.5 + 2.0 * rng.standard_normal(30))
-    wide, stretch = _spread_null(wide_members, null)
-    lo = np.log(wide_members)
-    expected = ((np.quantile(lo, 0.9) - np.log(np.median(wide_members)))
-                / (np.quantile(np.log(null), 0.9) - np.log(np.median(null))))
-    assert stretch == pytest.approx(expected) and stretch > 1.3
-    assert np.quantile(np.log(wide), 0.9) == pytest.approx(np.quantile(lo, 0.9), abs=0.02)
-    assert np.median(np.log(wide)) == pytest.approx(np.median(lo), abs=0.02)
-    # members narrower than the null: not narrowed (stretch 1, no downward shift)
-    narrow, stretch = _spread_null(np.exp(-0.5 + 0.3 * rng.standard_normal(30)), null)
-    assert stretch == 1.0
-    np.testing.assert_allclose(narrow, null, rtol=1e-12)
-    # 11 members: no quantile above the median has three members beyond it: the shift alone
-    members = np.exp(2.0 + 2.0 * rng.standard_normal(11))
-    assert np.median(members) > np.median(null)
-    shifted, stretch = _spread_null(members, null)
-    assert stretch == 1.0
-    np.testing.assert_allclose(shifted, null * np.median(members) / np.median(null), rtol=1e-12)
+    x = np.random.default_rng(0).normal(size=13)
+    m, s, n = _leave_one_out_moments(x)
+    assert n == 12
+    np.testing.assert_allclose(m, [np.delete(x, k).mean() for k in range(13)])
+    np.testing.assert_allclose(s, [np.delete(x, k).std(ddof=1) for k in range(13)])
 
 
-def test_spread_null_equals_the_data_null_below_twelve_sequences():
-    aligned, _ = simulate_aligned(n_sequences=8, seed=4, plant=(1, "timing", 4.0))
+def test_members_null_against_a_direct_computation():
+    """Each part: the t prediction of a normal sample, computed the slow way with scipy; the
+    combination: min-P of two correlated uniforms, against a Monte Carlo of the same copula."""
+    from dynmodel.dynamics.typicality import _members_p_values
+
+    rng = np.random.default_rng(1)
+    n = 25
+    z = rng.multivariate_normal([0, 0], [[1, 0.6], [0.6, 1]], size=n)
+    d2, ratio = np.exp(1 + 0.5 * z[:, 0]), np.exp(0.3 * z[:, 1])
+    d2[3] *= 20.0  # one far member
+    p_d, p_r, p = _members_p_values(d2, ratio)
+    for values, parts in ((d2, p_d), (ratio, p_r)):
+        x = np.log(values)
+        for k in range(n):
+            others = np.delete(x, k)
+            t = (x[k] - others.mean()) / (others.std(ddof=1) * np.sqrt(1 + 1 / (n - 1)))
+            assert parts[k] == pytest.approx(st.t.sf(t, n - 2), rel=1e-9)
+    assert p_d[3] < 1e-3 and p[3] < 2 * p_d[3]
+    k = 7
+    others = np.delete(np.column_stack([np.log(d2), np.log(ratio)]), k, 0)
+    rho = np.corrcoef(others.T)[0, 1]
+    draws = st.norm.sf(rng.multivariate_normal([0, 0], [[1, rho], [rho, 1]], size=400_000))
+    expected = (draws.min(1) <= min(p_d[k], p_r[k])).mean()
+    assert p[k] == pytest.approx(expected, abs=0.005)
+    assert min(p_d[k], p_r[k]) <= p[k] <= 2 * min(p_d[k], p_r[k])
+    # negatively correlated parts: the combination is nearer the Bonferroni bound
+    p_d, p_r, p = _members_p_values(d2, 1 / ratio)
+    rho = -rho
+    draws = st.norm.sf(rng.multivariate_normal([0, 0], [[1, rho], [rho, 1]], size=400_000))
+    assert p[k] == pytest.approx((draws.min(1) <= min(p_d[k], p_r[k])).mean(), abs=0.005)
+
+
+def test_members_null_is_exact_for_normal_log_statistics():
+    """Under exchangeable normal log statistics every member's part p-value is uniform, also in
+    the far tail that Holm over 30 uses (the point of the members' null)."""
+    from dynmodel.dynamics.typicality import _members_p_values
+
+    rng = np.random.default_rng(2)
+    p_first = np.array([_members_p_values(np.exp(rng.normal(size=30)), np.exp(rng.normal(size=30)))[0][0]
+                        for _ in range(4000)])
+    assert st.kstest(p_first, "uniform").pvalue > 1e-3
+    assert abs((p_first <= 0.05).mean() - 0.05) < 0.012
+    # constant statistics: no evidence either way, not a division by zero
+    p_d, p_r, p = _members_p_values(np.ones(12), np.full(12, 2.0))
+    assert np.all(np.isfinite(p)) and np.all(p >= 0.5)
+
+
+def test_auto_null_uses_the_members_from_twenty_sequences():
+    from dynmodel.dynamics.typicality import MEMBERS_NULL_FROM
+
+    assert MEMBERS_NULL_FROM == 20
     kw = dict(n_bootstrap=199, random_state=1, realign=False)
-    data = loo_statistics(DynamicsModel(n_modes=2), aligned, null_scale="data", **kw)
-    spread = loo_statistics(DynamicsModel(n_modes=2), aligned, null_scale="spread", **kw)
-    np.testing.assert_array_equal(data["typicality p-value"].values, spread["typicality p-value"].values)
+    aligned, _ = simulate_aligned(n_sequences=20, seed=4, plant=(1, "amplitude", 6.0))
+    auto = loo_statistics(DynamicsModel(n_modes=2), aligned, **kw)
+    members = loo_statistics(DynamicsModel(n_modes=2), aligned, null_scale="members", **kw)
+    assert auto.attrs["null_scale"] == "members"
+    np.testing.assert_array_equal(auto["typicality p-value"].values, members["typicality p-value"].values)
+    assert auto["typicality p-value"].idxmin() == "s2"
+    small, _ = simulate_aligned(n_sequences=8, seed=4)
+    table = loo_statistics(DynamicsModel(n_modes=2), small, **kw)
+    data = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="data", **kw)
+    assert table.attrs["null_scale"] == "data"
+    np.testing.assert_array_equal(table["typicality p-value"].values, data["typicality p-value"].values)
