@@ -252,7 +252,8 @@ class TypicalityResults:
     realigned : bool
         Whether each sequence was judged on a common time base made without it.
     tails : str
-        Tails of the simulated null (``"gaussian"`` or a multivariate t's degrees of freedom).
+        Tails of the simulated null (``"gaussian"`` or the degrees of freedom of each speaker's
+        Student-t effect per direction).
 
     Examples
     --------
@@ -382,6 +383,7 @@ class TypicalityResults:
         return {"analysis": "dynmodel.dynamics.typicality", "dynmodel_version": __version__,
                 "level": self.level, "correction": self.correction, "n_bootstrap": self.n_bootstrap,
                 "random_state": str(self.random_state), "reference": self.reference,
+                "null": str(self.table.attrs.get("null_scale", "")), "tails": self.tails,
                 **{f"model_{k}": ("" if v is None else v) for k, v in self.params.items()}}
 
     def _notes(self) -> str:
@@ -393,15 +395,23 @@ class TypicalityResults:
         return (
             f"Each sequence is judged{realigned} by a model fitted without it (leave-one-out): its Mahalanobis "
             f"distance in {_modes_used(self.table)} modes and its residual (what those modes miss) are "
-            f"compared with a simulated null ({self.n_bootstrap} draws per sequence, seed "
-            f"{self.random_state}); the typicality p-value is the smaller of their two p-values, judged "
-            f"against the smaller of each simulated draw's two (min-P), so either can flag. "
+            f"{self._null_text()}, so either can flag. "
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
             f"{', '.join(flagged) if flagged else 'none'}. A p-value says how surprising a speaker's dynamics "
             f"would be if all came from one population; it says neither how large nor what kind of "
             f"difference (see the scores), and a clip the alignment handled badly can look atypical "
             f"(the frozen-frames column)."
         )
+
+    def _null_text(self) -> str:
+        if self.table.attrs.get("null_scale") == "members":
+            return ("compared, in log scale, with the same statistics of the other sequences (a Student-t "
+                    "prediction interval from their mean and spread, which includes what the alignment does "
+                    "to them; used from 20 sequences); the typicality p-value is the smaller of the two "
+                    "p-values, judged against two p-values correlated as the others' statistics are (min-P)")
+        return (f"compared with a simulated null ({self.n_bootstrap} draws per sequence, seed "
+                f"{self.random_state}); the typicality p-value is the smaller of their two p-values, judged "
+                f"against the smaller of each simulated draw's two (min-P)")
 
     def explanations(self) -> pd.Series:
         """Each sequence's result in plain words (:func:`explain_typicality`).

@@ -82,8 +82,19 @@ populations with a flag):
    the leave-one-out sets, of each set's estimates (one far sequence barely moves them), and the
    ``n + 1`` rows' isotropic unique variation is drawn in ``n + 1`` dimensions with the same
    inner products (Bartlett), so 30 sequences take seconds rather than minutes;
-9. *heavy tails* (``tails=ν``): the simulated population becomes a multivariate t (each row
-   scaled by ``sqrt((ν - 2)/χ²_ν)``), for populations whose speakers are not Gaussian;
+9. *heavy tails* (``tails=ν``): for populations whose speakers are not Gaussian, each
+   simulated speaker's effect along each shared direction is its own Student t (the normal
+   draw scaled by ``sqrt((ν - 2)/χ²_ν)``, per coordinate; the unique variation stays
+   Gaussian), and the null is checked against the members at the median only (its upper
+   quantiles are what the tails are for). Round three scaled whole rows instead (a multivariate
+   t): with ν = 5 it held the family-wise rate under t3 speakers but was conservative in the
+   body (2.4 % at 0.05, n = 11) and found a 5 SD timing outlier in 12 % (n = 11) and 0 % (n =
+   30). Per coordinate with ν = 3, on the same cached alignments: t3 populations of 11,
+   family-wise 5.0 % and 5.3 % at 0.05 (60 populations); of 30, 2.0 % and 3.0 % (50); the 5 SD
+   timing outlier of a Gaussian population flagged in 23 % (n = 11) and 8 % (n = 30), amplitude
+   77 % (n = 11). On fresh seeds through the public path: t3, family-wise 7.0 % and 5.9 % at
+   0.05 (n = 11, 100 populations), 1.7 % and 3.6 % (n = 30, 60); a 5 SD outlier of a Gaussian
+   population, timing 17 % and 3 %, amplitude 65 % and 12 % (n = 11 and 30, 60 each);
 10. *the number of modes from the time maps that are judged*: ``q`` comes from a fit on all
     sequences re-aligned among themselves on shortest paths (the same graph and warps as the
     leave-one-out sets, :func:`dynmodel.dynamics.realign.realignments`), not from ``dm.align``'s
@@ -107,18 +118,21 @@ populations with a flag):
 13. *from 20 sequences, the members' own null* (``null_scale="members"``, the default from
     ``MEMBERS_NULL_FROM`` = 20 sequences): with many members the simulated null's far tail was
     still too light (Gaussian populations of 30 through ``dm.align``: family-wise 17 % with
-    "data"). The flagged members were the population's most extreme in truth (true norm 3.4-5.1
-    SD, rank 1-3 of 30), with a residual p-value of 0.001, the smallest 999 draws give, although
-    their log residual lay a median of 3.2 SD above the others': the members' statistics spread
-    wider than any simulated population (DTW errors grow with a member's distance from the
-    rest). In log scale the members' statistics are close to normal, so each member is judged by
-    the prediction interval of the *other* members' log statistics (Student's t, exact for a
-    normal sample; :func:`_members_p_values`): the null then includes what the alignment does,
-    and it needs no simulation. On the cached alignments it was chosen on: family-wise 17 % -> 6
-    % (Gaussian, n = 30, 100 populations), 12 % -> 9 % at n = 20, timing power 82 % -> 73 % and
-    83 % -> 80 %; at n = 11 it would be worse than "data" (9.2 % against 5.0 %: with 10 others
-    the members' statistics are too few and too dependent), hence the threshold. Re-measured on
-    fresh seeds through the public path in ``benchmarks/README.md``. It is Gaussian in log scale,
+    "data"). The flagged members were among the population's most extreme in truth (true
+    norm 2.6-5.1 SD, rank 1-3 of 30 in 13 of 17), with a residual p-value of 0.001 (the
+    smallest 999 draws give), although their log residual lay a median of 3.2 SD above the
+    others': the members' statistics spread wider than any simulated population (DTW errors
+    grow with a member's distance from the rest). In log scale the members' statistics are
+    close to normal, so each member is judged by the prediction interval of the *other*
+    members' log statistics (Student's t, exact for a normal sample;
+    :func:`_members_p_values`): the null then includes what the alignment does, and it needs no
+    simulation. On the alignments it was chosen on (``benchmarks/typicality_null_tails.py
+    --vary null_scale``): family-wise 17 % -> 8 % (Gaussian, n = 30, 100 populations), 12 % ->
+    9 % at n = 20, timing power 82 % -> 73 % and 83 % -> 80 %; at n = 11 it would be worse
+    than "data" (9.2 % against 5.0 %: with 10 others the members' statistics are too few and
+    too dependent), hence the threshold. On fresh seeds through the public path: family-wise
+    4.7 % at n = 20 and at n = 30 (150 populations each), 3.0 % at n = 100 (100); timing 5 SD
+    80 %, 87 %, 80 % (``benchmarks/README.md``). It is Gaussian in log scale,
     so with ``tails=ν`` the simulated null is used.
 
 **Which null is the default, and why (from 20 sequences the members', below that the Gaussian
@@ -131,7 +145,8 @@ others' (median 0.20 against 0.11), but two in three are the population's most e
 in the *true* coefficients (median true norm 4.4 SD against 1.9): heavy-tailed populations
 contain speakers as far out as a planted outlier. So no quality gate fixes the rate. A
 heavier null does, but at the price of the power the test exists for. On the same alignments
-(min-P, 60 populations each), a multivariate-t null with ν = 8 brings the t3 family-wise rate
+(min-P, 60 populations each; round three, a multivariate t, before item 9's per-coordinate
+tails), a multivariate-t null with ν = 8 brings the t3 family-wise rate
 of populations of 11 from 42 % to 10 %, ν = 6 to 8 % and ν = 5 to 5 %, but the planted 5 SD
 timing outlier in a Gaussian population is then flagged in 33 %, 25 % and 12 % of populations
 instead of 78 %. Two data-driven tails were tried and not kept: fitting the tail shape to the
@@ -146,8 +161,9 @@ tighter still: even a test that knew every speaker's *true* coefficients could n
 family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
 caught in 16 %). The default therefore stays Gaussian: the simulated null widened by the data
 up to 19 sequences (nominal on Gaussian populations of 11, it is the one that finds a 5 SD
-timing outlier), the members' own null from 20 (item 13). ``tails=ν`` is
-the option for a user who knows the population is heavy-tailed and accepts the lost power.
+timing outlier), the members' own null from 20 (item 13). ``tails=3`` is
+the option for a user who knows the population is heavy-tailed and accepts the lost power
+(item 9).
 Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
 its alignment's frozen fraction. The distance is measured in at most 7 modes
 (``MAX_MODES``; see ``modes`` in :func:`loo_statistics`). This brought Gaussian populations of 30
@@ -397,7 +413,7 @@ def _judged_as_given(model, aligned):
 
 
 def _tail_scales(tails, shape, rng):
-    """Per-row scale factors of the simulated population: 1 (Gaussian) or a t's ``sqrt((ν-2)/χ²_ν)``."""
+    """Scale factors of the simulated population (any shape): 1 (Gaussian) or a t's ``sqrt((ν-2)/χ²_ν)``."""
     if tails == "gaussian":
         return np.ones(shape)
     nu = float(tails)
@@ -435,12 +451,14 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         re-alignment uses shortest paths, also for a dataset aligned with consensus routes
         (module docstring, item 5).
     tails : "gaussian" or float
-        Tails of the simulated population: Gaussian (default), or a scale mixture (multivariate
-        t with that many degrees of freedom, > 2) for heavy-tailed populations. Measured on
-        populations of 11 (module docstring, 60 populations each): ``tails=5`` holds the
-        family-wise rate under t3 speakers (5 %, against 42 % with the Gaussian null) but flags
-        a 5 SD timing outlier in 12 % of Gaussian populations (against 78 %); ``tails=8``: 10 %
-        and 33 %. It is not the default for that reason.
+        Tails of the simulated population: Gaussian (default), or each speaker's effect along
+        each shared direction a Student t with that many degrees of freedom (> 2), for
+        heavy-tailed populations (module docstring, item 9; the simulated null is then used at
+        every size). Measured through the public path (fresh seeds): ``tails=3`` holds the
+        family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 38 % and
+        37 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
+        populations (against 78 % and 87 %). It is not the default for that reason: with so few speakers
+        nothing can have both (module docstring).
     null_scale : {"auto", "members", "data", "model"}
         The null each part (distance, residual) is judged against. "auto" (default): "members"
         from ``MEMBERS_NULL_FROM`` = 20 sequences (with ``tails="gaussian"``), "data" below.
@@ -591,7 +609,10 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
             return 1.0
         # the median, and the upper quantiles that at least 3 members lie above (so that one
         # atypical member cannot move them): 0.75 from 12 members, 0.9 from 30 (item 12)
-        quantiles = [u for u in WIDEN_QUANTILES if u == 0.5 or (1 - u) * len(observed) >= 3 - 1e-9]
+        # a heavy-tailed null (tails=ν) is checked at the median only: its upper quantiles are
+        # what the tails are for, and matching them too made it conservative (item 9)
+        quantiles = [u for u in WIDEN_QUANTILES
+                     if u == 0.5 or (tails == "gaussian" and (1 - u) * len(observed) >= 3 - 1e-9)]
         return max([float(np.quantile(observed, u) / max(float(np.quantile(null, u)), 1e-300))
                     for u in quantiles] + [1.0])
 
@@ -698,9 +719,11 @@ def _simulated_null(nulls, n_draws, rng, tails):
             b = min(250, n_draws - start)
             var_unique, var_shared = _predictive_scales(g_unique, hh, honest, n, b, rng)
             sim = np.empty((b, n + 1, d + min(unique, n + 1)))
-            sim[:, :, :d] = rng.standard_normal((b, n + 1, d)) * np.sqrt(var_shared)
+            # heavy tails (tails=ν): every speaker's effect along every shared direction its own
+            # Student t (a scale per coordinate, item 9); the unique variation stays Gaussian
+            shared = rng.standard_normal((b, n + 1, d)) * _tail_scales(tails, (b, n + 1, d), rng)
+            sim[:, :, :d] = shared * np.sqrt(var_shared)
             sim[:, :, d:] = _isotropic_rows(rng, b, n + 1, unique) * np.sqrt(var_unique)
-            sim *= _tail_scales(tails, (b, n + 1, 1), rng)
             d2, q_b, level_b = _in_span_stats(sim[:, 1:], sim[:, 0], qk, level=True)
             d2_b.append(d2)
             ratio_b.append(q_b / np.maximum(level_b, 1e-300))

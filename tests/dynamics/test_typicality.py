@@ -289,8 +289,45 @@ def test_auto_null_uses_the_members_from_twenty_sequences():
     assert auto.attrs["null_scale"] == "members"
     np.testing.assert_array_equal(auto["typicality p-value"].values, members["typicality p-value"].values)
     assert auto["typicality p-value"].idxmin() == "s2"
+    assert auto["typicality p-value (model null)"].isna().all()  # nothing simulated
+    result = typicality(DynamicsModel(n_modes=2), aligned, **kw)
+    assert "same statistics of the other sequences" in str(result.summary())
+    assert result.provenance()["null"] == "members"
     small, _ = simulate_aligned(n_sequences=8, seed=4)
     table = loo_statistics(DynamicsModel(n_modes=2), small, **kw)
     data = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="data", **kw)
     assert table.attrs["null_scale"] == "data"
     np.testing.assert_array_equal(table["typicality p-value"].values, data["typicality p-value"].values)
+
+
+def test_heavy_tailed_null_draws_student_t_per_coordinate():
+    """tails=ν: a normal draw times the tail scale is Student's t with ν degrees of freedom
+    scaled to unit variance, independently per coordinate (not one scale per speaker)."""
+    from dynmodel.dynamics.typicality import _tail_scales
+
+    rng = np.random.default_rng(5)
+    nu = 3.0
+    scales = _tail_scales(nu, (4000, 3), rng)
+    x = rng.standard_normal((4000, 3)) * scales
+    assert st.kstest(x[:, 0] / np.sqrt((nu - 2) / nu), st.t(nu).cdf).pvalue > 1e-3
+    assert abs(st.spearmanr(scales[:, 0], scales[:, 1]).statistic) < 0.06  # per coordinate
+    assert np.all(_tail_scales("gaussian", (3, 2), rng) == 1.0)
+
+
+def test_heavy_tailed_option_is_more_cautious_and_refuses_the_members_null():
+    truth, trajectories = simulate_aligned(n_sequences=11, seed=203, tails=3.0)
+    aligned = dm_align(trajectories)
+    kw = dict(n_bootstrap=199, random_state=0)
+    gaussian = loo_statistics(DynamicsModel(), aligned, **kw)
+    heavy = loo_statistics(DynamicsModel(), aligned, tails=3, **kw)
+    far = int(np.argmax(truth.attrs["coefficient_norm"]))
+    assert heavy["typicality p-value"].iloc[far] > gaussian["typicality p-value"].iloc[far]
+    assert heavy.attrs["tails"] == "3" and heavy.attrs["null_scale"] == "data"
+    with pytest.raises(ValueError, match="null_scale='members' does not use"):
+        loo_statistics(DynamicsModel(), aligned, tails=3, null_scale="members", **kw)
+
+
+def dm_align(trajectories):
+    import dynmodel as dm
+
+    return dm.align(trajectories, features="face", smoothing=0)
