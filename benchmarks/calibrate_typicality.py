@@ -40,8 +40,20 @@ def interval(k, n):
     return f"{100 * lo:.1f}-{100 * hi:.1f}"
 
 
+def grid_template(name):
+    """A bundled GRID clip's trajectory in motion space (the README's path), its valid frames."""
+    from dynmodel.landmarks.formats import load_grid_landmarks
+
+    landmarks = dm.interpolate_gaps(load_grid_landmarks(), max_gap=2)
+    trajectories = dm.project(dm.fit_face_models(landmarks), landmarks, space="motion")
+    clip = trajectories.sel(sequence=name)
+    return clip["trajectory"].values[clip["valid"].values]
+
+
 def judged(args, seed, tails, plant=None):
-    aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant)
+    content = {} if args.template_array is None else {"template": args.template_array, "n_frames": 75}
+    aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant,
+                                             **content)
     simulated = aligned
     if not args.true_maps:
         aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0)
@@ -134,8 +146,11 @@ def main(argv=None):
     ap.add_argument("--reference", default=None,
                     help="align to this sequence (e.g. s1, a random member) instead of the medoid")
     ap.add_argument("--true-maps", action="store_true", help="use the true time maps instead of dm.align")
+    ap.add_argument("--template", default=None,
+                    help="say a bundled GRID clip's face-space trajectory (e.g. lbbc2a) instead of synthetic content")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
+    args.template_array = None if args.template is None else grid_template(args.template)
     if args.null_tails != "gaussian":
         args.null_tails = float(args.null_tails)
     t0 = time.time()
@@ -151,6 +166,8 @@ def main(argv=None):
                     power.append(planted(args, population, part, size))
                     print(json.dumps(power[-1], default=str), flush=True)
     path = "true time maps" if args.true_maps else f"dm.align (gwddtw, reference {args.reference or 'the medoid'})"
+    if args.template:
+        path += f"; content: GRID {args.template} in motion space"
     print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
     print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if power:

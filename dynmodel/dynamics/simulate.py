@@ -54,6 +54,25 @@ def _patterns(rng, n_modes, n_patterns, grid):
     return out
 
 
+def _template_content(template, n_modes, grid):
+    """A real trajectory as the shared content (u, mode): resampled on ``grid``, unit RMS."""
+    t = np.asarray(template, dtype=float)
+    if t.ndim != 2 or t.shape[0] < 4 or t.shape[1] < n_modes:
+        raise ValueError(f"'template' must be a (frame, mode) array with at least 4 frames and n_modes = "
+                         f"{n_modes} modes, got shape {t.shape}.")
+    t = t[:, :n_modes]
+    if not np.isfinite(t).all():
+        raise ValueError("'template' has NaN or infinite frames: fill them first (dm.interpolate_gaps on the "
+                         "landmarks, or drop the frames).")
+    u = np.linspace(0.0, 1.0, len(t))
+    out = np.stack([np.interp(grid, u, t[:, m]) for m in range(n_modes)], axis=1)
+    out -= out.mean(0)
+    rms = np.sqrt((out ** 2).mean(0))
+    if np.any(rms <= 1e-12):
+        raise ValueError("'template' has a constant mode: it carries no movement to time.")
+    return out / rms
+
+
 def _distance_sums(points):
     return np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1)).sum(1)
 
@@ -62,7 +81,8 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                      timing_modes: int = 3, amplitude_modes: int = 3, timing_sd: float = 0.25,
                      speed_sd: float = 0.1, amplitude_sd: float = 0.3, noise: float = 0.02,
                      reference: int = 0, plant: tuple | None = None, fps: float = 25.0,
-                     seed: int = 0, tails: float | None = None) -> tuple[xr.Dataset, xr.Dataset]:
+                     seed: int = 0, tails: float | None = None,
+                     template: np.ndarray | None = None) -> tuple[xr.Dataset, xr.Dataset]:
     """Simulate a homogeneous population (optionally one planted outlier) on a common time base.
 
     Parameters
@@ -87,6 +107,11 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         Draw the speakers' timing, speed and amplitude coefficients from Student's t with this
         many degrees of freedom (> 2), scaled to unit variance: a heavy-tailed population (real
         speakers are not Gaussian). Default: standard normal.
+    template : ndarray (frame, mode), optional
+        A real trajectory to say instead of the synthetic content: its first ``n_modes``
+        columns, resampled on content time, each centred and scaled to unit RMS (as the
+        synthetic content is), are the content every sequence shares (e.g. a GRID clip in face
+        space). The amplitude patterns stay synthetic. Default: synthetic bumps.
 
     Returns
     -------
@@ -114,6 +139,8 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     grid = np.linspace(0.0, 1.0, _FINE)
     patterns = _patterns(rng, n_modes, amplitude_modes, grid)
     base = _patterns(rng, n_modes, 1, grid)[0]
+    if template is not None:
+        base = _template_content(template, n_modes, grid)
     cosines = np.array([np.cos(np.pi * (j + 1) * grid) for j in range(timing_modes)])
     t_sd = timing_sd / np.arange(1, timing_modes + 1)
     a_sd = amplitude_sd / np.arange(1, amplitude_modes + 1)
@@ -184,6 +211,7 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                "method": "true time maps (dynmodel.dynamics.simulate)", "seed": int(seed),
                "planted": "" if plant is None else f"{names[plant[0]]} {plant[1]} +{plant[2]:g} SD",
                "population": "gaussian" if tails is None else f"t (df={tails:g})",
+               "content": "synthetic" if template is None else "template",
                "coefficient_norm": np.array(norms),
                "true_medoid": names[int(np.argmin(_distance_sums(np.array(coefficients_all))))],
                "dynmodel_version": __version__},
