@@ -16,8 +16,12 @@ uses the simulation's true time maps instead of the DTW (the ideal alignment).
 Every rate has a binomial 95 % interval. The run is sized by ``--populations`` and ``--planted``
 (CPU-heavy: about 2 s per population of 11 and 7 s per population of 30 on a loaded 2-core machine).
 
+``--template CLIP`` makes the populations say a bundled GRID clip's face-space trajectory
+instead of synthetic content (the calibration depends on the content; ``benchmarks/README.md``).
+
 Run:  python benchmarks/calibrate_typicality.py --sequences 11 [--populations 150] [--planted 50]
-          [--tails gaussian] [--true-maps] [--out /tmp/dyn]
+          [--populations-of gaussian t3] [--null-tails 3] [--template lbbc2a] [--first-seed 1000]
+          [--planted-first-seed 300000] [--true-maps] [--out /tmp/dyn]
 """
 
 from __future__ import annotations

@@ -133,7 +133,11 @@ populations with a flag):
     too dependent), hence the threshold. On fresh seeds through the public path: family-wise
     4.7 % at n = 20 and at n = 30 (150 populations each), 3.0 % at n = 100 (100); timing 5 SD
     80 %, 87 %, 80 % (``benchmarks/README.md``). It is Gaussian in log scale,
-    so with ``tails=ν`` the simulated null is used.
+    so with ``tails=ν`` the simulated null is used. **Not yet enough on all content**: on
+    populations that say a real GRID clip (``simulate_aligned(template=...)``) it holds at
+    n = 30 for lbbc2a (4 %) but not for bbaf2n (13 % of 300) or swiz3n (14 %), where the far-out
+    members' log residual lies 3.5-5 SD above the others' (their alignment froze more); at
+    n = 11 all three hold (4-5 %).
 
 **Which null is the default, and why (from 20 sequences the members', below that the Gaussian
 simulated null widened by the data).** Measured on the public
