@@ -60,7 +60,8 @@ def judged(args, seed, tails, plant=None):
                                              **content)
     simulated = aligned
     if not args.true_maps:
-        aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0)
+        aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0,
+                           step_pattern=args.step_pattern)
     start = time.perf_counter()
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
                              rate_floor=args.rate_floor, null_scale=args.null_scale)
@@ -152,6 +153,8 @@ def main(argv=None):
     ap.add_argument("--true-maps", action="store_true", help="use the true time maps instead of dm.align")
     ap.add_argument("--template", default=None,
                     help="say a bundled GRID clip's face-space trajectory (e.g. lbbc2a) instead of synthetic content")
+    ap.add_argument("--step-pattern", default="symmetric1",
+                    help="dm.align's DTW step pattern (typicality's re-alignment replays it), e.g. symmetricP1")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
     args.template_array = None if args.template is None else grid_template(args.template)
@@ -172,6 +175,8 @@ def main(argv=None):
     path = "true time maps" if args.true_maps else f"dm.align (gwddtw, reference {args.reference or 'the medoid'})"
     if args.template:
         path += f"; content: GRID {args.template} in motion space"
+    if args.step_pattern != "symmetric1":
+        path += f"; step pattern {args.step_pattern}"
     print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
     print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if power:
