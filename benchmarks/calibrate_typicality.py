@@ -21,7 +21,7 @@ instead of synthetic content (the calibration depends on the content; ``benchmar
 
 Run:  python benchmarks/calibrate_typicality.py --sequences 11 [--populations 150] [--planted 50]
           [--populations-of gaussian t3] [--null-tails 3] [--template lbbc2a] [--first-seed 1000]
-          [--planted-first-seed 300000] [--true-maps] [--out /tmp/dyn]
+          [--planted-first-seed 300000] [--true-maps] [--realign-step-pattern none] [--out /tmp/dyn]
 """
 
 from __future__ import annotations
@@ -64,10 +64,12 @@ def judged(args, seed, tails, plant=None):
                            step_pattern=args.step_pattern)
     start = time.perf_counter()
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
-                             rate_floor=args.rate_floor, null_scale=args.null_scale)
+                             rate_floor=args.rate_floor, null_scale=args.null_scale,
+                             realign_step_pattern=args.realign_step_pattern)
     seconds = time.perf_counter() - start
     table = result.typicality.to_dataframe()
     table.attrs["seconds"] = seconds
+    table["re-aligned with"] = result.typicality.table.attrs.get("realign_step_pattern", "")
     table["is reference"] = table.index == aligned.attrs["reference"]
     truth = simulated.attrs["coefficient_norm"]
     table["true norm"] = truth
@@ -112,6 +114,7 @@ def homogeneous(args, population):
         "flagged: median true norm": flagged["true norm"].median() if len(flagged) else np.nan,
         "all: median true norm": all_p["true norm"].median(),
         "mean modes used": all_p["modes used"].mean(),
+        "re-aligned with symmetricP1 (%)": 100 * np.mean([t["re-aligned with"].iloc[0] == "symmetricP1" for t in tables]),
         "seconds per population": np.mean([t.attrs.get("seconds", np.nan) for t in tables]),
     }, all_p
 
@@ -154,7 +157,9 @@ def main(argv=None):
     ap.add_argument("--template", default=None,
                     help="say a bundled GRID clip's face-space trajectory (e.g. lbbc2a) instead of synthetic content")
     ap.add_argument("--step-pattern", default="symmetric1",
-                    help="dm.align's DTW step pattern (typicality's re-alignment replays it), e.g. symmetricP1")
+                    help="dm.align's DTW step pattern, e.g. symmetricP1 (typicality re-aligns with --realign-step-pattern)")
+    ap.add_argument("--realign-step-pattern", default="symmetricP1", type=lambda v: None if v == "none" else v,
+                    help="typicality's re-alignment step pattern (default symmetricP1; 'none': as dm.align did)")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
     args.template_array = None if args.template is None else grid_template(args.template)
@@ -176,7 +181,8 @@ def main(argv=None):
     if args.template:
         path += f"; content: GRID {args.template} in motion space"
     if args.step_pattern != "symmetric1":
-        path += f"; step pattern {args.step_pattern}"
+        path += f"; dm.align step pattern {args.step_pattern}"
+    path += f"; re-aligned with {args.realign_step_pattern or args.step_pattern}"
     print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
     print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if power:

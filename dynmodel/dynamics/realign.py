@@ -44,6 +44,7 @@ from ..alignment import timemap as tm
 from ..alignment.common import PIPELINE_DEFAULTS, _check_method, alignment_features
 from .._validation import check_option
 from ..alignment.consensus import consensus_warp
+from ..alignment.dtw import STEP_PATTERNS
 from ..datasets import frame_rate
 from ..alignment.graph import (AlignmentGraph, WarpAlongPath, alignment_graph, medoid, path_text, shortest_path,
                                shortest_path_tree)
@@ -121,7 +122,7 @@ def _subgraph(graph, keep):
                           graph.dense_cost()[np.ix_(keep, keep)], results, graph.normalized, graph.parameters)
 
 
-def leave_one_out_alignments(aligned, consensus=None) -> dict:
+def leave_one_out_alignments(aligned, consensus=None, step_pattern=None) -> dict:
     """Every sequence on a common time base made without it (see the module docstring).
 
     Parameters
@@ -133,6 +134,11 @@ def leave_one_out_alignments(aligned, consensus=None) -> dict:
         Average each time map over the graph's routes (:mod:`dynmodel.alignment.consensus`), or
         take the shortest path (the direct edge for ``method="wddtw"``). None: as ``dm.align``
         did. Typicality passes False (see :func:`~dynmodel.dynamics.typicality.loo_statistics`).
+    step_pattern : {None, "symmetric1", "symmetric2", "symmetricP1"}
+        The DTW step pattern of the re-alignment. None: as ``dm.align`` did. Typicality passes
+        ``"symmetricP1"`` (its ``realign_step_pattern``). Where that step pattern leaves a pair of
+        sequences without a warping path (one more than about twice as long as the other), the
+        re-alignment takes ``dm.align``'s instead and warns (:class:`~dynmodel.QualityWarning`).
 
     Returns
     -------
@@ -147,10 +153,10 @@ def leave_one_out_alignments(aligned, consensus=None) -> dict:
     >>> list(leave_one_out_alignments(aligned)) == [str(s) for s in aligned.sequence.values]
     True
     """
-    return realignments(aligned, consensus)[1]
+    return realignments(aligned, consensus, step_pattern)[1]
 
 
-def realignments(aligned, consensus=None):
+def realignments(aligned, consensus=None, step_pattern=None):
     """All sequences re-aligned among themselves, and each one on a time base made without it.
 
     The same graph and warps serve both, so the first (what a model "fitted on all sequences"
@@ -164,13 +170,17 @@ def realignments(aligned, consensus=None):
         As for :func:`leave_one_out_alignments`.
     consensus : bool or None
         As for :func:`leave_one_out_alignments`.
+    step_pattern : str or None
+        As for :func:`leave_one_out_alignments`.
 
     Returns
     -------
     everyone : xarray.Dataset
         All sequences aligned among themselves (reference: the medoid of the whole graph), an
-        ``aligned`` dataset; with ``consensus=None`` and a dataset from ``dm.align`` it has the
-        time maps ``dm.align`` gave.
+        ``aligned`` dataset; with ``consensus=None``, ``step_pattern=None`` and a dataset from
+        ``dm.align`` it has the time maps ``dm.align`` gave. ``attrs["step_pattern"]`` is the
+        step pattern used (``attrs["step_pattern_fallback"]`` says why, when it is not the one
+        asked for).
     cases : dict of str to LeaveOneOut
         As :func:`leave_one_out_alignments` returns.
 
@@ -216,7 +226,25 @@ def realignments(aligned, consensus=None):
         fvals = feats["trajectory"].transpose(D.SEQUENCE, D.FRAME, D.MODE).values
         compared = {n: _filled(fvals[i, : lengths[i]]) for i, n in enumerate(names)}
     w = _check_method(method, weights if method in ("wddtw", "gwddtw") else "auto")
-    graph = alignment_graph(compared, weights=w, normalized=normalized, **args)
+    as_aligned = str(args.pop("step_pattern", PIPELINE_DEFAULTS["step_pattern"]))
+    used = as_aligned if step_pattern is None else check_option("step_pattern", step_pattern, tuple(STEP_PATTERNS))
+    graph = alignment_graph(compared, weights=w, normalized=normalized, step_pattern=used, **args)
+    fallback = ""
+    unaligned = graph.parameters.get("unaligned_pairs") or []
+    if used != as_aligned and unaligned:
+        import warnings
+
+        from ..exceptions import QualityWarning
+
+        a, b = unaligned[0]
+        fallback = (f"step_pattern={used!r} leaves {len(unaligned)} pair(s) without a warping path (e.g. "
+                    f"{a!r} and {b!r}: one more than about twice as long as the other), so the re-alignment "
+                    f"used dm.align's step_pattern={as_aligned!r}")
+        warnings.warn(QualityWarning(
+            f"{fallback}; its typicality calibration is that of {as_aligned!r} (benchmarks/README.md). "
+            f"Trim the clips to similar lengths to re-align with {used!r}."), stacklevel=3)
+        used = as_aligned
+        graph = alignment_graph(compared, weights=w, normalized=normalized, step_pattern=used, **args)
     warps = _Warps(graph, smooth)
     modes = aligned[D.MODE].values
     fps = frame_rate(aligned)
@@ -241,7 +269,8 @@ def realignments(aligned, consensus=None):
              "frozen_fraction": ((D.SEQUENCE,), np.array([r.frozen_fraction for r in rows])),
              "path": ((D.SEQUENCE,), [path_text(r.path) for r in rows])},
             coords={D.SEQUENCE: sub.names, D.MODE: modes},
-            attrs={"reference": reference, "fps": fps},
+            attrs={"reference": reference, "fps": fps, "step_pattern": used,
+                   **({"step_pattern_fallback": fallback} if fallback else {})},
         )
 
     everyone = among_themselves(list(range(len(names))))

@@ -384,14 +384,17 @@ class TypicalityResults:
                 "level": self.level, "correction": self.correction, "n_bootstrap": self.n_bootstrap,
                 "random_state": str(self.random_state), "reference": self.reference,
                 "null": str(self.table.attrs.get("null_scale", "")), "tails": self.tails,
+                "realign_step_pattern": str(self.table.attrs.get("realign_step_pattern", "")),
                 **{f"model_{k}": ("" if v is None else v) for k, v in self.params.items()}}
 
     def _notes(self) -> str:
         corr = {"holm": "Holm", "bonferroni": "Bonferroni", "fdr_bh": "Benjamini-Hochberg (false discovery rate)",
                 "none": "no"}[self.correction]
         flagged = self.atypical()
-        realigned = (" on a common time base made without it (the alignment redone without it, so the "
-                     "reference is judged like everyone else)") if self.realigned else ""
+        pattern = self.table.attrs.get("realign_step_pattern")
+        realigned = (" on a common time base made without it (the alignment redone without it"
+                     + (f", DTW step pattern {pattern}" if pattern else "")
+                     + ", so the reference is judged like everyone else)") if self.realigned else ""
         return (
             f"Each sequence is judged{realigned} by a model fitted without it (leave-one-out): its Mahalanobis "
             f"distance in {_modes_used(self.table)} modes and its residual (what those modes miss) are "
@@ -611,12 +614,14 @@ class DynamicsResults:
 
 def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
                  correction="holm", n_bootstrap=999, random_state=0, typicality=True, realign="auto",
-                 tails="gaussian", null_scale="auto", rate_floor=0.45) -> DynamicsResults:
+                 tails="gaussian", null_scale="auto", rate_floor=0.45,
+                 realign_step_pattern="symmetricP1") -> DynamicsResults:
     """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
 
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
     (:class:`DynamicsModel`); ``level``, ``correction``, ``n_bootstrap``, ``random_state``,
-    ``realign``, ``tails``, ``null_scale`` and ``rate_floor`` the typicality's (:func:`dynmodel.dynamics.typicality.typicality`).
+    ``realign``, ``tails``, ``null_scale``, ``rate_floor`` and ``realign_step_pattern`` the typicality's
+    (:func:`dynmodel.dynamics.typicality.typicality`).
 
     Parameters
     ----------
@@ -634,11 +639,11 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         Seed of the simulation.
     typicality : bool
         Judge the typicality (False: only fit and score).
-    realign, tails, null_scale, rate_floor
+    realign, tails, null_scale, rate_floor, realign_step_pattern
         The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
         each sequence on a time base made without it, the null's tails, which null each part is
-        judged against (the other members' own statistics from 20 sequences), and the floor of
-        frozen time maps' rates.
+        judged against (the other members' own statistics from 20 sequences), the floor of
+        frozen time maps' rates, and the re-alignment's DTW step pattern (``"symmetricP1"``).
 
     Returns
     -------
@@ -660,6 +665,6 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
                           min_rate=min_rate).fit(aligned)
     typ = judge(model, aligned, level=level, correction=correction, n_bootstrap=n_bootstrap,
                 random_state=random_state, realign=realign, tails=tails, null_scale=null_scale,
-                rate_floor=rate_floor) if typicality else None
+                rate_floor=rate_floor, realign_step_pattern=realign_step_pattern) if typicality else None
     return DynamicsResults(model=model, scores=model.transform(aligned), typicality=typ,
                            sequences=[str(s) for s in aligned[D.SEQUENCE].values])

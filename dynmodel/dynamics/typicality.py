@@ -219,6 +219,8 @@ NULL_SCALES = ("auto", "members", "data", "model")
 #: from this many sequences, null_scale="auto" judges each part against the other members'
 #: own statistics ("members"); below, against the simulated null widened by the data ("data")
 MEMBERS_NULL_FROM = 20
+#: the DTW step pattern of the leave-one-out re-alignment (``realign_step_pattern``; item 14)
+REALIGN_STEP_PATTERN = "symmetricP1"
 
 
 def _span(features):
@@ -388,7 +390,7 @@ def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
     return var_unique, honest[None, None, :] / w[:, None, :]
 
 
-def _judged(model, aligned, realign):
+def _judged(model, aligned, realign, step_pattern=REALIGN_STEP_PATTERN):
     """All sequences as judged, and per sequence: (training dataset, its trajectory (R, M),
     time map (R,), alignment quality)."""
     if realign:
@@ -396,7 +398,7 @@ def _judged(model, aligned, realign):
 
         # shortest paths, never consensus routes: see item 5 of the module docstring; the
         # sequences re-aligned all together (for the number of modes) the same way, item 10
-        everyone, cases = realignments(aligned, consensus=False)
+        everyone, cases = realignments(aligned, consensus=False, step_pattern=step_pattern)
         return everyone, [(name, case.others, case.trajectory, case.time_map, {
             "alignment path": case.path, "alignment cost": case.cost, "frozen frames": case.frozen_fraction})
             for name, case in cases.items()]
@@ -425,7 +427,7 @@ def _tail_scales(tails, shape, rng):
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
-                   null_scale="auto", rate_floor=0.45):
+                   null_scale="auto", rate_floor=0.45, realign_step_pattern=REALIGN_STEP_PATTERN):
     """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
@@ -454,6 +456,13 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         base (the reference then judges itself on its own frames: not advised). The
         re-alignment uses shortest paths, also for a dataset aligned with consensus routes
         (module docstring, item 5).
+    realign_step_pattern : {"symmetricP1", "symmetric1", "symmetric2"} or None
+        The DTW step pattern of that re-alignment: ``"symmetricP1"`` (default; module docstring,
+        item 14), whatever ``dm.align`` used, or None for ``dm.align``'s. Its slope limit keeps
+        a far-out member's path from freezing, which the members' null mistook for atypicality
+        on real GRID content. Where it leaves a pair of clips without a warping path (one more
+        than about twice as long), ``dm.align``'s is used and a :class:`~dynmodel.QualityWarning`
+        says so. The table's ``attrs["realign_step_pattern"]`` records the one used.
     tails : "gaussian" or float
         Tails of the simulated population: Gaussian (default), or each speaker's effect along
         each shared direction a Student t with that many degrees of freedom (> 2), for
@@ -534,7 +543,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     params = model.get_params()
     if params.get("min_rate") is None and rate_floor is not None:
         params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
-    everyone, judged = _judged(model, aligned, realign)
+    everyone, judged = _judged(model, aligned, realign, realign_step_pattern)
     full = DynamicsModel(**params).fit(everyone)
     if modes == "model":
         q = min(full.n_modes_, MAX_MODES)
@@ -583,6 +592,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
              "frozen frames"]
     table = pd.DataFrame(rows).set_index("sequence")[order]
     table.attrs["realigned"] = bool(realign)
+    table.attrs["realign_step_pattern"] = str(everyone.attrs.get("step_pattern", "")) if realign else ""
+    if realign and everyone.attrs.get("step_pattern_fallback"):
+        table.attrs["realign_step_pattern_fallback"] = str(everyone.attrs["step_pattern_fallback"])
     table.attrs["tails"] = str(tails)
     table.attrs["null_scale"] = null_scale
     table.attrs["rate_floor"] = params.get("min_rate")
@@ -735,7 +747,8 @@ def _simulated_null(nulls, n_draws, rng, tails):
 
 
 def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
-               realign="auto", tails="gaussian", null_scale="auto", rate_floor=0.45):
+               realign="auto", tails="gaussian", null_scale="auto", rate_floor=0.45,
+               realign_step_pattern=REALIGN_STEP_PATTERN):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters
@@ -761,6 +774,8 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         members' own statistics from 20 sequences, the simulated null widened by the data below.
     rate_floor : float or None
         See :func:`loo_statistics`.
+    realign_step_pattern : str or None
+        The re-alignment's DTW step pattern (see :func:`loo_statistics`); ``"symmetricP1"``.
 
     Returns
     -------
@@ -779,7 +794,8 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     level = check_range("level", level, low=0, high=1, low_inclusive=False, high_inclusive=False)
     check_option("correction", correction, CORRECTIONS)
     table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes,
-                           realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor)
+                           realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor,
+                           realign_step_pattern=realign_step_pattern)
     p = table["typicality p-value"].values
     corrected = p if correction == "none" else multipletests(p, alpha=level, method=correction)[1]
     table["corrected p-value"] = corrected

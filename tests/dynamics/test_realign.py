@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 import scipy.stats as st
+import xarray as xr
 
 import dynmodel as dm
 from dynmodel import _dims as D
@@ -49,10 +50,50 @@ def test_typicality_judges_on_shortest_paths_even_after_consensus_alignment(alig
     np.testing.assert_allclose(cases[left_out].others.time_map.values, direct.time_map.values, atol=1e-9)
     averaged = leave_one_out_alignments(aligned)[left_out]  # as dm.align did: consensus routes
     assert not np.allclose(averaged.others.time_map.values, direct.time_map.values, atol=1e-3)
+    judged = leave_one_out_alignments(aligned, consensus=False, step_pattern="symmetricP1")  # typicality's
     table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
-    np.testing.assert_allclose(table["frozen frames"].values, [cases[n].frozen_fraction for n in names])
+    np.testing.assert_allclose(table["frozen frames"].values, [judged[n].frozen_fraction for n in names])
+    assert table.attrs["realign_step_pattern"] == "symmetricP1"
     with pytest.raises(ValueError, match="consensus"):
         leave_one_out_alignments(aligned, consensus="yes")
+
+
+def test_realignment_with_another_step_pattern_is_dm_align_with_it(aligned):
+    """Typicality re-aligns with symmetricP1 (typicality module, item 14) whatever dm.align used:
+    the others' time base is then exactly what dm.align(step_pattern="symmetricP1") makes of them."""
+    assert aligned.attrs["step_pattern"] == "symmetric1"
+    names = [str(s) for s in aligned.sequence.values]
+    left_out = names[4]
+    cases = leave_one_out_alignments(aligned, consensus=False, step_pattern="symmetricP1")
+    others = aligned.source_trajectory.sel(sequence=[n for n in names if n != left_out])
+    traj = others.to_dataset(name="trajectory").assign(n_frames=aligned.n_frames.sel(sequence=others.sequence))
+    direct = align_to_common_time_base(traj.assign_attrs(fps=aligned.attrs["fps"]), consensus=False,
+                                       step_pattern="symmetricP1")
+    np.testing.assert_allclose(cases[left_out].others.time_map.values, direct.time_map.values, atol=1e-9)
+    as_aligned = leave_one_out_alignments(aligned, consensus=False)[left_out]
+    assert not np.allclose(as_aligned.others.time_map.values, direct.time_map.values, atol=1e-3)
+    with pytest.raises(ValueError, match="step_pattern"):
+        leave_one_out_alignments(aligned, step_pattern="symmetric3")
+
+
+def test_realignment_falls_back_to_dm_aligns_step_pattern_and_says_so():
+    """symmetricP1 cannot align a clip more than about twice as long as another: the
+    re-alignment then takes dm.align's step pattern, warns, and the table records it."""
+    from dynmodel.exceptions import QualityWarning
+
+    from dynmodel.datasets import sequence_array, trajectories_dataset
+
+    _, trajectories = simulate_aligned(n_sequences=6, seed=4, n_frames=40)
+    arrays = {str(n): sequence_array(trajectories, str(n), "trajectory") for n in trajectories.sequence.values}
+    first = arrays["s1"]  # the first clip again, stretched to 2.5 times its length
+    f = np.linspace(0, len(first) - 1, int(2.5 * len(first)))
+    arrays["long"] = np.stack([np.interp(f, np.arange(len(first)), first[:, m]) for m in range(first.shape[1])], 1)
+    both = trajectories_dataset(arrays, fps=25.0, space=trajectories.attrs.get("space", "shape"))
+    aligned = dm.align(both, features="face", smoothing=0)
+    with pytest.warns(QualityWarning, match="without a warping path.*'long'"):
+        table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
+    assert table.attrs["realign_step_pattern"] == "symmetric1"
+    assert "twice as long" in table.attrs["realign_step_pattern_fallback"]
 
 
 def test_typicality_realigns_when_it_can(aligned):
@@ -120,5 +161,9 @@ def test_typicality_takes_its_number_of_modes_from_the_shortest_path_time_maps()
     on_consensus = DynamicsModel(min_rate=0.45).fit(aligned).n_modes_
     on_shortest_paths = DynamicsModel(min_rate=0.45).fit(everyone).n_modes_
     assert on_consensus < on_shortest_paths <= 7
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99, realign_step_pattern=None).to_dataframe()
+    assert (table["modes used"] == on_shortest_paths).all() and table.attrs["realign_step_pattern"] == "symmetric1"
+    # by default the re-alignment (all sequences, and each set without one) uses symmetricP1
+    everyone_p1, _ = realignments(aligned, consensus=False, step_pattern="symmetricP1")
     table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
-    assert (table["modes used"] == on_shortest_paths).all()
+    assert (table["modes used"] == min(DynamicsModel(min_rate=0.45).fit(everyone_p1).n_modes_, 7)).all()
