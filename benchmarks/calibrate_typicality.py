@@ -158,8 +158,9 @@ def main(argv=None):
                     help="say a bundled GRID clip's face-space trajectory (e.g. lbbc2a) instead of synthetic content")
     ap.add_argument("--step-pattern", default="symmetric1",
                     help="dm.align's DTW step pattern, e.g. symmetricP1 (typicality re-aligns with --realign-step-pattern)")
-    ap.add_argument("--realign-step-pattern", default="symmetricP1", type=lambda v: None if v == "none" else v,
-                    help="typicality's re-alignment step pattern (default symmetricP1; 'none': as dm.align did)")
+    ap.add_argument("--realign-step-pattern", default="auto", type=lambda v: None if v == "none" else v,
+                    help="typicality's re-alignment step pattern (default auto: symmetricP1 with the members' "
+                         "null; 'none': as dm.align did)")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
     args.template_array = None if args.template is None else grid_template(args.template)
@@ -182,7 +183,7 @@ def main(argv=None):
         path += f"; content: GRID {args.template} in motion space"
     if args.step_pattern != "symmetric1":
         path += f"; dm.align step pattern {args.step_pattern}"
-    path += f"; re-aligned with {args.realign_step_pattern or args.step_pattern}"
+    path += f"; re-aligned with {args.realign_step_pattern or args.step_pattern} (the realign_step_pattern option)"
     print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
     print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if power:

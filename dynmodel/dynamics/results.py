@@ -615,7 +615,7 @@ class DynamicsResults:
 def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
                  correction="holm", n_bootstrap=999, random_state=0, typicality=True, realign="auto",
                  tails="gaussian", null_scale="auto", rate_floor=0.45,
-                 realign_step_pattern="symmetricP1") -> DynamicsResults:
+                 realign_step_pattern="auto") -> DynamicsResults:
     """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
 
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
@@ -643,7 +643,8 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
         each sequence on a time base made without it, the null's tails, which null each part is
         judged against (the other members' own statistics from 20 sequences), the floor of
-        frozen time maps' rates, and the re-alignment's DTW step pattern (``"symmetricP1"``).
+        frozen time maps' rates, and the re-alignment's DTW step pattern (``"symmetricP1"`` with
+        the members' null).
 
     Returns
     -------

@@ -219,7 +219,8 @@ NULL_SCALES = ("auto", "members", "data", "model")
 #: from this many sequences, null_scale="auto" judges each part against the other members'
 #: own statistics ("members"); below, against the simulated null widened by the data ("data")
 MEMBERS_NULL_FROM = 20
-#: the DTW step pattern of the leave-one-out re-alignment (``realign_step_pattern``; item 14)
+#: the DTW step pattern of the leave-one-out re-alignment with the members' null
+#: (``realign_step_pattern="auto"``; item 14)
 REALIGN_STEP_PATTERN = "symmetricP1"
 
 
@@ -390,7 +391,7 @@ def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
     return var_unique, honest[None, None, :] / w[:, None, :]
 
 
-def _judged(model, aligned, realign, step_pattern=REALIGN_STEP_PATTERN):
+def _judged(model, aligned, realign, step_pattern=None):
     """All sequences as judged, and per sequence: (training dataset, its trajectory (R, M),
     time map (R,), alignment quality)."""
     if realign:
@@ -427,7 +428,7 @@ def _tail_scales(tails, shape, rng):
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
-                   null_scale="auto", rate_floor=0.45, realign_step_pattern=REALIGN_STEP_PATTERN):
+                   null_scale="auto", rate_floor=0.45, realign_step_pattern="auto"):
     """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
@@ -456,13 +457,17 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         base (the reference then judges itself on its own frames: not advised). The
         re-alignment uses shortest paths, also for a dataset aligned with consensus routes
         (module docstring, item 5).
-    realign_step_pattern : {"symmetricP1", "symmetric1", "symmetric2"} or None
-        The DTW step pattern of that re-alignment: ``"symmetricP1"`` (default; module docstring,
-        item 14), whatever ``dm.align`` used, or None for ``dm.align``'s. Its slope limit keeps
-        a far-out member's path from freezing, which the members' null mistook for atypicality
-        on real GRID content. Where it leaves a pair of clips without a warping path (one more
-        than about twice as long), ``dm.align``'s is used and a :class:`~dynmodel.QualityWarning`
-        says so. The table's ``attrs["realign_step_pattern"]`` records the one used.
+    realign_step_pattern : {"auto", "symmetricP1", "symmetric1", "symmetric2"} or None
+        The DTW step pattern of that re-alignment. "auto" (default): ``"symmetricP1"`` with the
+        members' null (``null_scale="members"``, the default from 20 sequences), ``dm.align``'s
+        with the simulated null (module docstring, item 14). None: ``dm.align``'s. The slope
+        limit of ``"symmetricP1"`` keeps a far-out member's path from freezing, which the
+        members' null read as atypicality on real GRID content (populations of 30: family-wise
+        13 % -> 9 % and 14 % -> 6 %); with the simulated null it raised the family-wise rate
+        (populations of 11: 5.0 % -> 7.5 %). Where it leaves a pair of clips without a warping
+        path (one more than about twice as long), ``dm.align``'s is used and a
+        :class:`~dynmodel.QualityWarning` says so. The table's ``attrs["realign_step_pattern"]``
+        records the one used.
     tails : "gaussian" or float
         Tails of the simulated population: Gaussian (default), or each speaker's effect along
         each shared direction a Student t with that many degrees of freedom (> 2), for
@@ -512,6 +517,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     check_int("n_bootstrap", n_bootstrap, low=19)
     check_option("realign", realign, ("auto", True, False))
     check_option("null_scale", null_scale, NULL_SCALES)
+    check_option("realign_step_pattern", realign_step_pattern, ("auto", None, "symmetricP1", "symmetric1", "symmetric2"))
     if tails != "gaussian":
         check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
@@ -543,6 +549,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     params = model.get_params()
     if params.get("min_rate") is None and rate_floor is not None:
         params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
+    if realign_step_pattern == "auto":
+        realign_step_pattern = REALIGN_STEP_PATTERN if null_scale == "members" else None
     everyone, judged = _judged(model, aligned, realign, realign_step_pattern)
     full = DynamicsModel(**params).fit(everyone)
     if modes == "model":
@@ -748,7 +756,7 @@ def _simulated_null(nulls, n_draws, rng, tails):
 
 def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
                realign="auto", tails="gaussian", null_scale="auto", rate_floor=0.45,
-               realign_step_pattern=REALIGN_STEP_PATTERN):
+               realign_step_pattern="auto"):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters
@@ -775,7 +783,8 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     rate_floor : float or None
         See :func:`loo_statistics`.
     realign_step_pattern : str or None
-        The re-alignment's DTW step pattern (see :func:`loo_statistics`); ``"symmetricP1"``.
+        The re-alignment's DTW step pattern (see :func:`loo_statistics`); "auto":
+        ``"symmetricP1"`` with the members' null, ``dm.align``'s with the simulated one.
 
     Returns
     -------

@@ -3,6 +3,7 @@ import pandas as pd
 import pytest
 import scipy.stats as st
 
+import dynmodel as dm
 from dynmodel import _dims as D
 from dynmodel.dynamics import DynamicsModel, fit_dynamics, loo_statistics, simulate_aligned, typicality
 from dynmodel.dynamics.typicality import _in_span_stats, _residual_level, _span
@@ -293,6 +294,13 @@ def test_auto_null_uses_the_members_from_twenty_sequences():
     result = typicality(DynamicsModel(n_modes=2), aligned, **kw)
     assert "same statistics of the other sequences" in str(result.summary())
     assert result.provenance()["null"] == "members"
+    # through dm.align (re-aligned): from 20 sequences the re-alignment uses symmetricP1
+    _, trajectories = simulate_aligned(n_sequences=20, seed=4)
+    realigned = typicality(DynamicsModel(n_modes=2), dm.align(trajectories, features="face", smoothing=0),
+                           n_bootstrap=199)
+    assert realigned.table.attrs["realign_step_pattern"] == "symmetricP1"
+    assert realigned.provenance()["realign_step_pattern"] == "symmetricP1"
+    assert "DTW step pattern symmetricP1" in str(realigned.summary())
     small, _ = simulate_aligned(n_sequences=8, seed=4)
     table = loo_statistics(DynamicsModel(n_modes=2), small, **kw)
     data = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="data", **kw)
