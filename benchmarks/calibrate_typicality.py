@@ -159,8 +159,8 @@ def main(argv=None):
     ap.add_argument("--step-pattern", default="symmetric1",
                     help="dm.align's DTW step pattern, e.g. symmetricP1 (typicality re-aligns with --realign-step-pattern)")
     ap.add_argument("--realign-step-pattern", default="auto", type=lambda v: None if v == "none" else v,
-                    help="typicality's re-alignment step pattern (default auto: symmetricP1 with the members' "
-                         "null; 'none': as dm.align did)")
+                    help="typicality's re-alignment step pattern (default auto: symmetricP1, dm.align's with "
+                         "--null-tails; 'none': as dm.align did)")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
     args.template_array = None if args.template is None else grid_template(args.template)

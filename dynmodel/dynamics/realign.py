@@ -136,7 +136,7 @@ def leave_one_out_alignments(aligned, consensus=None, step_pattern=None) -> dict
         did. Typicality passes False (see :func:`~dynmodel.dynamics.typicality.loo_statistics`).
     step_pattern : {None, "symmetric1", "symmetric2", "symmetricP1"}
         The DTW step pattern of the re-alignment. None: as ``dm.align`` did. Typicality passes
-        ``"symmetricP1"`` with the members' null (its ``realign_step_pattern``). Where that step pattern leaves a pair of
+        ``"symmetricP1"`` (its ``realign_step_pattern``) unless its null is heavy-tailed. Where that step pattern leaves a pair of
         sequences without a warping path (one more than about twice as long as the other), the
         re-alignment takes ``dm.align``'s instead and warns (:class:`~dynmodel.QualityWarning`).
 

@@ -643,8 +643,8 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
         each sequence on a time base made without it, the null's tails, which null each part is
         judged against (the other members' own statistics from 20 sequences), the floor of
-        frozen time maps' rates, and the re-alignment's DTW step pattern (``"symmetricP1"`` with
-        the members' null).
+        frozen time maps' rates, and the re-alignment's DTW step pattern (``"symmetricP1"``
+        unless ``tails=`` is set).
 
     Returns
     -------

@@ -50,14 +50,17 @@ def test_typicality_judges_on_shortest_paths_even_after_consensus_alignment(alig
     np.testing.assert_allclose(cases[left_out].others.time_map.values, direct.time_map.values, atol=1e-9)
     averaged = leave_one_out_alignments(aligned)[left_out]  # as dm.align did: consensus routes
     assert not np.allclose(averaged.others.time_map.values, direct.time_map.values, atol=1e-3)
-    table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99, realign_step_pattern=None).to_dataframe()
     np.testing.assert_allclose(table["frozen frames"].values, [cases[n].frozen_fraction for n in names])
-    assert table.attrs["null_scale"] == "data" and table.attrs["realign_step_pattern"] == "symmetric1"
-    # with the members' null (the default from 20 sequences) the re-alignment uses symmetricP1
+    assert table.attrs["realign_step_pattern"] == "symmetric1"
+    # by default (Gaussian nulls) the re-alignment uses symmetricP1; with tails= dm.align's
     judged = leave_one_out_alignments(aligned, consensus=False, step_pattern="symmetricP1")
-    table = typicality(DynamicsModel(), aligned, n_bootstrap=99, null_scale="members").to_dataframe()
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
     np.testing.assert_allclose(table["frozen frames"].values, [judged[n].frozen_fraction for n in names])
     assert table.attrs["realign_step_pattern"] == "symmetricP1"
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99, tails=3).to_dataframe()
+    np.testing.assert_allclose(table["frozen frames"].values, [cases[n].frozen_fraction for n in names])
+    assert table.attrs["realign_step_pattern"] == "symmetric1"
     with pytest.raises(ValueError, match="realign_step_pattern"):
         typicality(DynamicsModel(), aligned, n_bootstrap=99, realign_step_pattern="P1")
     with pytest.raises(ValueError, match="consensus"):
@@ -97,7 +100,7 @@ def test_realignment_falls_back_to_dm_aligns_step_pattern_and_says_so():
     both = trajectories_dataset(arrays, fps=25.0, space=trajectories.attrs.get("space", "shape"))
     aligned = dm.align(both, features="face", smoothing=0)
     with pytest.warns(QualityWarning, match="without a warping path.*'long'"):
-        table = typicality(DynamicsModel(), aligned, n_bootstrap=99, realign_step_pattern="symmetricP1").to_dataframe()
+        table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
     assert table.attrs["realign_step_pattern"] == "symmetric1"
     assert "twice as long" in table.attrs["realign_step_pattern_fallback"]
 
@@ -167,9 +170,9 @@ def test_typicality_takes_its_number_of_modes_from_the_shortest_path_time_maps()
     on_consensus = DynamicsModel(min_rate=0.45).fit(aligned).n_modes_
     on_shortest_paths = DynamicsModel(min_rate=0.45).fit(everyone).n_modes_
     assert on_consensus < on_shortest_paths <= 7
-    table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99, realign_step_pattern=None).to_dataframe()
     assert (table["modes used"] == on_shortest_paths).all() and table.attrs["realign_step_pattern"] == "symmetric1"
-    # re-aligned with symmetricP1 (the default with the members' null), all sequences and each set without one
+    # re-aligned with symmetricP1 (the default), all sequences and each set without one
     everyone_p1, _ = realignments(aligned, consensus=False, step_pattern="symmetricP1")
-    table = typicality(DynamicsModel(), aligned, n_bootstrap=99, realign_step_pattern="symmetricP1").to_dataframe()
+    table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
     assert (table["modes used"] == min(DynamicsModel(min_rate=0.45).fit(everyone_p1).n_modes_, 7)).all()

@@ -294,7 +294,7 @@ def test_auto_null_uses_the_members_from_twenty_sequences():
     result = typicality(DynamicsModel(n_modes=2), aligned, **kw)
     assert "same statistics of the other sequences" in str(result.summary())
     assert result.provenance()["null"] == "members"
-    # through dm.align (re-aligned): from 20 sequences the re-alignment uses symmetricP1
+    # through dm.align (re-aligned): the re-alignment uses symmetricP1
     _, trajectories = simulate_aligned(n_sequences=20, seed=4)
     realigned = typicality(DynamicsModel(n_modes=2), dm.align(trajectories, features="face", smoothing=0),
                            n_bootstrap=199)
