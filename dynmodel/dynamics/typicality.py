@@ -137,19 +137,21 @@ populations with a flag):
     (``simulate_aligned(template=...)``) it held at n = 30 for lbbc2a (4 %) but not for bbaf2n
     (13 % of 300) or swiz3n (14 %), where the far-out members' log residual lay 3.5-5 SD above
     the others' (their alignment froze more): item 14;
-14. *with the members' null, re-aligned with the step pattern* ``symmetricP1``
-    (``realign_step_pattern="auto"``): its slope limit (between 1/2 and 2: no frame of one
-    sequence is held over more than two of the other) stops a far-out member's path from freezing on the sharp
-    movements the DTW misplaces, which the members' null read as atypicality. Fresh seeds
-    through the public path, populations of 30: family-wise bbaf2n 9.0 % of 300 (was 13 %),
-    swiz3n 6 % (14 %), lbbc2a 7 % (4 %), synthetic 5 % (4.7 %); timing 5 SD 90-100 % (was
-    87-97 %; amplitude 97-100 %); n = 20 6 % and 90 %, n = 100 4 % and 90 %. With the simulated null (below 20,
-    ``tails=``) it raised the family-wise rate (n = 11, seeds 0-119: 5.0 % -> 7.5 %, though
-    timing power 78 % -> 93 %; ``tails=3`` on t3 populations 7 % -> 11 %), so there the
-    re-alignment keeps ``dm.align``'s step pattern. Where ``symmetricP1`` cannot align a pair
-    (one clip more than about twice as long), ``dm.align``'s is used, with a
-    :class:`~dynmodel.QualityWarning`; the table's ``attrs["realign_step_pattern"]`` says which.
-    **Not yet enough on all content**: bbaf2n at n = 30 stays above 7 %.
+14. *re-aligned with the step pattern* ``symmetricP1`` (``realign_step_pattern="auto"``, with
+    either Gaussian null): its slope limit (between 1/2 and 2: no frame of one sequence is held
+    over more than two of the other) stops a far-out member's path from freezing on the sharp
+    movements the DTW misplaces, which the members' null read as atypicality and which hid
+    timing outliers. Fresh seeds through the public path, populations of 30: family-wise bbaf2n
+    9.0 % of 300 (was 13 %), swiz3n 6 % (14 %), lbbc2a 7 % (4 %), synthetic 5.3 % (4.7 %);
+    timing 5 SD 90-100 % (was 87-97 %; amplitude 97-100 %); n = 20 6 % and 90 %, n = 100 4 %
+    and 90 %. Populations of 11: family-wise 8.0 % of 300 fresh populations against 9.7 % with
+    ``dm.align``'s step pattern (the same seeds; 7.5 % against 5.0 % on the 120 seeds the
+    earlier settings were chosen on), timing 5 SD 93 % against 78 %. With ``tails=3`` it
+    raised the family-wise rate (t3 populations of 11: 7 % -> 11 %), so there the re-alignment
+    keeps ``dm.align``'s step pattern. Where ``symmetricP1`` cannot align a pair (one clip more
+    than about twice as long), ``dm.align``'s is used, with a :class:`~dynmodel.QualityWarning`;
+    the table's ``attrs["realign_step_pattern"]`` says which. **Not yet enough**: the
+    family-wise rate is above 7 % for populations of 11 (8 %) and for 30 that say bbaf2n (9 %).
 
 **Which null is the default, and why (from 20 sequences the members', below that the Gaussian
 simulated null widened by the data).** Measured on the public
@@ -227,9 +229,10 @@ MAX_MODES = 7
 WIDEN_QUANTILES = (0.5, 0.75, 0.9)
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
-NULL_SCALES = ("auto", "members", "data", "model")
+NULL_SCALES = ("auto", "members", "data", "model", "both")
 #: from this many sequences, null_scale="auto" judges each part against the other members'
-#: own statistics ("members"); below, against the simulated null widened by the data ("data")
+#: own statistics ("members"); below, against both the simulated null widened by the data and
+#: the members' ("both": a sequence is flagged where both agree)
 MEMBERS_NULL_FROM = 20
 #: the DTW step pattern of the leave-one-out re-alignment with the Gaussian nulls
 #: (``realign_step_pattern="auto"``; item 14)
@@ -489,9 +492,13 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         37 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
         populations (against 78 % and 87 %). It is not the default for that reason: with so few speakers
         nothing can have both (module docstring).
-    null_scale : {"auto", "members", "data", "model"}
+    null_scale : {"auto", "both", "members", "data", "model"}
         The null each part (distance, residual) is judged against. "auto" (default): "members"
-        from ``MEMBERS_NULL_FROM`` = 20 sequences (with ``tails="gaussian"``), "data" below.
+        from ``MEMBERS_NULL_FROM`` = 20 sequences, "both" below (with ``tails="gaussian"``;
+        "data" with ``tails=``). "both": each p-value the larger of the "data" and the
+        "members" one, so a sequence is flagged only where both nulls agree (module docstring,
+        item 15): below 20 sequences each alone flagged 8-10 % of homogeneous populations of 11
+        on fresh seeds, together 4.5-4.7 % (conservative at 0.05: 3.3-3.9 %).
         "members": each sequence's log statistic against the prediction interval of the *other*
         sequences' own (Student's t; module docstring, item 13), which includes what the
         alignment does to them; with 20-30 sequences it holds the family-wise rate where the
@@ -537,11 +544,12 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     if K < 5:
         raise ValueError(f"typicality needs at least 5 sequences (4 to judge each one), got {K}.")
     if null_scale == "auto":  # the members' own null is Gaussian in log scale: tails= needs the simulated one
-        null_scale = "members" if K >= MEMBERS_NULL_FROM and tails == "gaussian" else "data"
-    if null_scale == "members" and tails != "gaussian":
-        raise ValueError(f"tails={tails!r} sets the tails of the simulated null, which null_scale='members' "
-                         f"does not use (it judges each sequence against the other members' own statistics). "
-                         f"Use null_scale='auto' or 'data' with tails=, or tails='gaussian' with 'members'.")
+        null_scale = ("data" if tails != "gaussian" else "members" if K >= MEMBERS_NULL_FROM else "both")
+    if null_scale in ("members", "both") and tails != "gaussian":
+        raise ValueError(f"tails={tails!r} sets the tails of the simulated null, but null_scale={null_scale!r} "
+                         f"also judges each sequence against the other members' own statistics (Gaussian in "
+                         f"log scale). Use null_scale='auto' or 'data' with tails=, or tails='gaussian' with "
+                         f"{null_scale!r}.")
     from .realign import can_realign
 
     if realign == "auto":
@@ -629,6 +637,12 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
         return {"distance p-value": p_d, "residual p-value": p_r,
                 "typicality p-value (model null)": np.full(len(d2), np.nan), "typicality p-value": combined,
                 "null widened by": np.full(len(d2), np.nan)}
+    if null_scale == "both":  # each p-value the larger of the two nulls': flagged only where both agree
+        data = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "data")
+        members = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "members")
+        for key in ("distance p-value", "residual p-value", "typicality p-value"):
+            data[key] = np.maximum(data[key], members[key])
+        return data
     d2_b, ratio_b = _simulated_null(nulls, n_bootstrap, rng, tails)
 
     def tail(values, null):
@@ -641,7 +655,7 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
     # says is not evidence against anyone). The median: one atypical sequence barely moves it.
     # Each part is checked on its own; scaling a null does not change its draws' order.
     def widen(observed, null):
-        if null_scale != "data":
+        if null_scale not in ("data", "both"):
             return 1.0
         # the median, and the upper quantiles that at least 3 members lie above (so that one
         # atypical member cannot move them): 0.75 from 12 members, 0.9 from 30 (item 12)

@@ -56,8 +56,10 @@ def test_a_sequence_does_not_shape_the_model_that_judges_it():
 
 @pytest.mark.slow  # many leave-one-out fits (5-30 s)
 def test_planted_amplitude_outlier_is_flagged():
+    # the simulated null on the true time maps (the default below 20, null_scale="both", is more
+    # cautious: benchmarks/calibrate_typicality.py measures it through dm.align)
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "amplitude", 6.0))
-    res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0)
+    res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0, null_scale="data")
     table = res.to_dataframe()
     assert res.atypical() == ["s5"], table
     assert table["typicality p-value"].idxmin() == "s5"
@@ -67,7 +69,7 @@ def test_planted_amplitude_outlier_is_flagged():
 def test_planted_timing_outlier_is_flagged():
     # 4 SD: the measured power there is 80 % (benchmarks/README.md); at 3 SD this seed is missed
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 4.0))
-    res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0)
+    res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0, null_scale="data")
     assert res.atypical() == ["s5"], res.to_dataframe()
 
 
@@ -103,7 +105,8 @@ def _null_p_values(n_populations=40, n_bootstrap=99):
     p = []
     for seed in range(n_populations):
         aligned, _ = simulate_aligned(n_sequences=11, seed=1000 + seed)
-        table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=n_bootstrap, random_state=seed)
+        table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=n_bootstrap, random_state=seed,
+                               null_scale="data")  # the simulated null ("both" is conservative by design)
         p += table["typicality p-value"].tolist()
     return np.array(p)
 
@@ -158,7 +161,7 @@ def test_default_holm_correction_matches_statsmodels_and_a_direct_computation():
 
     # seed 57: three p-values below 0.1 (0.01, 0.02, 0.09), where Holm and Bonferroni differ
     aligned, _ = simulate_aligned(n_sequences=9, seed=57, plant=(0, "amplitude", 4.0))
-    res = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=99, level=0.05)  # Holm: the default
+    res = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=99, level=0.05, null_scale="data")  # Holm: the default
     table = res.to_dataframe()
     p = table["typicality p-value"].values
     assert len(set(np.round(p, 12))) > 3  # distinct p-values, so that the step-down order matters
@@ -303,9 +306,31 @@ def test_auto_null_uses_the_members_from_twenty_sequences():
     assert "DTW step pattern symmetricP1" in str(realigned.summary())
     small, _ = simulate_aligned(n_sequences=8, seed=4)
     table = loo_statistics(DynamicsModel(n_modes=2), small, **kw)
-    data = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="data", **kw)
-    assert table.attrs["null_scale"] == "data"
-    np.testing.assert_array_equal(table["typicality p-value"].values, data["typicality p-value"].values)
+    both = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="both", **kw)
+    assert table.attrs["null_scale"] == "both"
+    np.testing.assert_array_equal(table["typicality p-value"].values, both["typicality p-value"].values)
+    heavy = loo_statistics(DynamicsModel(n_modes=2), small, tails=3, **kw)
+    assert heavy.attrs["null_scale"] == "data"
+
+
+def test_both_nulls_keep_the_larger_p_value_of_each():
+    """null_scale="both" (the default below 20): every p-value is the larger of the simulated
+    null's (widened by the data) and the members' own, computed on their own."""
+    kw = dict(n_bootstrap=199, random_state=3, realign=False)
+    aligned, _ = simulate_aligned(n_sequences=11, seed=6, plant=(2, "timing", 5.0))
+    tables = {n: loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=n, **kw)
+              for n in ("both", "data", "members")}
+    for key in ("distance p-value", "residual p-value", "typicality p-value"):
+        expected = np.maximum(tables["data"][key].values, tables["members"][key].values)
+        np.testing.assert_array_equal(tables["both"][key].values, expected)
+    # the larger p-value: never flags where either null alone would not
+    assert (tables["both"]["typicality p-value"] >= tables["data"]["typicality p-value"]).all()
+    assert (tables["both"]["typicality p-value"] > tables["data"]["typicality p-value"]).any()
+    np.testing.assert_array_equal(tables["both"]["null widened by"].values, tables["data"]["null widened by"].values)
+    result = typicality(DynamicsModel(n_modes=3), aligned, null_scale="both", **kw)
+    assert "flagged only where both agree" in str(result.summary())
+    with pytest.raises(ValueError, match="tails=3"):
+        loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale="both", tails=3, **kw)
 
 
 def test_heavy_tailed_null_draws_student_t_per_coordinate():
@@ -331,7 +356,7 @@ def test_heavy_tailed_option_is_more_cautious_and_refuses_the_members_null():
     far = int(np.argmax(truth.attrs["coefficient_norm"]))
     assert heavy["typicality p-value"].iloc[far] > gaussian["typicality p-value"].iloc[far]
     assert heavy.attrs["tails"] == "3" and heavy.attrs["null_scale"] == "data"
-    with pytest.raises(ValueError, match="null_scale='members' does not use"):
+    with pytest.raises(ValueError, match="null_scale='members' also judges"):
         loo_statistics(DynamicsModel(), aligned, tails=3, null_scale="members", **kw)
 
 
@@ -339,3 +364,14 @@ def dm_align(trajectories):
     import dynmodel as dm
 
     return dm.align(trajectories, features="face", smoothing=0)
+
+
+@pytest.mark.slow  # many leave-one-out fits and re-alignments
+@pytest.mark.parametrize("part, size", [("amplitude", 6.0), ("timing", 5.0)])
+def test_default_below_twenty_finds_a_planted_outlier_through_dm_align(part, size):
+    """The default below 20 sequences (null_scale="both", re-aligned with symmetricP1) on the
+    public path: the planted sequence is the only one flagged (the seed of the tests above)."""
+    _, trajectories = simulate_aligned(n_sequences=11, seed=31, plant=(4, part, size))
+    res = typicality(DynamicsModel(), dm_align(trajectories), n_bootstrap=999, random_state=0)
+    assert res.table.attrs["null_scale"] == "both" and res.table.attrs["realign_step_pattern"] == "symmetricP1"
+    assert res.atypical() == ["s5"], res.to_dataframe()
