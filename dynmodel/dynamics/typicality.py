@@ -150,11 +150,24 @@ populations with a flag):
     raised the family-wise rate (t3 populations of 11: 7 % -> 11 %), so there the re-alignment
     keeps ``dm.align``'s step pattern. Where ``symmetricP1`` cannot align a pair (one clip more
     than about twice as long), ``dm.align``'s is used, with a :class:`~dynmodel.QualityWarning`;
-    the table's ``attrs["realign_step_pattern"]`` says which. **Not yet enough**: the
-    family-wise rate is above 7 % for populations of 11 (8 %) and for 30 that say bbaf2n (9 %).
+    the table's ``attrs["realign_step_pattern"]`` says which. Populations of 11 still flagged
+    8 % on fresh seeds: item 15;
+15. *below 20 sequences, both nulls* (``null_scale="both"``, the default there): each p-value
+    is the larger of the simulated null's (widened by the data, item 7) and the members' own
+    (item 13), so a sequence is flagged only where the model of the population and the other
+    members' spread both find it far. The larger of two valid p-values is a valid p-value
+    under either null. On fresh seeds through the public path, Gaussian populations of 11: "data"
+    alone flagged 8.0 % (300 populations) and 8.5 % (200 more), the members alone 9.2 % (round
+    four, cached); together 4.7 % (2.6-7.7) and 4.5 % (2.1-8.4), and 2-3 % on populations that
+    say a GRID clip; a 5 SD outlier is flagged in 80 % (timing) and 92 % (amplitude) of
+    synthetic populations, 93-100 % and 87-93 % of GRID ones (the simulated null alone: 90-93 %
+    and 97-100 %). The price is a conservative body: 3.3-3.9 % of p-values at 0.05 (nominal 5 %).
+    From 20 sequences the members' null alone holds (item 13; "both" gave the same 7 % on bbaf2n
+    populations of 30, with 3.5 % at 0.05). **Not yet enough**: populations of 30 that say
+    bbaf2n, 9 % family-wise.
 
-**Which null is the default, and why (from 20 sequences the members', below that the Gaussian
-simulated null widened by the data).** Measured on the public
+**Which null is the default, and why (from 20 sequences the members', below that the larger
+p-value of the members' and the Gaussian simulated null widened by the data).** Measured on the public
 path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
 in ``benchmarks/README.md``). With heavy-tailed speakers (Student t, df = 3, per coefficient)
 the Gaussian null flags at least one member in 37-45 % of homogeneous populations of 11. The
@@ -177,9 +190,8 @@ outlier overlap (AUC 0.51-0.67 for the kurtosis statistics tried, 30 populations
 ``benchmarks/typicality_null_tails.py --tail-information``). At n = 30 the bound is
 tighter still: even a test that knew every speaker's *true* coefficients could not keep the
 family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
-caught in 16 %). The default therefore stays Gaussian: the simulated null widened by the data
-up to 19 sequences (nominal on Gaussian populations of 11, it is the one that finds a 5 SD
-timing outlier), the members' own null from 20 (item 13). ``tails=3`` is
+caught in 16 %). The default therefore stays Gaussian: both the simulated null widened by the data
+and the members' own up to 19 sequences (item 15), the members' own null from 20 (item 13). ``tails=3`` is
 the option for a user who knows the population is heavy-tailed and accepts the lost power
 (item 9).
 Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
@@ -488,9 +500,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         each shared direction a Student t with that many degrees of freedom (> 2), for
         heavy-tailed populations (module docstring, item 9; the simulated null is then used at
         every size). Measured through the public path (fresh seeds): ``tails=3`` holds the
-        family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 38 % and
-        37 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
-        populations (against 78 % and 87 %). It is not the default for that reason: with so few speakers
+        family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 21 % and
+        47 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
+        populations (against 80 % and 92 % with the default). It is not the default for that reason: with so few speakers
         nothing can have both (module docstring).
     null_scale : {"auto", "both", "members", "data", "model"}
         The null each part (distance, residual) is judged against. "auto" (default): "members"
@@ -803,9 +815,10 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         by ``dm.align``; see :func:`loo_statistics`).
     tails : "gaussian" or float
         Tails of the simulated null population (see :func:`loo_statistics`).
-    null_scale : {"auto", "members", "data", "model"}
+    null_scale : {"auto", "both", "members", "data", "model"}
         The null each part is judged against (see :func:`loo_statistics`); by default the other
-        members' own statistics from 20 sequences, the simulated null widened by the data below.
+        members' own statistics from 20 sequences, below that the larger p-value of theirs and
+        the simulated null widened by the data ("both").
     rate_floor : float or None
         See :func:`loo_statistics`.
     realign_step_pattern : str or None
