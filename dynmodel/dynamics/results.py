@@ -30,7 +30,10 @@ from .model import DynamicsModel
 __all__ = ["Summary", "TypicalityResults", "DynamicsResults", "fit_dynamics", "explain_typicality",
            "FROZEN_CHECK"]
 
-#: a judged sequence whose alignment froze more than this fraction of frames is called out
+#: a judged sequence whose alignment froze more than this fraction of frames, and half again as
+#: many as the median sequence's, is called out (a flagged one: the latter alone). Relative to the
+#: median because the step pattern sets the level: under ``symmetricP1`` (typicality's
+#: re-alignment) every slope-1/2 step holds a frame, and the GRID clips' paths hold 19-27 %.
 FROZEN_CHECK = 0.2
 
 
@@ -77,7 +80,7 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
             text = (f"not flagged: within what the other {n - 1} predict (p = {p:.2g}); this does not show "
                     f"the speaker is typical, only that {n - 1} others cannot tell it apart.")
         f = float(frozen[name])
-        if np.isfinite(f) and (f > FROZEN_CHECK or (bool(row[flag_col]) and f > 1.5 * typical_frozen)):
+        if np.isfinite(f) and f > 1.5 * typical_frozen and (f > FROZEN_CHECK or bool(row[flag_col])):
             text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
                      f"{100 * typical_frozen:.0f} %) -- check it: a poor alignment looks like odd timing.")
         out[name] = text

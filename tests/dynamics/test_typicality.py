@@ -375,3 +375,17 @@ def test_default_below_twenty_finds_a_planted_outlier_through_dm_align(part, siz
     res = typicality(DynamicsModel(), dm_align(trajectories), n_bootstrap=999, random_state=0)
     assert res.table.attrs["null_scale"] == "both" and res.table.attrs["realign_step_pattern"] == "symmetricP1"
     assert res.atypical() == ["s5"], res.to_dataframe()
+
+
+def test_plain_words_call_out_a_clip_that_froze_more_than_the_others():
+    """A clip is called out when its alignment froze more than a fifth of frames *and* half
+    again as many as the median clip (under symmetricP1 every clip's path holds ~20 %)."""
+    from dynmodel.dynamics.results import explain_typicality
+
+    names = [f"s{i}" for i in range(1, 7)]
+    t = pd.DataFrame({"typicality p-value": [0.5] * 6, "corrected p-value": [1.0] * 6,
+                      "atypical at 5 %": [False] * 6,
+                      "frozen frames": [0.22, 0.24, 0.23, 0.25, 0.21, 0.45]}, index=names)
+    text = explain_typicality(t)
+    assert "check it" in text["s6"] and "froze 45 % of frames (median 24 %)" in text["s6"]
+    assert not text.drop("s6").str.contains("check it").any()
