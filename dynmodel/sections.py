@@ -126,9 +126,16 @@ def record_dynamics(record, dynamics, aligned) -> None:
     record.table("Dynamics", dynamics.model.modes_table().reset_index(), "Modes of the joint model of timing and amplitude.",
                  name="dynamics_modes")
     record.text("Summary", typicality_sentence(typ, aligned))
-    record.table("Dynamics", table.reset_index(), "Typicality of every speaker's dynamics, judged by a model "
+    words = "in plain words"
+    numbers = table.drop(columns=[words]) if words in table else table
+    record.table("Dynamics", numbers.reset_index(), "Typicality of every speaker's dynamics, judged by a model "
                  "fitted without that speaker (leave-one-out), corrected for testing many. Highlighted rows "
-                 "are atypical.", name="typicality", flag_column=typ.flag_column)
+                 "are atypical; what each result can and cannot tell is in the next table.", name="typicality",
+                 flag_column=typ.flag_column)
+    if words in table:  # its own table: as a column of the wide one it wrapped every row into a tall block
+        record.table("Dynamics", table[[words, typ.flag_column]].reset_index(),
+                     "Each speaker's typicality in plain words.", name="typicality_in_plain_words",
+                     flag_column=typ.flag_column)
 
 
 def typicality_sentence(typ, aligned=None) -> str:

@@ -58,6 +58,13 @@ def test_demo_writes_every_dataset_and_the_stimuli(demo):
     assert (sync["change in lag (frames)"].abs() <= 1).all()  # speech stays in sync with the face
     # the rendered speech sits where the time map puts it: measured <= 0.06 frame (2.4 ms)
     assert (sync["speech displacement (frames)"].abs() <= 0.25).all()
+    # typicality: the numbers in one table, the plain words in their own (one sentence per speaker)
+    numbers = pd.read_csv(out / "tables" / "typicality.csv")
+    words = pd.read_csv(out / "tables" / "typicality_in_plain_words.csv")
+    assert "in plain words" not in numbers and len(numbers) == len(words) == 11
+    assert words["in plain words"].str.match("(not )?flagged").all()
+    # under symmetricP1 every clip holds ~20 % of frames: none is told to check it for that alone
+    assert words["in plain words"].str.contains("check it").sum() <= 2
 
 
 @pytest.mark.slow
