@@ -136,9 +136,10 @@ def leave_one_out_alignments(aligned, consensus=None, step_pattern=None) -> dict
         did. Typicality passes False (see :func:`~dynmodel.dynamics.typicality.loo_statistics`).
     step_pattern : {None, "symmetric1", "symmetric2", "symmetricP1"}
         The DTW step pattern of the re-alignment. None: as ``dm.align`` did. Typicality passes
-        ``"symmetricP1"`` (its ``realign_step_pattern``) unless its null is heavy-tailed. Where that step pattern leaves a pair of
-        sequences without a warping path (one more than about twice as long as the other), the
-        re-alignment takes ``dm.align``'s instead and warns (:class:`~dynmodel.QualityWarning`).
+        ``"symmetricP1"`` (its ``realign_step_pattern``) unless its null is heavy-tailed. Where
+        that step pattern leaves a pair of sequences without a warping path (one more than about
+        twice as long as the other), the re-alignment takes ``dm.align``'s instead, warns
+        (:class:`~dynmodel.QualityWarning`) and records it in ``attrs["dynmodel_warnings"]``.
 
     Returns
     -------
@@ -179,7 +180,7 @@ def realignments(aligned, consensus=None, step_pattern=None):
         All sequences aligned among themselves (reference: the medoid of the whole graph), an
         ``aligned`` dataset; with ``consensus=None``, ``step_pattern=None`` and a dataset from
         ``dm.align`` it has the time maps ``dm.align`` gave. ``attrs["step_pattern"]`` is the
-        step pattern used (``attrs["step_pattern_fallback"]`` says why, when it is not the one
+        step pattern used (``attrs["dynmodel_warnings"]`` says why, when it is not the one
         asked for).
     cases : dict of str to LeaveOneOut
         As :func:`leave_one_out_alignments` returns.
@@ -229,20 +230,18 @@ def realignments(aligned, consensus=None, step_pattern=None):
     as_aligned = str(args.pop("step_pattern", PIPELINE_DEFAULTS["step_pattern"]))
     used = as_aligned if step_pattern is None else check_option("step_pattern", step_pattern, tuple(STEP_PATTERNS))
     graph = alignment_graph(compared, weights=w, normalized=normalized, step_pattern=used, **args)
-    fallback = ""
+    recorded = {}
     unaligned = graph.parameters.get("unaligned_pairs") or []
     if used != as_aligned and unaligned:
-        import warnings
-
-        from ..exceptions import QualityWarning
+        from ..exceptions import ATTR, QualityWarning, warn
 
         a, b = unaligned[0]
-        fallback = (f"step_pattern={used!r} leaves {len(unaligned)} pair(s) without a warping path (e.g. "
-                    f"{a!r} and {b!r}: one more than about twice as long as the other), so the re-alignment "
-                    f"used dm.align's step_pattern={as_aligned!r}")
-        warnings.warn(QualityWarning(
-            f"{fallback}; its typicality calibration is that of {as_aligned!r} (benchmarks/README.md). "
-            f"Trim the clips to similar lengths to re-align with {used!r}."), stacklevel=3)
+        fallback = QualityWarning(
+            f"step_pattern={used!r} leaves {len(unaligned)} pair(s) without a warping path (e.g. {a!r} and "
+            f"{b!r}: one more than about twice as long as the other), so the re-alignment used dm.align's "
+            f"step_pattern={as_aligned!r}; its typicality calibration is that of {as_aligned!r} "
+            f"(benchmarks/README.md). Trim the clips to similar lengths to re-align with {used!r}.")
+        recorded = {ATTR: warn(fallback, xr.Dataset(), stacklevel=3).attrs[ATTR]}
         used = as_aligned
         graph = alignment_graph(compared, weights=w, normalized=normalized, step_pattern=used, **args)
     warps = _Warps(graph, smooth)
@@ -269,8 +268,7 @@ def realignments(aligned, consensus=None, step_pattern=None):
              "frozen_fraction": ((D.SEQUENCE,), np.array([r.frozen_fraction for r in rows])),
              "path": ((D.SEQUENCE,), [path_text(r.path) for r in rows])},
             coords={D.SEQUENCE: sub.names, D.MODE: modes},
-            attrs={"reference": reference, "fps": fps, "step_pattern": used,
-                   **({"step_pattern_fallback": fallback} if fallback else {})},
+            attrs={"reference": reference, "fps": fps, "step_pattern": used, **recorded},
         )
 
     everyone = among_themselves(list(range(len(names))))

@@ -413,8 +413,8 @@ class TypicalityResults:
         if self.table.attrs.get("null_scale") == "both":
             return (f"each judged twice, against a simulated null ({self.n_bootstrap} draws per sequence, seed "
                     f"{self.random_state}) and, in log scale, against the same statistics of the other sequences "
-                    f"(a Student-t prediction interval), and the larger of the two p-values kept (below 20 "
-                    f"sequences, a sequence is flagged only where both agree); the typicality p-value is the "
+                    f"(a Student-t prediction interval), and the larger of the two p-values kept (a sequence is "
+                    f"flagged only where both agree; the default below 20 sequences); the typicality p-value is the "
                     f"smaller of the distance's and the residual's, judged as a min-P")
         if self.table.attrs.get("null_scale") == "members":
             return ("compared, in log scale, with the same statistics of the other sequences (a Student-t "

@@ -224,13 +224,14 @@ import numba
 import numpy as np
 import pandas as pd
 import scipy.stats as st
+import xarray as xr
 from scipy.special import owens_t
 from statsmodels.stats.multitest import multipletests
-
 from threadpoolctl import threadpool_limits
 
 from .. import _dims as D
 from .._validation import check_int, check_option, check_range, check_type
+from ..alignment.dtw import STEP_PATTERNS
 from .model import DynamicsModel
 
 __all__ = ["typicality", "loo_statistics", "CORRECTIONS"]
@@ -548,7 +549,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     check_int("n_bootstrap", n_bootstrap, low=19)
     check_option("realign", realign, ("auto", True, False))
     check_option("null_scale", null_scale, NULL_SCALES)
-    check_option("realign_step_pattern", realign_step_pattern, ("auto", None, "symmetricP1", "symmetric1", "symmetric2"))
+    check_option("realign_step_pattern", realign_step_pattern, ("auto", None, *STEP_PATTERNS))
     if tails != "gaussian":
         check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
@@ -564,19 +565,18 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
                          f"{null_scale!r}.")
     from .realign import can_realign
 
+    from ..exceptions import ATTR, QualityWarning, recorded_warnings, warn
+
+    notes = []  # the fallbacks taken, recorded in the table's attrs as in a dataset's
     if realign == "auto":
         realign = can_realign(aligned)
         if not realign:
-            import warnings
-
-            from ..exceptions import QualityWarning
-
-            warnings.warn(QualityWarning(
+            notes += recorded_warnings(warn(QualityWarning(
                 f"typicality judged every sequence on the given time base (reference "
                 f"{aligned.attrs.get('reference', '?')!r}): the alignment cannot be redone without "
                 f"each sequence (no stored source trajectories, or audio/smoothed features), so the "
                 f"reference judges itself on its own frames and tends to look typical. Align with "
-                f"dm.align(..., features='face', smoothing=0) to re-align."), stacklevel=3)
+                f"dm.align(..., features='face', smoothing=0) to re-align."), xr.Dataset(), stacklevel=3))
     rng = np.random.default_rng(random_state)
     params = model.get_params()
     if params.get("min_rate") is None and rate_floor is not None:
@@ -633,8 +633,9 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     table = pd.DataFrame(rows).set_index("sequence")[order]
     table.attrs["realigned"] = bool(realign)
     table.attrs["realign_step_pattern"] = str(everyone.attrs.get("step_pattern", "")) if realign else ""
-    if realign and everyone.attrs.get("step_pattern_fallback"):
-        table.attrs["realign_step_pattern_fallback"] = str(everyone.attrs["step_pattern_fallback"])
+    notes += recorded_warnings(everyone) if realign else []
+    if notes:
+        table.attrs[ATTR] = "\n".join(notes)
     table.attrs["tails"] = str(tails)
     table.attrs["null_scale"] = null_scale
     table.attrs["rate_floor"] = params.get("min_rate")

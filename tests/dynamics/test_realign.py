@@ -102,7 +102,7 @@ def test_realignment_falls_back_to_dm_aligns_step_pattern_and_says_so():
     with pytest.warns(QualityWarning, match="without a warping path.*'long'"):
         table = typicality(DynamicsModel(), aligned, n_bootstrap=99).to_dataframe()
     assert table.attrs["realign_step_pattern"] == "symmetric1"
-    assert "twice as long" in table.attrs["realign_step_pattern_fallback"]
+    assert "twice as long" in table.attrs["dynmodel_warnings"]  # recorded, as every fallback
 
 
 def test_typicality_realigns_when_it_can(aligned):
@@ -115,6 +115,12 @@ def test_typicality_realigns_when_it_can(aligned):
     # without the stored source trajectories it cannot, and says so
     with pytest.raises(ValueError, match="cannot be re-aligned"):
         typicality(DynamicsModel(), aligned.drop_vars("source_trajectory"), n_bootstrap=99, realign=True)
+    # by default it falls back to the given time base, warns, and records it
+    from dynmodel.exceptions import QualityWarning
+
+    with pytest.warns(QualityWarning, match="given time base"):
+        given = typicality(DynamicsModel(), aligned.drop_vars("source_trajectory"), n_bootstrap=99)
+    assert not given.realigned and "QualityWarning: typicality judged" in given.table.attrs["dynmodel_warnings"]
 
 
 def test_bartlett_rows_have_the_inner_products_of_isotropic_rows():
