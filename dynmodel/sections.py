@@ -126,6 +126,7 @@ def record_dynamics(record, dynamics, aligned) -> None:
     record.table("Dynamics", dynamics.model.modes_table().reset_index(), "Modes of the joint model of timing and amplitude.",
                  name="dynamics_modes")
     record.text("Summary", typicality_sentence(typ, aligned))
+    record.text("Dynamics", typ.method())  # which null and step pattern judged: the report says so
     words = "in plain words"
     numbers = table.drop(columns=[words]) if words in table else table
     record.table("Dynamics", numbers.reset_index(), "Typicality of every speaker's dynamics, judged by a model "

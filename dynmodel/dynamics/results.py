@@ -390,7 +390,18 @@ class TypicalityResults:
                 "realign_step_pattern": str(self.table.attrs.get("realign_step_pattern", "")),
                 **{f"model_{k}": ("" if v is None else v) for k, v in self.params.items()}}
 
-    def _notes(self) -> str:
+    def method(self) -> str:
+        """How every sequence was judged, in plain words: the re-alignment and its DTW step
+        pattern, the modes, which null, the correction, and what a p-value can tell.
+
+        Examples
+        --------
+        >>> from dynmodel.dynamics import fit_dynamics
+        >>> from dynmodel.dynamics.simulate import simulate_aligned
+        >>> aligned, _ = simulate_aligned(n_sequences=6, n_frames=30)
+        >>> fit_dynamics(aligned, n_bootstrap=19).typicality.method().split(":")[0]
+        'Each sequence is judged by a model fitted without it (leave-one-out)'
+        """
         corr = {"holm": "Holm", "bonferroni": "Bonferroni", "fdr_bh": "Benjamini-Hochberg (false discovery rate)",
                 "none": "no"}[self.correction]
         flagged = self.atypical()
@@ -464,7 +475,7 @@ class TypicalityResults:
         Each sequence is judged by a model fitted without it (leave-one-out)...
         """
         s = Summary(f"Typicality of {len(self.table)} sequences")
-        s.add_text(self._notes())
+        s.add_text(self.method())
         s.add_table(self.table[_shown(self.table) + [self.flag_column]], "Leave-one-out typicality")
         for name, text in self.explanations().items():
             if text.startswith("flagged") or "froze" in text:
@@ -612,7 +623,7 @@ class DynamicsResults:
         s.add_text(text)
         s.add_table(m.modes_table(), "Modes of dynamics", float_format="{:.1f}")
         if self.typicality is not None:
-            s.add_text(self.typicality._notes())
+            s.add_text(self.typicality.method())
             s.add_table(self.typicality.table[_shown(self.typicality.table) + [self.typicality.flag_column]],
                         "Leave-one-out typicality")
             for name, text in self.typicality.explanations().items():
