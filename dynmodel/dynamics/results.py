@@ -394,6 +394,11 @@ class TypicalityResults:
         """How every sequence was judged, in plain words: the re-alignment and its DTW step
         pattern, the modes, which null, the correction, and what a p-value can tell.
 
+        Returns
+        -------
+        str
+            One paragraph (the first of :meth:`summary`; the report prints it above the table).
+
         Examples
         --------
         >>> from dynmodel.dynamics import fit_dynamics
