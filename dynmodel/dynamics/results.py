@@ -387,6 +387,8 @@ class TypicalityResults:
                 "level": self.level, "correction": self.correction, "n_bootstrap": self.n_bootstrap,
                 "random_state": str(self.random_state), "reference": self.reference,
                 "null": str(self.table.attrs.get("null_scale", "")), "tails": self.tails,
+                # below this p-value the second null of "data+members" / "members+data" must agree
+                "null_confirmed_below": _gate_text(self.table.attrs.get("confirmed below")),
                 "realign_step_pattern": str(self.table.attrs.get("realign_step_pattern", "")),
                 **{f"model_{k}": ("" if v is None else v) for k, v in self.params.items()}}
 
@@ -426,16 +428,31 @@ class TypicalityResults:
         )
 
     def _null_text(self) -> str:
-        if self.table.attrs.get("null_scale") == "both":
+        null = self.table.attrs.get("null_scale")
+        if null in ("data+members", "members+data"):
+            simulated = (f"a simulated null ({self.n_bootstrap} draws per sequence, seed {self.random_state}, "
+                         f"widened by the data)")
+            members = ("the same statistics of the other sequences in log scale (a Student-t prediction "
+                       "interval, which includes what the alignment does to them)")
+            first, second = (simulated, members) if null == "data+members" else (members, simulated)
+            gate = self.table.attrs.get("confirmed below", float("nan"))
+            return (f"compared with {first}; a p-value below {gate:.2g} ({100 * self.level:g} % / "
+                    f"{len(self.table)} sequences, where a family-wise correction makes its first flag) stands "
+                    f"only where {second} agrees "
+                    f"(the larger of the two is kept there), so a flag needs both nulls "
+                    f"({'the default below 20 sequences' if null == 'data+members' else 'the default from 20'}); "
+                    f"the typicality p-value is the smaller of the distance's and the residual's, judged as a min-P")
+        if null == "both":
             return (f"each judged twice, against a simulated null ({self.n_bootstrap} draws per sequence, seed "
                     f"{self.random_state}) and, in log scale, against the same statistics of the other sequences "
                     f"(a Student-t prediction interval), and the larger of the two p-values kept (a sequence is "
-                    f"flagged only where both agree; the default below 20 sequences); the typicality p-value is the "
+                    f"flagged only where both agree); the typicality p-value is the "
                     f"smaller of the distance's and the residual's, judged as a min-P")
-        if self.table.attrs.get("null_scale") == "members":
+        if null == "members":
             return ("compared, in log scale, with the same statistics of the other sequences (a Student-t "
                     "prediction interval from their mean and spread, which includes what the alignment does "
-                    "to them; used from 20 sequences); the typicality p-value is the smaller of the two "
+                    "to them; the default from 20 sequences where the simulated draws are too few to confirm "
+                    "a flag); the typicality p-value is the smaller of the two "
                     "p-values, judged against two p-values correlated as the others' statistics are (min-P)")
         return (f"compared with a simulated null ({self.n_bootstrap} draws per sequence, seed "
                 f"{self.random_state}); the typicality p-value is the smaller of their two p-values, judged "
@@ -494,6 +511,10 @@ _SHOWN = ["distance (Mahalanobis)", "distance p-value", "residual", "residual p-
 
 def _shown(table):
     return [c for c in _SHOWN if c in table.columns]
+
+
+def _gate_text(gate):
+    return "" if gate is None or not np.isfinite(gate) else f"{float(gate):.6g}"
 
 
 def _modes_used(table) -> str:

@@ -115,8 +115,8 @@ populations with a flag):
     At n = 30 the median alone left the rate at 0.05 at 7.7 %; with the quantiles, 5.0 % (40
     populations). At n = 11 it changes nothing (there, the 90th percentile would cost timing
     power: 78 % -> 72 %).
-13. *from 20 sequences, the members' own null* (``null_scale="members"``, the default from
-    ``MEMBERS_NULL_FROM`` = 20 sequences): with many members the simulated null's far tail was
+13. *from 20 sequences, the members' own null* (``null_scale="members"``; from
+    ``MEMBERS_NULL_FROM`` = 20 sequences the default's first null, item 16): with many members the simulated null's far tail was
     still too light (Gaussian populations of 30 through ``dm.align``: family-wise 17 % with
     "data"). The flagged members were among the population's most extreme in truth (true
     norm 2.6-5.1 SD, rank 1-3 of 30 in 13 of 17), with a residual p-value of 0.001 (the
@@ -152,7 +152,7 @@ populations with a flag):
     than about twice as long), ``dm.align``'s is used, with a :class:`~dynmodel.QualityWarning`;
     the table's ``attrs["realign_step_pattern"]`` says which. Populations of 11 still flagged
     8 % on fresh seeds: item 15;
-15. *below 20 sequences, both nulls* (``null_scale="both"``, the default there): each p-value
+15. *both nulls* (``null_scale="both"``, the default below 20 in round five): each p-value
     is the larger of the simulated null's (widened by the data, item 7) and the members' own
     (item 13), so a sequence is flagged only where the model of the population and the other
     members' spread both find it far. The larger of two valid p-values is a valid p-value
@@ -161,13 +161,33 @@ populations with a flag):
     four, cached); together 4.7 % (2.6-7.7) and 4.5 % (2.1-8.4), and 2-3 % on populations that
     say a GRID clip; a 5 SD outlier is flagged in 80 % (timing) and 92 % (amplitude) of
     synthetic populations, 93-100 % and 87-93 % of GRID ones (the simulated null alone: 90-93 %
-    and 97-100 %). The price is a conservative body: 3.3-3.9 % of p-values at 0.05 (nominal 5 %).
-    From 20 sequences the members' null alone holds (item 13; "both" gave the same 7 % on bbaf2n
-    populations of 30, with 3.5 % at 0.05). **Not yet enough**: populations of 30 that say
-    bbaf2n, 9 % family-wise.
+    and 97-100 %). The price is a conservative body: 3.3-3.9 % of p-values at 0.05 (nominal 5 %)
+    (item 16 keeps the flags and removes the price). It is kept as an option;
+16. *one null's p-value, confirmed by the other's where a flag is made*
+    (``null_scale="data+members"`` below 20 sequences, ``"members+data"`` from 20: the
+    defaults). Under homogeneity a Holm (or Bonferroni) flag needs the smallest p-value at or
+    below ``level / K``; every other p-value only moves later steps. So the reported p-value is
+    the first null's, and where it lies below ``level / K`` the larger of the two nulls'. The
+    event ``p <= t`` is then contained in ``p_first <= t`` for every ``t``, and in
+    ``max(p_first, p_second) <= t`` below the threshold: the body keeps the first null's
+    calibration, and the family-wise rate is that of item 15. Below 20 sequences the first is
+    the simulated null widened by the data (item 7; its body is calibrated, 4.9-5.6 % at 0.05,
+    but its far tail is too light), from 20 the members' own (item 13), confirmed by the
+    simulated one where its draws can resolve ``level / K`` (``1/(n_bootstrap + 1) < level /
+    K``: up to 49 sequences with 999 draws at 5 %; beyond, the members' alone). On the cached
+    p-values of both nulls (seeds 1000-1299, n = 11; GRID bbaf2n seeds 2000-2199, n = 30),
+    the rule had the family-wise rate of item 15 (4.7 %, 4.5 %) with 4.9 % of p-values at 0.05
+    (item 15: 3.9 %, 3.7 %; the members' alone at 30: family-wise 10 %). Then on seeds never
+    used before (6000+, planted 400000+), through the public path: populations of 11,
+    family-wise 3.3 % (1.6-6.0) of 300, 5.0 % (4.3-5.8) at 0.05, a 5 SD outlier flagged in
+    86.7 % (timing) and 96.7 % (amplitude), 3 SD 35.0 % and 71.7 %; of 30, family-wise 6.0 %
+    (2.8-11.1) of 150 synthetic populations and 1.7 % (0.5-3.8) of 300 that say bbaf2n (the
+    members' null alone had 9 % of 300 there), 4.4-4.5 % at 0.05; timing 5 SD 91.7 %,
+    amplitude 100 %. ``benchmarks/README.md`` (round six) has the rest;
 
-**Which null is the default, and why (from 20 sequences the members', below that the larger
-p-value of the members' and the Gaussian simulated null widened by the data).** Measured on the public
+**Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
+the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
+item 16).** Measured on the public
 path (``benchmarks/calibrate_typicality.py``, ``benchmarks/typicality_null_tails.py``; numbers
 in ``benchmarks/README.md``). With heavy-tailed speakers (Student t, df = 3, per coefficient)
 the Gaussian null flags at least one member in 37-45 % of homogeneous populations of 11. The
@@ -190,8 +210,9 @@ outlier overlap (AUC 0.51-0.67 for the kurtosis statistics tried, 30 populations
 ``benchmarks/typicality_null_tails.py --tail-information``). At n = 30 the bound is
 tighter still: even a test that knew every speaker's *true* coefficients could not keep the
 family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
-caught in 16 %). The default therefore stays Gaussian: both the simulated null widened by the data
-and the members' own up to 19 sequences (item 15), the members' own null from 20 (item 13). ``tails=3`` is
+caught in 16 %). The default therefore stays Gaussian: the simulated null widened by the data up
+to 19 sequences, the members' own from 20, each confirmed by the other where it would flag (item
+16; on t3 populations of 11 it flags 23 %, as "both" does). ``tails=3`` is
 the option for a user who knows the population is heavy-tailed and accepts the lost power
 (item 9).
 Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
@@ -242,10 +263,11 @@ MAX_MODES = 7
 WIDEN_QUANTILES = (0.5, 0.75, 0.9)
 _MAX_UNIQUE = 200  # dimensions of unique variation simulated (beyond, chi-square is near normal)
 CORRECTIONS = ("holm", "bonferroni", "fdr_bh", "none")
-NULL_SCALES = ("auto", "members", "data", "model", "both")
-#: from this many sequences, null_scale="auto" judges each part against the other members'
-#: own statistics ("members"); below, against both the simulated null widened by the data and
-#: the members' ("both": a sequence is flagged where both agree)
+NULL_SCALES = ("auto", "data+members", "members+data", "members", "data", "model", "both")
+#: null_scale="auto" below this many sequences: the simulated null widened by the data, confirmed
+#: by the members' own below the first Holm threshold ("data+members", item 16); from it, the
+#: members' own null, confirmed by the simulated one where 999 draws can resolve that threshold
+#: ("members+data", up to 49 sequences at 5 %), else alone ("members", item 13)
 MEMBERS_NULL_FROM = 20
 #: the DTW step pattern of the leave-one-out re-alignment with the Gaussian nulls
 #: (``realign_step_pattern="auto"``; item 14)
@@ -456,7 +478,7 @@ def _tail_scales(tails, shape, rng):
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
-                   null_scale="auto", rate_floor=0.45, realign_step_pattern="auto"):
+                   null_scale="auto", rate_floor=0.45, realign_step_pattern="auto", level=0.05):
     """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
@@ -505,13 +527,17 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         47 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
         populations (against 80 % and 92 % with the default). It is not the default for that reason: with so few speakers
         nothing can have both (module docstring).
-    null_scale : {"auto", "both", "members", "data", "model"}
-        The null each part (distance, residual) is judged against. "auto" (default): "members"
-        from ``MEMBERS_NULL_FROM`` = 20 sequences, "both" below (with ``tails="gaussian"``;
-        "data" with ``tails=``). "both": each p-value the larger of the "data" and the
-        "members" one, so a sequence is flagged only where both nulls agree (module docstring,
-        item 15): below 20 sequences each alone flagged 8-10 % of homogeneous populations of 11
-        on fresh seeds, together 4.5-4.7 % (conservative at 0.05: 3.3-3.9 %).
+    null_scale : {"auto", "data+members", "members+data", "both", "members", "data", "model"}
+        The null each part (distance, residual) is judged against. "auto" (default, with
+        ``tails="gaussian"``): "data+members" below ``MEMBERS_NULL_FROM`` = 20 sequences,
+        "members+data" from 20 while ``1/(n_bootstrap + 1) < level / K`` (999 draws: up to 49
+        sequences), "members" beyond; "data" with ``tails=``. "A+B": A's p-values, and below
+        ``level / K`` (the first Holm threshold, where a flag is made) the larger of A's and
+        B's, so a flag needs both nulls while the body keeps A's calibration (module docstring,
+        item 16; fresh seeds: family-wise 3.3 % at n = 11 and 1.7-6.0 % at 30, with 4.4-5.0 %
+        of p-values at 0.05). The table's ``attrs["confirmed below"]`` is ``level / K``.
+        "both": each p-value the larger of the "data" and the "members" one everywhere
+        (item 15): the same flags, conservative in the body (3.3-3.9 % at 0.05).
         "members": each sequence's log statistic against the prediction interval of the *other*
         sequences' own (Student's t; module docstring, item 13), which includes what the
         alignment does to them; with 20-30 sequences it holds the family-wise rate where the
@@ -530,6 +556,11 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         0.6; but 0.6 also clipped real slow timing: a 5 SD timing outlier was flagged in 67 % of 12
         populations against 100 % with 0.33 -- 0.45 is the compromise measured in
         ``benchmarks/calibrate_typicality.py``). None: no floor.
+
+    level : float
+        The family-wise level the p-values will be corrected at (:func:`typicality` passes its
+        own): ``level / K`` is where the second null of "data+members" / "members+data" must
+        agree.
 
     Returns
     -------
@@ -556,9 +587,10 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     K = len(names)
     if K < 5:
         raise ValueError(f"typicality needs at least 5 sequences (4 to judge each one), got {K}.")
-    if null_scale == "auto":  # the members' own null is Gaussian in log scale: tails= needs the simulated one
-        null_scale = ("data" if tails != "gaussian" else "members" if K >= MEMBERS_NULL_FROM else "both")
-    if null_scale in ("members", "both") and tails != "gaussian":
+    level = check_range("level", level, low=0, high=1, low_inclusive=False, high_inclusive=False)
+    if null_scale == "auto":
+        null_scale = _auto_null(K, tails, n_bootstrap, level)
+    if null_scale in ("members", "both", "data+members", "members+data") and tails != "gaussian":
         raise ValueError(f"tails={tails!r} sets the tails of the simulated null, but null_scale={null_scale!r} "
                          f"also judges each sequence against the other members' own statistics (Gaussian in "
                          f"log scale). Use null_scale='auto' or 'data' with tails=, or tails='gaussian' with "
@@ -608,20 +640,20 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         outside = max(float(y @ y - c @ c), 0.0)
         d2, q_in = _in_span_stats(coords[None], c[None], qk)
         d2, residual = float(d2[0]), float(q_in[0]) + outside
-        level = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
+        q_bar = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
         if null_scale != "members":  # the members' null simulates nothing (and needs no n² SVDs)
             g, hh = _outside_null(coords)
             nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
         F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
         rows.append({"sequence": name, "distance (Mahalanobis)": np.sqrt(d2), "residual": residual,
-                     "_d2": d2, "_ratio": residual / level,
+                     "_d2": d2, "_ratio": residual / q_bar,
                      "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
                      "modes used": qk, **quality})
     # one simulated null for all sequences: the population model of every leave-one-out set (the
     # median of each of its parameters over the sets, so one far sequence barely moves it), n
     # training sequences plus one new, the PCA refitted on every draw (see the module docstring)
     d2, ratio = (np.array([r.pop(key) for r in rows]) for key in ("_d2", "_ratio"))
-    pv = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale)
+    pv = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=level / K)
     for k, row in enumerate(rows):
         for key in ("distance p-value", "residual p-value", "typicality p-value (model null)", "typicality p-value",
                     "null widened by"):
@@ -638,13 +670,45 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         table.attrs[ATTR] = "\n".join(notes)
     table.attrs["tails"] = str(tails)
     table.attrs["null_scale"] = null_scale
+    table.attrs["confirmed below"] = level / K if "+" in null_scale else np.nan
     table.attrs["rate_floor"] = params.get("min_rate")
     return table
 
 
-def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale):
+def _auto_null(n_sequences, tails, n_bootstrap, level):
+    """The null ``null_scale="auto"`` stands for (module docstring, items 13 and 16).
+
+    Examples
+    --------
+    >>> _auto_null(11, "gaussian", 999, 0.05), _auto_null(30, "gaussian", 999, 0.05)
+    ('data+members', 'members+data')
+    >>> _auto_null(100, "gaussian", 999, 0.05), _auto_null(11, 3.0, 999, 0.05)
+    ('members', 'data')
+    """
+    if tails != "gaussian":  # the members' own null is Gaussian in log scale: tails= needs the simulated one
+        return "data"
+    if n_sequences < MEMBERS_NULL_FROM:
+        return "data+members"
+    # the simulated null can confirm a flag only if its smallest p-value lies below level / K
+    return "members+data" if 1.0 / (n_bootstrap + 1) < level / n_sequences else "members"
+
+
+def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
     """Every member's p-values against one simulated null (``tails``): distance, residual and
-    their min-P combination (module docstring, items 7 and 11)."""
+    their min-P combination (module docstring, items 7 and 11). With ``"A+B"``, A's p-values,
+    and below ``gate`` (the first Holm threshold, ``level / K``) the larger of A's and B's: a
+    flag needs both nulls (item 16)."""
+    if "+" in null_scale:
+        first, second = null_scale.split("+")
+        body = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "data")
+        members = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "members")
+        if first == "members":
+            body, members = members, body
+            body["typicality p-value (model null)"] = members["typicality p-value (model null)"]
+            body["null widened by"] = members["null widened by"]
+        for key in ("distance p-value", "residual p-value", "typicality p-value"):
+            body[key] = np.where(body[key] >= gate, body[key], np.maximum(body[key], members[key]))
+        return body
     if null_scale == "members":  # nothing simulated: see _members_p_values
         p_d, p_r, combined = _members_p_values(d2, ratio)
         return {"distance p-value": p_d, "residual p-value": p_r,
@@ -816,10 +880,10 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
         by ``dm.align``; see :func:`loo_statistics`).
     tails : "gaussian" or float
         Tails of the simulated null population (see :func:`loo_statistics`).
-    null_scale : {"auto", "both", "members", "data", "model"}
-        The null each part is judged against (see :func:`loo_statistics`); by default the other
-        members' own statistics from 20 sequences, below that the larger p-value of theirs and
-        the simulated null widened by the data ("both").
+    null_scale : {"auto", "data+members", "members+data", "both", "members", "data", "model"}
+        The null each part is judged against (see :func:`loo_statistics`); by default the
+        simulated null widened by the data below 20 sequences and the other members' own
+        statistics from 20, each confirmed by the other below ``level / K``.
     rate_floor : float or None
         See :func:`loo_statistics`.
     realign_step_pattern : str or None
@@ -844,7 +908,7 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     check_option("correction", correction, CORRECTIONS)
     table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes,
                            realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor,
-                           realign_step_pattern=realign_step_pattern)
+                           realign_step_pattern=realign_step_pattern, level=level)
     p = table["typicality p-value"].values
     corrected = p if correction == "none" else multipletests(p, alpha=level, method=correction)[1]
     table["corrected p-value"] = corrected

@@ -56,7 +56,7 @@ def test_a_sequence_does_not_shape_the_model_that_judges_it():
 
 @pytest.mark.slow  # many leave-one-out fits (5-30 s)
 def test_planted_amplitude_outlier_is_flagged():
-    # the simulated null on the true time maps (the default below 20, null_scale="both", is more
+    # the simulated null on the true time maps (the default below 20, null_scale="data+members", is more
     # cautious: benchmarks/calibrate_typicality.py measures it through dm.align)
     aligned, _ = simulate_aligned(n_sequences=11, seed=31, plant=(4, "amplitude", 6.0))
     res = typicality(DynamicsModel(), aligned, n_bootstrap=999, random_state=0, null_scale="data")
@@ -106,7 +106,7 @@ def _null_p_values(n_populations=40, n_bootstrap=99):
     for seed in range(n_populations):
         aligned, _ = simulate_aligned(n_sequences=11, seed=1000 + seed)
         table = loo_statistics(DynamicsModel(), aligned, n_bootstrap=n_bootstrap, random_state=seed,
-                               null_scale="data")  # the simulated null ("both" is conservative by design)
+                               null_scale="data")  # the simulated null alone
         p += table["typicality p-value"].tolist()
     return np.array(p)
 
@@ -306,15 +306,61 @@ def test_auto_null_uses_the_members_from_twenty_sequences():
     assert "DTW step pattern symmetricP1" in str(realigned.summary())
     small, _ = simulate_aligned(n_sequences=8, seed=4)
     table = loo_statistics(DynamicsModel(n_modes=2), small, **kw)
-    both = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="both", **kw)
-    assert table.attrs["null_scale"] == "both"
-    np.testing.assert_array_equal(table["typicality p-value"].values, both["typicality p-value"].values)
+    confirmed = loo_statistics(DynamicsModel(n_modes=2), small, null_scale="data+members", **kw)
+    assert table.attrs["null_scale"] == "data+members" and table.attrs["confirmed below"] == 0.05 / 8
+    np.testing.assert_array_equal(table["typicality p-value"].values, confirmed["typicality p-value"].values)
     heavy = loo_statistics(DynamicsModel(n_modes=2), small, tails=3, **kw)
     assert heavy.attrs["null_scale"] == "data"
 
 
+def test_auto_null_confirms_with_the_simulated_null_where_its_draws_can():
+    """From 20 sequences "auto" is "members+data" when 1/(n_bootstrap + 1) lies below the first
+    Holm threshold level/K (999 draws: up to 49 sequences at 5 %), else the members' alone."""
+    from dynmodel.dynamics.typicality import _auto_null
+
+    assert _auto_null(19, "gaussian", 999, 0.05) == "data+members"
+    assert _auto_null(20, "gaussian", 999, 0.05) == "members+data"
+    assert _auto_null(49, "gaussian", 999, 0.05) == "members+data"
+    assert _auto_null(50, "gaussian", 999, 0.05) == "members"  # 1/1000 is not below 0.05/50
+    assert _auto_null(30, "gaussian", 199, 0.05) == "members"
+    assert _auto_null(30, "gaussian", 9999, 0.01) == "members+data"
+    assert _auto_null(30, 3.0, 999, 0.05) == "data"
+    aligned, _ = simulate_aligned(n_sequences=20, seed=4, plant=(1, "amplitude", 6.0))
+    kw = dict(n_bootstrap=999, random_state=1, realign=False)
+    auto = loo_statistics(DynamicsModel(n_modes=2), aligned, **kw)
+    assert auto.attrs["null_scale"] == "members+data" and auto.attrs["confirmed below"] == 0.05 / 20
+    result = typicality(DynamicsModel(n_modes=2), aligned, **kw)
+    assert result.atypical() == ["s2"]
+    assert "stands only where a simulated null (999 draws" in str(result.summary())
+    assert result.provenance()["null"] == "members+data"
+    assert result.provenance()["null_confirmed_below"] == "0.0025"
+    # the level moves the threshold with it
+    strict = loo_statistics(DynamicsModel(n_modes=2), aligned, level=0.01, **kw)
+    assert strict.attrs["null_scale"] == "members"  # 1/1000 is not below 0.01/20
+
+
+@pytest.mark.parametrize("n_sequences, body, second", [(11, "data", "members"), (20, "members", "data")])
+def test_confirmed_null_is_the_first_above_the_holm_threshold_and_the_larger_below(n_sequences, body, second):
+    """null_scale="A+B": A's p-values; below level/K (the first Holm threshold, the only one a
+    homogeneous population's first flag can pass) the larger of A's and B's, computed on their own."""
+    kw = dict(n_bootstrap=999, random_state=3, realign=False)
+    aligned, _ = simulate_aligned(n_sequences=n_sequences, seed=6, plant=(2, "amplitude", 6.0))
+    tables = {n: loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=n, **kw)
+              for n in (f"{body}+{second}", body, second)}
+    gate = 0.05 / n_sequences
+    combined = tables[f"{body}+{second}"]
+    for key in ("distance p-value", "residual p-value", "typicality p-value"):
+        a, b = tables[body][key].values, tables[second][key].values
+        np.testing.assert_array_equal(combined[key].values, np.where(a >= gate, a, np.maximum(a, b)))
+    p, a = combined["typicality p-value"].values, tables[body]["typicality p-value"].values
+    assert (p[a >= gate] == a[a >= gate]).all() and (p >= a).all()
+    assert (a < gate).any()  # the planted member: the case the rule is for is exercised
+    with pytest.raises(ValueError, match="tails=3"):
+        loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=f"{body}+{second}", tails=3, **kw)
+
+
 def test_both_nulls_keep_the_larger_p_value_of_each():
-    """null_scale="both" (the default below 20): every p-value is the larger of the simulated
+    """null_scale="both": every p-value is the larger of the simulated
     null's (widened by the data) and the members' own, computed on their own."""
     kw = dict(n_bootstrap=199, random_state=3, realign=False)
     aligned, _ = simulate_aligned(n_sequences=11, seed=6, plant=(2, "timing", 5.0))
@@ -369,11 +415,12 @@ def dm_align(trajectories):
 @pytest.mark.slow  # many leave-one-out fits and re-alignments
 @pytest.mark.parametrize("part, size", [("amplitude", 6.0), ("timing", 5.0)])
 def test_default_below_twenty_finds_a_planted_outlier_through_dm_align(part, size):
-    """The default below 20 sequences (null_scale="both", re-aligned with symmetricP1) on the
-    public path: the planted sequence is the only one flagged (the seed of the tests above)."""
+    """The default below 20 sequences (null_scale="data+members", re-aligned with symmetricP1) on
+    the public path: the planted sequence is the only one flagged (the seed of the tests above)."""
     _, trajectories = simulate_aligned(n_sequences=11, seed=31, plant=(4, part, size))
     res = typicality(DynamicsModel(), dm_align(trajectories), n_bootstrap=999, random_state=0)
-    assert res.table.attrs["null_scale"] == "both" and res.table.attrs["realign_step_pattern"] == "symmetricP1"
+    assert res.table.attrs["null_scale"] == "data+members"
+    assert res.table.attrs["realign_step_pattern"] == "symmetricP1"
     assert res.atypical() == ["s5"], res.to_dataframe()
 
 
