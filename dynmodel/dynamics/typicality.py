@@ -181,9 +181,12 @@ populations with a flag):
     used before (6000+, planted 400000+), through the public path: populations of 11,
     family-wise 3.3 % (1.6-6.0) of 300, 5.0 % (4.3-5.8) at 0.05, a 5 SD outlier flagged in
     86.7 % (timing) and 96.7 % (amplitude), 3 SD 35.0 % and 71.7 %; of 30, family-wise 6.0 %
-    (2.8-11.1) of 150 synthetic populations and 1.7 % (0.5-3.8) of 300 that say bbaf2n (the
-    members' null alone had 9 % of 300 there), 4.4-4.5 % at 0.05; timing 5 SD 91.7 %,
-    amplitude 100 %. ``benchmarks/README.md`` (round six) has the rest;
+    (2.8-11.1) of 150 synthetic populations, 1.7 % (0.5-3.8) of 300 that say bbaf2n (the
+    members' null alone had 9 % of 300 there) and 2 % lbbc2a, 4.4-5.0 % at 0.05; timing 5 SD
+    91.7 %, amplitude 100 %. **Not met**: 7.7 % (4.9-11.3) of 300 that say swiz3n, whose
+    flagged members' re-alignments froze 22 % of frames against 9 % (both nulls agree on
+    them; the frozen fraction cannot discount them, as a planted timing outlier freezes more
+    too). ``benchmarks/README.md`` (round six) has the rest;
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
@@ -523,10 +526,10 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         each shared direction a Student t with that many degrees of freedom (> 2), for
         heavy-tailed populations (module docstring, item 9; the simulated null is then used at
         every size). Measured through the public path (fresh seeds): ``tails=3`` holds the
-        family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 21 % and
-        47 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
-        populations (against 80 % and 92 % with the default). It is not the default for that reason: with so few speakers
-        nothing can have both (module docstring).
+        family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 22 % and
+        45 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
+        populations (against 87 % and 92 % with the default). It is not the default for that
+        reason: with so few speakers nothing can have both (module docstring).
     null_scale : {"auto", "data+members", "members+data", "both", "members", "data", "model"}
         The null each part (distance, residual) is judged against. "auto" (default, with
         ``tails="gaussian"``): "data+members" below ``MEMBERS_NULL_FROM`` = 20 sequences,
@@ -534,8 +537,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         sequences), "members" beyond; "data" with ``tails=``. "A+B": A's p-values, and below
         ``level / K`` (the first Holm threshold, where a flag is made) the larger of A's and
         B's, so a flag needs both nulls while the body keeps A's calibration (module docstring,
-        item 16; fresh seeds: family-wise 3.3 % at n = 11 and 1.7-6.0 % at 30, with 4.4-5.0 %
-        of p-values at 0.05). The table's ``attrs["confirmed below"]`` is ``level / K``.
+        item 16; fresh seeds: family-wise 3.3 % at n = 11 and 1.7-6.0 % at 30, 7.7 % on
+        content like GRID swiz3n's, with 4.4-5.0 % of p-values at 0.05). The table's ``attrs["confirmed below"]`` is ``level / K``.
         "both": each p-value the larger of the "data" and the "members" one everywhere
         (item 15): the same flags, conservative in the body (3.3-3.9 % at 0.05).
         "members": each sequence's log statistic against the prediction interval of the *other*
@@ -910,6 +913,17 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
                            realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor,
                            realign_step_pattern=realign_step_pattern, level=level)
     p = table["typicality p-value"].values
+    smallest = 1.0 / (n_bootstrap + 1)  # the smallest p-value a simulated null can give
+    if (correction in ("holm", "bonferroni") and table.attrs.get("null_scale") != "members"
+            and smallest > level / len(p)):
+        from ..exceptions import ATTR, QualityWarning, recorded_warnings, warn
+
+        note = recorded_warnings(warn(QualityWarning(
+            f"no sequence can be flagged: with n_bootstrap={n_bootstrap} simulated draws the smallest "
+            f"p-value is {smallest:.2g}, above the first {correction.title()} threshold level/K = "
+            f"{level:g}/{len(p)} = {level / len(p):.2g}. Use n_bootstrap >= {int(np.ceil(2 * len(p) / level))}."),
+            xr.Dataset(), stacklevel=2))
+        table.attrs[ATTR] = "\n".join([x for x in [table.attrs.get(ATTR, "")] if x] + note)
     corrected = p if correction == "none" else multipletests(p, alpha=level, method=correction)[1]
     table["corrected p-value"] = corrected
     table[f"atypical at {100 * level:g} %"] = corrected <= level

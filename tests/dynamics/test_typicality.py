@@ -436,3 +436,16 @@ def test_plain_words_call_out_a_clip_that_froze_more_than_the_others():
     text = explain_typicality(t)
     assert "check it" in text["s6"] and "froze 45 % of frames (median 24 %)" in text["s6"]
     assert not text.drop("s6").str.contains("check it").any()
+
+
+def test_too_few_simulated_draws_to_flag_anyone_warns_and_is_recorded():
+    """With 199 draws the smallest p-value is 1/200 = 0.005, above Holm's first threshold for 11
+    sequences (0.05/11): nothing can be flagged, and the user is told how many draws are needed."""
+    from dynmodel.exceptions import QualityWarning
+
+    aligned, _ = simulate_aligned(n_sequences=11, seed=6, plant=(2, "amplitude", 6.0))
+    with pytest.warns(QualityWarning, match=r"no sequence can be flagged.*n_bootstrap >= 440"):
+        few = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=199, realign=False)
+    assert few.atypical() == [] and "n_bootstrap >= 440" in few.table.attrs["dynmodel_warnings"]
+    enough = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=999, realign=False)
+    assert "dynmodel_warnings" not in enough.table.attrs and enough.atypical() == ["s3"]
