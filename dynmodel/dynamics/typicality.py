@@ -538,7 +538,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         ``level / K`` (the first Holm threshold, where a flag is made) the larger of A's and
         B's, so a flag needs both nulls while the body keeps A's calibration (module docstring,
         item 16; fresh seeds: family-wise 3.3 % at n = 11 and 1.7-6.0 % at 30, 7.7 % on
-        content like GRID swiz3n's, with 4.4-5.0 % of p-values at 0.05). The table's ``attrs["confirmed below"]`` is ``level / K``.
+        content like GRID swiz3n's, with 4.4-5.0 % of p-values at 0.05). The table's
+        ``attrs["confirmed below"]`` is ``level / K``.
         "both": each p-value the larger of the "data" and the "members" one everywhere
         (item 15): the same flags, conservative in the body (3.3-3.9 % at 0.05).
         "members": each sequence's log statistic against the prediction interval of the *other*
@@ -702,7 +703,7 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
     and below ``gate`` (the first Holm threshold, ``level / K``) the larger of A's and B's: a
     flag needs both nulls (item 16)."""
     if "+" in null_scale:
-        first, second = null_scale.split("+")
+        first = null_scale.split("+")[0]
         body = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "data")
         members = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "members")
         if first == "members":
