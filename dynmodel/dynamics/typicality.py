@@ -116,8 +116,8 @@ populations with a flag):
     populations). At n = 11 it changes nothing (there, the 90th percentile would cost timing
     power: 78 % -> 72 %).
 13. *from 20 sequences, the members' own null* (``null_scale="members"``; from
-    ``MEMBERS_NULL_FROM`` = 20 sequences the default's first null, item 16): with many members the simulated null's far tail was
-    still too light (Gaussian populations of 30 through ``dm.align``: family-wise 17 % with
+    ``MEMBERS_NULL_FROM`` = 20 sequences the default's first null, item 16): with many members
+    the simulated null's far tail was still too light (Gaussian populations of 30 through ``dm.align``: family-wise 17 % with
     "data"). The flagged members were among the population's most extreme in truth (true
     norm 2.6-5.1 SD, rank 1-3 of 30 in 13 of 17), with a residual p-value of 0.001 (the
     smallest 999 draws give), although their log residual lay a median of 3.2 SD above the
