@@ -66,7 +66,7 @@ def test_demo_writes_every_dataset_and_the_stimuli(demo):
     # under symmetricP1 every clip holds ~20 % of frames: none is told to check it for that alone
     assert words["in plain words"].str.contains("check it").sum() <= 2
     report = (out / "report.html").read_text()  # and the report says how they were judged
-    assert "DTW step pattern symmetricP1" in report and "flagged only where both agree" in report
+    assert "DTW step pattern symmetricP1" in report and "so a flag needs both nulls" in report
 
 
 @pytest.mark.slow
