@@ -694,7 +694,13 @@ def _auto_null(n_sequences, tails, n_bootstrap, level):
     if n_sequences < MEMBERS_NULL_FROM:
         return "data+members"
     # the simulated null can confirm a flag only if its smallest p-value lies below level / K
-    return "members+data" if 1.0 / (n_bootstrap + 1) < level / n_sequences else "members"
+    return "members+data" if _can_flag(n_bootstrap, level, n_sequences) else "members"
+
+
+def _can_flag(n_bootstrap, level, n_sequences):
+    """Whether a simulated null's smallest p-value, ``1/(n_bootstrap + 1)``, lies below the first
+    family-wise threshold ``level / K`` (if not, no sequence it judges can be flagged)."""
+    return 1.0 / (n_bootstrap + 1) < level / n_sequences
 
 
 def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
@@ -702,14 +708,15 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
     their min-P combination (module docstring, items 7 and 11). With ``"A+B"``, A's p-values,
     and below ``gate`` (the first Holm threshold, ``level / K``) the larger of A's and B's: a
     flag needs both nulls (item 16)."""
+    if null_scale == "both":  # the larger p-value everywhere: "data+members" confirmed at every level
+        null_scale, gate = "data+members", np.inf
     if "+" in null_scale:
-        first = null_scale.split("+")[0]
         body = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "data")
         members = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "members")
-        if first == "members":
+        if null_scale == "members+data":  # the simulated columns stay the simulated null's
             body, members = members, body
-            body["typicality p-value (model null)"] = members["typicality p-value (model null)"]
-            body["null widened by"] = members["null widened by"]
+            for key in ("typicality p-value (model null)", "null widened by"):
+                body[key] = members[key]
         for key in ("distance p-value", "residual p-value", "typicality p-value"):
             body[key] = np.where(body[key] >= gate, body[key], np.maximum(body[key], members[key]))
         return body
@@ -718,12 +725,6 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
         return {"distance p-value": p_d, "residual p-value": p_r,
                 "typicality p-value (model null)": np.full(len(d2), np.nan), "typicality p-value": combined,
                 "null widened by": np.full(len(d2), np.nan)}
-    if null_scale == "both":  # each p-value the larger of the two nulls': flagged only where both agree
-        data = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "data")
-        members = _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, "members")
-        for key in ("distance p-value", "residual p-value", "typicality p-value"):
-            data[key] = np.maximum(data[key], members[key])
-        return data
     d2_b, ratio_b = _simulated_null(nulls, n_bootstrap, rng, tails)
 
     def tail(values, null):
@@ -736,7 +737,7 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
     # says is not evidence against anyone). The median: one atypical sequence barely moves it.
     # Each part is checked on its own; scaling a null does not change its draws' order.
     def widen(observed, null):
-        if null_scale not in ("data", "both"):
+        if null_scale != "data":
             return 1.0
         # the median, and the upper quantiles that at least 3 members lie above (so that one
         # atypical member cannot move them): 0.75 from 12 members, 0.9 from 30 (item 12)
@@ -914,14 +915,13 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
                            realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor,
                            realign_step_pattern=realign_step_pattern, level=level)
     p = table["typicality p-value"].values
-    smallest = 1.0 / (n_bootstrap + 1)  # the smallest p-value a simulated null can give
     if (correction in ("holm", "bonferroni") and table.attrs.get("null_scale") != "members"
-            and smallest > level / len(p)):
+            and not _can_flag(n_bootstrap, level, len(p))):
         from ..exceptions import ATTR, QualityWarning, recorded_warnings, warn
 
         note = recorded_warnings(warn(QualityWarning(
             f"no sequence can be flagged: with n_bootstrap={n_bootstrap} simulated draws the smallest "
-            f"p-value is {smallest:.2g}, above the first {correction.title()} threshold level/K = "
+            f"p-value is {1 / (n_bootstrap + 1):.2g}, above the first {correction.title()} threshold level/K = "
             f"{level:g}/{len(p)} = {level / len(p):.2g}. Use n_bootstrap >= {int(np.ceil(2 * len(p) / level))}."),
             xr.Dataset(), stacklevel=2))
         table.attrs[ATTR] = "\n".join([x for x in [table.attrs.get(ATTR, "")] if x] + note)
