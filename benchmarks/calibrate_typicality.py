@@ -65,11 +65,14 @@ def judged(args, seed, tails, plant=None):
     start = time.perf_counter()
     result = dm.fit_dynamics(aligned, n_bootstrap=args.bootstrap, random_state=seed, tails=args.null_tails,
                              rate_floor=args.rate_floor, null_scale=args.null_scale,
-                             realign_step_pattern=args.realign_step_pattern)
+                             realign_step_pattern=args.realign_step_pattern,
+                             realign_smoothing=args.realign_smoothing, confirm_smoothing=args.confirm_smoothing)
     seconds = time.perf_counter() - start
     table = result.typicality.to_dataframe()
     table.attrs["seconds"] = seconds
     table["re-aligned with"] = result.typicality.table.attrs.get("realign_step_pattern", "")
+    table["re-aligned on smoothing"] = result.typicality.table.attrs.get("realign_smoothing", -1)
+    table["confirmed by smoothing"] = result.typicality.table.attrs.get("confirmed by smoothing", -1)
     table["is reference"] = table.index == aligned.attrs["reference"]
     truth = simulated.attrs["coefficient_norm"]
     table["true norm"] = truth
@@ -115,6 +118,8 @@ def homogeneous(args, population):
         "all: median true norm": all_p["true norm"].median(),
         "mean modes used": all_p["modes used"].mean(),
         "re-aligned with symmetricP1 (%)": 100 * np.mean([t["re-aligned with"].iloc[0] == "symmetricP1" for t in tables]),
+        "re-aligned on smoothing (frames)": ",".join(sorted({str(t["re-aligned on smoothing"].iloc[0]) for t in tables})),
+        "confirmed by smoothing (frames)": ",".join(sorted({str(t["confirmed by smoothing"].iloc[0]) for t in tables})),
         "seconds per population": np.mean([t.attrs.get("seconds", np.nan) for t in tables]),
     }, all_p
 
@@ -161,6 +166,11 @@ def main(argv=None):
     ap.add_argument("--realign-step-pattern", default="auto", type=lambda v: None if v == "none" else v,
                     help="typicality's re-alignment step pattern (default auto: symmetricP1, dm.align's with "
                          "--null-tails; 'none': as dm.align did)")
+    ap.add_argument("--realign-smoothing", default=None, type=lambda v: None if v == "none" else int(v),
+                    help="typicality's realign_smoothing (default: as dm.align did)")
+    ap.add_argument("--confirm-smoothing", default="auto", type=lambda v: v if v == "auto" else (None if v == "none" else int(v)),
+                    help="typicality's confirm_smoothing (default auto: 9 frames from 20 sequences; 'none': no second "
+                         "re-alignment)")
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
     args.template_array = None if args.template is None else grid_template(args.template)
@@ -184,6 +194,7 @@ def main(argv=None):
     if args.step_pattern != "symmetric1":
         path += f"; dm.align step pattern {args.step_pattern}"
     path += f"; re-aligned with {args.realign_step_pattern or args.step_pattern} (the realign_step_pattern option)"
+    path += f", realign_smoothing={args.realign_smoothing}, confirm_smoothing={args.confirm_smoothing}"
     print(f"\nHomogeneous populations of {args.sequences} ({path}; {args.bootstrap} null draws; Holm at 5 %)")
     print(pd.DataFrame(calib).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     if power:

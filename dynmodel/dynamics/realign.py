@@ -42,7 +42,7 @@ import xarray as xr
 from .. import _dims as D
 from ..alignment import timemap as tm
 from ..alignment.common import PIPELINE_DEFAULTS, _check_method, alignment_features
-from .._validation import check_option
+from .._validation import check_int, check_option
 from ..alignment.consensus import consensus_warp
 from ..alignment.dtw import STEP_PATTERNS
 from ..datasets import frame_rate
@@ -122,7 +122,7 @@ def _subgraph(graph, keep):
                           graph.dense_cost()[np.ix_(keep, keep)], results, graph.normalized, graph.parameters)
 
 
-def leave_one_out_alignments(aligned, consensus=None, step_pattern=None) -> dict:
+def leave_one_out_alignments(aligned, consensus=None, step_pattern=None, smoothing=None) -> dict:
     """Every sequence on a common time base made without it (see the module docstring).
 
     Parameters
@@ -140,6 +140,11 @@ def leave_one_out_alignments(aligned, consensus=None, step_pattern=None) -> dict
         that step pattern leaves a pair of sequences without a warping path (one more than about
         twice as long as the other), the re-alignment takes ``dm.align``'s instead, warns
         (:class:`~dynmodel.QualityWarning`) and records it in ``attrs["dynmodel_warnings"]``.
+    smoothing : int or None
+        Savitzky-Golay window (frames) of the features the re-alignment's DTW compares (0: none).
+        None: as ``dm.align`` did. The time maps it finds warp the stored (unsmoothed)
+        trajectories, so only the alignment sees the smoothing. Typicality passes 9 from 20
+        sequences (its ``realign_smoothing``).
 
     Returns
     -------
@@ -154,10 +159,10 @@ def leave_one_out_alignments(aligned, consensus=None, step_pattern=None) -> dict
     >>> list(leave_one_out_alignments(aligned)) == [str(s) for s in aligned.sequence.values]
     True
     """
-    return realignments(aligned, consensus, step_pattern)[1]
+    return realignments(aligned, consensus, step_pattern, smoothing)[1]
 
 
-def realignments(aligned, consensus=None, step_pattern=None):
+def realignments(aligned, consensus=None, step_pattern=None, smoothing=None):
     """All sequences re-aligned among themselves, and each one on a time base made without it.
 
     The same graph and warps serve both, so the first (what a model "fitted on all sequences"
@@ -173,6 +178,8 @@ def realignments(aligned, consensus=None, step_pattern=None):
         As for :func:`leave_one_out_alignments`.
     step_pattern : str or None
         As for :func:`leave_one_out_alignments`.
+    smoothing : int or None
+        As for :func:`leave_one_out_alignments`.
 
     Returns
     -------
@@ -181,7 +188,7 @@ def realignments(aligned, consensus=None, step_pattern=None):
         ``aligned`` dataset; with ``consensus=None``, ``step_pattern=None`` and a dataset from
         ``dm.align`` it has the time maps ``dm.align`` gave. ``attrs["step_pattern"]`` is the
         step pattern used (``attrs["dynmodel_warnings"]`` says why, when it is not the one
-        asked for).
+        asked for); ``attrs["smoothing"]`` the feature smoothing the DTW compared (frames).
     cases : dict of str to LeaveOneOut
         As :func:`leave_one_out_alignments` returns.
 
@@ -205,7 +212,8 @@ def realignments(aligned, consensus=None, step_pattern=None):
     weights = tuple(weights) if isinstance(weights, list) else weights
     smooth, normalized = bool(args.pop("smooth")), bool(args.pop("normalized"))
     features = str(args.pop("features", "face"))
-    smoothing = int(args.pop("smoothing", 0))
+    as_smoothed = int(args.pop("smoothing", 0))
+    smoothing = as_smoothed if smoothing is None else check_int("smoothing", smoothing, low=0)
     audio_balance = float(args.pop("audio_balance", PIPELINE_DEFAULTS["audio_balance"]))
     consensus_used = bool(args.pop("consensus", False))
     consensus = consensus_used if consensus is None else bool(check_option("consensus", consensus, (True, False)))
@@ -268,7 +276,7 @@ def realignments(aligned, consensus=None, step_pattern=None):
              "frozen_fraction": ((D.SEQUENCE,), np.array([r.frozen_fraction for r in rows])),
              "path": ((D.SEQUENCE,), [path_text(r.path) for r in rows])},
             coords={D.SEQUENCE: sub.names, D.MODE: modes},
-            attrs={"reference": reference, "fps": fps, "step_pattern": used, **recorded},
+            attrs={"reference": reference, "fps": fps, "step_pattern": used, "smoothing": smoothing, **recorded},
         )
 
     everyone = among_themselves(list(range(len(names))))

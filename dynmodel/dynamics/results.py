@@ -390,6 +390,11 @@ class TypicalityResults:
                 # below this p-value the second null of "data+members" / "members+data" must agree
                 "null_confirmed_below": _gate_text(self.table.attrs.get("confirmed below")),
                 "realign_step_pattern": str(self.table.attrs.get("realign_step_pattern", "")),
+                # the Savitzky-Golay window (frames) of the features the re-alignment compared
+                "realign_smoothing": str(self.table.attrs.get("realign_smoothing", "")),
+                # below null_confirmed_below, a re-alignment on features smoothed over this many
+                # frames must agree (-1: none)
+                "realign_confirm_smoothing": str(self.table.attrs.get("confirmed by smoothing", "")),
                 **{f"model_{k}": ("" if v is None else v) for k, v in self.params.items()}}
 
     def method(self) -> str:
@@ -413,19 +418,31 @@ class TypicalityResults:
                 "none": "no"}[self.correction]
         flagged = self.atypical()
         pattern = self.table.attrs.get("realign_step_pattern")
+        smoothing = self.table.attrs.get("realign_smoothing", 0)
         realigned = (" on a common time base made without it (the alignment redone without it"
                      + (f", DTW step pattern {pattern}" if pattern else "")
+                     + (f", comparing features smoothed over {smoothing} frames" if smoothing and smoothing > 0 else "")
                      + ", so the reference is judged like everyone else)") if self.realigned else ""
         return (
             f"Each sequence is judged{realigned} by a model fitted without it (leave-one-out): its Mahalanobis "
             f"distance in {_modes_used(self.table)} modes and its residual (what those modes miss) are "
-            f"{self._null_text()}, so either can flag. "
+            f"{self._null_text()}, so either can flag. {self._confirm_text()}"
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
             f"{', '.join(flagged) if flagged else 'none'}. A p-value says how surprising a speaker's dynamics "
             f"would be if all came from one population; it says neither how large nor what kind of "
             f"difference (see the scores), and a clip the alignment handled badly can look atypical "
             f"(the frozen-frames column)."
         )
+
+    def _confirm_text(self) -> str:
+        confirm = self.table.attrs.get("confirmed by smoothing", -1)
+        if confirm is None or confirm < 0:
+            return ""
+        gate = self.table.attrs.get("confirmed below", self.level / len(self.table))
+        how = f"on features smoothed over {confirm} frames" if confirm else "on unsmoothed features"
+        return (f"The alignment was also redone {how}, and a p-value below {gate:.2g} stands only where that "
+                f"re-alignment finds it too (the larger p-value is kept): an alignment error depends on what "
+                f"the DTW compares, odd timing shows in both (the default from 20 to 49 sequences). ")
 
     def _null_text(self) -> str:
         null = self.table.attrs.get("null_scale")
@@ -661,13 +678,14 @@ class DynamicsResults:
 def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weight=0.5, min_rate=None, level=0.05,
                  correction="holm", n_bootstrap=999, random_state=0, typicality=True, realign="auto",
                  tails="gaussian", null_scale="auto", rate_floor=0.45,
-                 realign_step_pattern="auto") -> DynamicsResults:
+                 realign_step_pattern="auto", realign_smoothing=None,
+                 confirm_smoothing="auto") -> DynamicsResults:
     """Fit a :class:`DynamicsModel`, score every sequence and judge its typicality, in one call.
 
     ``n_modes``, ``variance``, ``part``, ``timing_weight`` and ``min_rate`` are the model's
     (:class:`DynamicsModel`); ``level``, ``correction``, ``n_bootstrap``, ``random_state``,
-    ``realign``, ``tails``, ``null_scale``, ``rate_floor`` and ``realign_step_pattern`` the typicality's
-    (:func:`dynmodel.dynamics.typicality.typicality`).
+    ``realign``, ``tails``, ``null_scale``, ``rate_floor``, ``realign_step_pattern``,
+    ``realign_smoothing`` and ``confirm_smoothing`` the typicality's (:func:`dynmodel.dynamics.typicality.typicality`).
 
     Parameters
     ----------
@@ -685,12 +703,14 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         Seed of the simulation.
     typicality : bool
         Judge the typicality (False: only fit and score).
-    realign, tails, null_scale, rate_floor, realign_step_pattern
+    realign, tails, null_scale, rate_floor, realign_step_pattern, realign_smoothing, confirm_smoothing
         The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
         each sequence on a time base made without it, the null's tails, which null each part is
         judged against (the other members' own statistics from 20 sequences), the floor of
-        frozen time maps' rates, and the re-alignment's DTW step pattern (``"symmetricP1"``
-        unless ``tails=`` is set).
+        frozen time maps' rates, the re-alignment's DTW step pattern (``"symmetricP1"``
+        unless ``tails=`` is set), the smoothing of the features it compares (``dm.align``'s),
+        and that of a second re-alignment which must agree where a flag is made (9 frames from
+        20 to 49 sequences).
 
     Returns
     -------
@@ -712,6 +732,7 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
                           min_rate=min_rate).fit(aligned)
     typ = judge(model, aligned, level=level, correction=correction, n_bootstrap=n_bootstrap,
                 random_state=random_state, realign=realign, tails=tails, null_scale=null_scale,
-                rate_floor=rate_floor, realign_step_pattern=realign_step_pattern) if typicality else None
+                rate_floor=rate_floor, realign_step_pattern=realign_step_pattern,
+                realign_smoothing=realign_smoothing, confirm_smoothing=confirm_smoothing) if typicality else None
     return DynamicsResults(model=model, scores=model.transform(aligned), typicality=typ,
                            sequences=[str(s) for s in aligned[D.SEQUENCE].values])

@@ -186,7 +186,23 @@ populations with a flag):
     91.7 %, amplitude 100 %. **Not met**: 7.7 % (4.9-11.3) of 300 that say swiz3n, whose
     flagged members' re-alignments froze 22 % of frames against 9 % (both nulls agree on
     them; the frozen fraction cannot discount them, as a planted timing outlier freezes more
-    too). ``benchmarks/README.md`` (round six) has the rest;
+    too). ``benchmarks/README.md`` (round six) has the rest; item 17 fixes it;
+17. *a second re-alignment where a flag is made* (``confirm_smoothing=9``, the default from 20
+    sequences, with either Gaussian null). The members flagged in populations of 30 that say
+    swiz3n were artefacts of one re-alignment's path: on features smoothed over 9 frames
+    (Savitzky-Golay, ``dm.align``'s default on real speech) the same re-alignment finds other
+    paths, and 8 of the 8 members flagged on seeds 6000-6099 were no longer flagged (the
+    smoothed re-alignment flagged 4 others). As with the nulls (item 16), each p-value is the
+    first re-alignment's, and below ``level / K`` the larger of the two re-alignments'; so a
+    flag needs both paths to find the member far, while odd timing shows in both. The
+    smoothed re-alignment, as accurate on timing as the first, is the confirming one; three
+    others were tried and not kept (chosen on seeds 6000-6099 and 400000-400059, then checked on
+    seeds 8000+ and 700000+): the smoothed re-alignment *instead* of the first (swiz3n 8 % ->
+    4 %, but on seeds 8000+ lbbc2a rose to 13 % and the n = 20 populations to 6.7 %, timing 5
+    SD 77 %); confirmation by the step pattern ``symmetric2`` (swiz3n 3.0 % of 300 on seeds
+    7000+, but its timing is less accurate: a 5 SD timing outlier among 20 flagged in 68 %, among
+    30 in 75 %, 3 SD 8 %); by ``symmetric1`` (similar, 3 SD 18 %). On seeds never used
+    before (homogeneous 9000+, planted 700000+), through the public path: «FRESH»;
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
@@ -215,7 +231,8 @@ tighter still: even a test that knew every speaker's *true* coefficients could n
 family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
 caught in 16 %). The default therefore stays Gaussian: the simulated null widened by the data up
 to 19 sequences, the members' own from 20, each confirmed by the other where it would flag (item
-16; on t3 populations of 11 it flags 23 %, as "both" does). ``tails=3`` is
+16; on t3 populations of 11 it flags 23 %, as "both" does), and from 20 by a second
+re-alignment (item 17). ``tails=3`` is
 the option for a user who knows the population is heavy-tailed and accepts the lost power
 (item 9).
 Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
@@ -275,6 +292,12 @@ MEMBERS_NULL_FROM = 20
 #: the DTW step pattern of the leave-one-out re-alignment with the Gaussian nulls
 #: (``realign_step_pattern="auto"``; item 14)
 REALIGN_STEP_PATTERN = "symmetricP1"
+#: the Savitzky-Golay window (frames) of the features the confirming re-alignment compares from
+#: ``MEMBERS_NULL_FROM`` sequences with the Gaussian nulls (``confirm_smoothing="auto"``; item 17)
+CONFIRM_SMOOTHING = 9
+#: ... up to this many sequences (excluded): measured from 20 to 30; at 100 the members' null
+#: alone held (item 13) and the second re-alignment, which doubles the time, was not measured
+CONFIRM_BELOW = 50
 
 
 def _span(features):
@@ -444,7 +467,7 @@ def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
     return var_unique, honest[None, None, :] / w[:, None, :]
 
 
-def _judged(model, aligned, realign, step_pattern=None):
+def _judged(model, aligned, realign, step_pattern=None, smoothing=None):
     """All sequences as judged, and per sequence: (training dataset, its trajectory (R, M),
     time map (R,), alignment quality)."""
     if realign:
@@ -452,7 +475,7 @@ def _judged(model, aligned, realign, step_pattern=None):
 
         # shortest paths, never consensus routes: see item 5 of the module docstring; the
         # sequences re-aligned all together (for the number of modes) the same way, item 10
-        everyone, cases = realignments(aligned, consensus=False, step_pattern=step_pattern)
+        everyone, cases = realignments(aligned, consensus=False, step_pattern=step_pattern, smoothing=smoothing)
         return everyone, [(name, case.others, case.trajectory, case.time_map, {
             "alignment path": case.path, "alignment cost": case.cost, "frozen frames": case.frozen_fraction})
             for name, case in cases.items()]
@@ -481,7 +504,8 @@ def _tail_scales(tails, shape, rng):
 
 
 def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model", realign="auto", tails="gaussian",
-                   null_scale="auto", rate_floor=0.45, realign_step_pattern="auto", level=0.05):
+                   null_scale="auto", rate_floor=0.45, realign_step_pattern="auto", level=0.05,
+                   realign_smoothing=None, confirm_smoothing="auto"):
     """Leave-one-out distance, residual and simulated-null p-values of every sequence.
 
     Parameters
@@ -538,7 +562,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         ``level / K`` (the first Holm threshold, where a flag is made) the larger of A's and
         B's, so a flag needs both nulls while the body keeps A's calibration (module docstring,
         item 16; fresh seeds: family-wise 3.3 % at n = 11 and 1.7-6.0 % at 30, 7.7 % on
-        content like GRID swiz3n's, with 4.4-5.0 % of p-values at 0.05). The table's
+        content like GRID swiz3n's, with 4.4-5.0 % of p-values at 0.05; from 20 a second
+        re-alignment must agree too: ``confirm_smoothing``, item 17). The table's
         ``attrs["confirmed below"]`` is ``level / K``.
         "both": each p-value the larger of the "data" and the "members" one everywhere
         (item 15): the same flags, conservative in the body (3.3-3.9 % at 0.05).
@@ -565,6 +590,22 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         The family-wise level the p-values will be corrected at (:func:`typicality` passes its
         own): ``level / K`` is where the second null of "data+members" / "members+data" must
         agree.
+    realign_smoothing : int or None
+        Savitzky-Golay window (frames) of the features the re-alignment's DTW compares; the time
+        maps it finds warp the unsmoothed trajectories, which are what is judged. None
+        (default): as ``dm.align`` did; an int: that window (0: none). The table's
+        ``attrs["realign_smoothing"]`` records the one used (-1: not re-aligned).
+    confirm_smoothing : "auto", int or None
+        A second re-alignment, the same but comparing features smoothed over this many frames,
+        that must agree where a flag is made: below ``level / K`` each p-value is the larger of
+        the two re-alignments' (module docstring, item 17). "auto" (default): from
+        ``MEMBERS_NULL_FROM`` = 20 to 49 sequences (``CONFIRM_BELOW`` = 50) with the Gaussian
+        nulls, ``CONFIRM_SMOOTHING`` = 9 frames (``dm.align``'s default on real speech; 0 when
+        the first re-alignment already compared 9); none below 20 (it cost timing power there),
+        from 50 (not measured there) or with ``tails=``. None: no second re-alignment. The table's
+        ``attrs["confirmed by smoothing"]`` is its window (-1 for none), and the columns
+        "typicality p-value (confirming re-alignment)" and "frozen frames (confirming
+        re-alignment)" show what it found.
 
     Returns
     -------
@@ -585,6 +626,10 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     check_option("realign", realign, ("auto", True, False))
     check_option("null_scale", null_scale, NULL_SCALES)
     check_option("realign_step_pattern", realign_step_pattern, ("auto", None, *STEP_PATTERNS))
+    if realign_smoothing is not None:
+        check_int("realign_smoothing", realign_smoothing, low=0)
+    if confirm_smoothing not in ("auto", None):
+        check_int("confirm_smoothing", confirm_smoothing, low=0)
     if tails != "gaussian":
         check_range("tails", tails, low=2, low_inclusive=False)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
@@ -619,7 +664,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         params["min_rate"] = check_range("rate_floor", rate_floor, low=0, high=1, low_inclusive=False)
     if realign_step_pattern == "auto":  # item 14: the heavy-tailed null was calibrated on dm.align's
         realign_step_pattern = REALIGN_STEP_PATTERN if tails == "gaussian" else None
-    everyone, judged = _judged(model, aligned, realign, realign_step_pattern)
+    everyone, judged = _judged(model, aligned, realign, realign_step_pattern, realign_smoothing)
     full = DynamicsModel(**params).fit(everyone)
     if modes == "model":
         q = min(full.n_modes_, MAX_MODES)
@@ -669,6 +714,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     table = pd.DataFrame(rows).set_index("sequence")[order]
     table.attrs["realigned"] = bool(realign)
     table.attrs["realign_step_pattern"] = str(everyone.attrs.get("step_pattern", "")) if realign else ""
+    table.attrs["realign_smoothing"] = int(everyone.attrs.get("smoothing", 0)) if realign else -1
     notes += recorded_warnings(everyone) if realign else []
     if notes:
         table.attrs[ATTR] = "\n".join(notes)
@@ -676,7 +722,60 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     table.attrs["null_scale"] = null_scale
     table.attrs["confirmed below"] = level / K if "+" in null_scale else np.nan
     table.attrs["rate_floor"] = params.get("min_rate")
+    table.attrs["confirmed by smoothing"] = -1
+    confirm = _confirming_smoothing(confirm_smoothing, realign, tails, K, table.attrs["realign_smoothing"])
+    if confirm is not None:
+        _confirm(table, loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=rng, modes=modes,
+                                       realign=True, tails=tails, null_scale=null_scale, rate_floor=rate_floor,
+                                       realign_step_pattern=realign_step_pattern, level=level,
+                                       realign_smoothing=confirm, confirm_smoothing=None),
+                 level / K)
     return table
+
+
+def _confirming_smoothing(asked, realign, tails, n_sequences, first):
+    """The feature smoothing (frames) of the confirming re-alignment, None for none (module
+    docstring, item 17); ``first`` is the smoothing the sequences were re-aligned on.
+
+    Examples
+    --------
+    >>> _confirming_smoothing("auto", True, "gaussian", 30, 0), _confirming_smoothing("auto", True, "gaussian", 30, 9)
+    (9, 0)
+    >>> _confirming_smoothing("auto", True, "gaussian", 11, 0), _confirming_smoothing("auto", True, "gaussian", 50, 0)
+    (None, None)
+    >>> _confirming_smoothing("auto", True, 3.0, 30, 0) is None
+    True
+    """
+    if asked == "auto":
+        if not realign or tails != "gaussian" or not MEMBERS_NULL_FROM <= n_sequences < CONFIRM_BELOW:
+            return None
+        return CONFIRM_SMOOTHING if first != CONFIRM_SMOOTHING else 0
+    if asked is not None and not realign:
+        raise ValueError(f"confirm_smoothing={asked!r} asks for a second re-alignment, but the sequences are not "
+                         f"re-aligned (realign=False, or a dataset that cannot be: see the warning). Pass "
+                         f"confirm_smoothing=None, or align with dm.align(..., features='face', smoothing=0).")
+    if asked is not None and asked == first:
+        raise ValueError(f"confirm_smoothing={asked!r} is the smoothing the sequences are already re-aligned on; a "
+                         f"confirmation needs a different one (e.g. 0 or 9), or None.")
+    return asked
+
+
+def _confirm(table, second, gate):
+    """Below ``gate`` each p-value becomes the larger of ``table``'s and the confirming
+    re-alignment's (``second``), in place; the confirming p-values and frozen frames are kept as
+    columns and the attrs say which smoothing confirmed (module docstring, item 17)."""
+    other = second.reindex(table.index)
+    for key in ("distance p-value", "residual p-value", "typicality p-value"):
+        first = table[key].values
+        table[key] = np.where(first >= gate, first, np.maximum(first, other[key].values))
+    table["typicality p-value (confirming re-alignment)"] = other["typicality p-value"].values
+    table["frozen frames (confirming re-alignment)"] = other["frozen frames"].values
+    table.attrs["confirmed by smoothing"] = int(second.attrs["realign_smoothing"])
+    from ..exceptions import ATTR
+
+    notes = [x for x in (table.attrs.get(ATTR, ""), second.attrs.get(ATTR, "")) if x]
+    if notes:
+        table.attrs[ATTR] = "\n".join(dict.fromkeys("\n".join(notes).split("\n")))
 
 
 def _auto_null(n_sequences, tails, n_bootstrap, level):
@@ -864,7 +963,7 @@ def _simulated_null(nulls, n_draws, rng, tails):
 
 def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, random_state=0, modes="model",
                realign="auto", tails="gaussian", null_scale="auto", rate_floor=0.45,
-               realign_step_pattern="auto"):
+               realign_step_pattern="auto", realign_smoothing=None, confirm_smoothing="auto"):
     """Typicality of every sequence's dynamics, with a correction for testing many.
 
     Parameters
@@ -894,6 +993,12 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     realign_step_pattern : str or None
         The re-alignment's DTW step pattern (see :func:`loo_statistics`); "auto":
         ``"symmetricP1"``, or ``dm.align``'s with ``tails=``.
+    realign_smoothing : int or None
+        The smoothing (frames) of the features the re-alignment compares (see
+        :func:`loo_statistics`); None: ``dm.align``'s.
+    confirm_smoothing : "auto", int or None
+        The smoothing of a second re-alignment that must agree where a flag is made (see
+        :func:`loo_statistics`); "auto": 9 frames from 20 to 49 sequences, none otherwise.
 
     Returns
     -------
@@ -913,7 +1018,8 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     check_option("correction", correction, CORRECTIONS)
     table = loo_statistics(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes,
                            realign=realign, tails=tails, null_scale=null_scale, rate_floor=rate_floor,
-                           realign_step_pattern=realign_step_pattern, level=level)
+                           realign_step_pattern=realign_step_pattern, level=level,
+                           realign_smoothing=realign_smoothing, confirm_smoothing=confirm_smoothing)
     p = table["typicality p-value"].values
     if (correction in ("holm", "bonferroni") and table.attrs.get("null_scale") != "members"
             and not _can_flag(n_bootstrap, level, len(p))):

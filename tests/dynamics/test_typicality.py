@@ -359,6 +359,99 @@ def test_confirmed_null_is_the_first_above_the_holm_threshold_and_the_larger_bel
         loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=f"{body}+{second}", tails=3, **kw)
 
 
+def test_confirming_realignment_is_the_first_above_the_holm_threshold_and_the_larger_below():
+    """From 20 sequences a second re-alignment, on features smoothed over 9 frames, must agree
+    below level/K: each p-value is the first re-alignment's, and below the threshold the larger
+    of the two, each computed on its own (the same generator, consumed in the same order)."""
+    from dynmodel.dynamics.typicality import CONFIRM_SMOOTHING
+
+    assert CONFIRM_SMOOTHING == 9
+    _, trajectories = simulate_aligned(n_sequences=20, seed=400003, plant=(0, "timing", 5.0))
+    aligned = dm_align(trajectories)
+    combined = loo_statistics(DynamicsModel(), aligned, random_state=np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    first = loo_statistics(DynamicsModel(), aligned, random_state=rng, confirm_smoothing=None)
+    second = loo_statistics(DynamicsModel(), aligned, random_state=rng, realign_smoothing=9, confirm_smoothing=None)
+    assert combined.attrs["confirmed by smoothing"] == 9 and combined.attrs["realign_smoothing"] == 0
+    assert first.attrs["confirmed by smoothing"] == -1 and second.attrs["realign_smoothing"] == 9
+    gate = 0.05 / 20
+    for key in ("distance p-value", "residual p-value", "typicality p-value"):
+        a, b = first[key].values, second[key].values
+        np.testing.assert_array_equal(combined[key].values, np.where(a >= gate, a, np.maximum(a, b)))
+    np.testing.assert_array_equal(combined["typicality p-value (confirming re-alignment)"].values,
+                                  second["typicality p-value"].values)
+    np.testing.assert_array_equal(combined["frozen frames (confirming re-alignment)"].values,
+                                  second["frozen frames"].values)
+    assert not np.allclose(first["typicality p-value"], second["typicality p-value"])  # smoothing changes the paths
+    assert (first["typicality p-value"].values < gate).any()  # the planted member: the branch is exercised
+    result = typicality(DynamicsModel(), aligned)
+    assert result.atypical() == ["s1"]
+    assert "also redone on features smoothed over 9 frames" in result.method()
+    assert result.provenance()["realign_confirm_smoothing"] == "9"
+
+
+def test_smoothed_realignment_warps_the_unsmoothed_trajectories_and_confirm_options():
+    """realign_smoothing: only the DTW sees the smoothing; the judged trajectory is the stored one
+    warped. confirm_smoothing "auto": 9 from 20 to 49 sequences with the Gaussian nulls (0 if the
+    first re-alignment compared 9), none below 20, from 50, with tails= or without a re-alignment."""
+    from dynmodel.alignment import timemap as tm
+    from dynmodel.dynamics.manipulate import source_trajectories
+    from dynmodel.dynamics.realign import leave_one_out_alignments
+    from dynmodel.dynamics.typicality import _confirming_smoothing
+
+    _, trajectories = simulate_aligned(n_sequences=6, seed=3)
+    aligned = dm_align(trajectories)
+    case = leave_one_out_alignments(aligned, consensus=False, step_pattern="symmetricP1", smoothing=9)["s1"]
+    plain = leave_one_out_alignments(aligned, consensus=False, step_pattern="symmetricP1")["s1"]
+    source = source_trajectories(aligned)["trajectory"].sel(sequence="s1").transpose("frame", "mode").values
+    n = int(aligned["n_frames"].sel(sequence="s1"))
+    np.testing.assert_allclose(case.trajectory, tm.resample(source[:n], case.time_map))
+    assert not np.allclose(case.time_map, plain.time_map)
+    assert _confirming_smoothing("auto", True, "gaussian", 20, 0) == 9
+    assert _confirming_smoothing("auto", True, "gaussian", 30, 9) == 0
+    assert _confirming_smoothing("auto", True, "gaussian", 19, 0) is None
+    assert _confirming_smoothing("auto", True, "gaussian", 49, 0) == 9
+    assert _confirming_smoothing("auto", True, "gaussian", 50, 0) is None  # CONFIRM_BELOW
+    assert _confirming_smoothing("auto", True, 3.0, 30, 0) is None
+    assert _confirming_smoothing("auto", False, "gaussian", 30, -1) is None
+    assert _confirming_smoothing(5, True, "gaussian", 11, 0) == 5
+    with pytest.raises(ValueError, match="not re-aligned"):
+        _confirming_smoothing(9, False, "gaussian", 30, -1)
+    with pytest.raises(ValueError, match="already re-aligned on"):
+        _confirming_smoothing(9, True, "gaussian", 30, 9)
+    eleven = loo_statistics(DynamicsModel(), aligned, n_bootstrap=199)
+    assert eleven.attrs["confirmed by smoothing"] == -1 and "typicality p-value (confirming re-alignment)" not in eleven
+    with pytest.raises(ValueError, match="realign_smoothing"):
+        loo_statistics(DynamicsModel(), aligned, realign_smoothing=-1, n_bootstrap=199)
+    with pytest.raises(TypeError, match="confirm_smoothing"):
+        loo_statistics(DynamicsModel(), aligned, confirm_smoothing=2.5, n_bootstrap=199)
+    assert loo_statistics(DynamicsModel(), aligned, realign=False, n_bootstrap=199).attrs["realign_smoothing"] == -1
+
+
+def _grid_template(name):
+    """A bundled GRID clip's face-space trajectory (the README's path), its valid frames."""
+    from dynmodel.landmarks.formats import load_grid_landmarks
+
+    landmarks = dm.interpolate_gaps(load_grid_landmarks(), max_gap=2)
+    trajectories = dm.project(dm.fit_face_models(landmarks), landmarks, space="motion")
+    clip = trajectories.sel(sequence=name)
+    return clip["trajectory"].values[clip["valid"].values]
+
+
+@pytest.mark.slow  # a population of 30, re-aligned twice without every sequence
+def test_confirming_realignment_removes_a_false_flag_on_grid_content():
+    """A homogeneous population of 30 that says GRID swiz3n (round seven's seed 6035): re-aligned
+    once, on the unsmoothed features, s6 is flagged (p = 0.001); the re-alignment on features
+    smoothed over 9 frames does not confirm it (p = 0.07), so the default flags no one."""
+    _, trajectories = simulate_aligned(n_sequences=30, seed=6035, template=_grid_template("swiz3n"), n_frames=75)
+    aligned = dm_align(trajectories)
+    once = typicality(DynamicsModel(), aligned, random_state=6035, confirm_smoothing=None)
+    default = typicality(DynamicsModel(), aligned, random_state=6035)
+    assert once.atypical() == ["s6"]
+    assert default.atypical() == [], default.to_dataframe()
+    assert default.to_dataframe().loc["s6", "typicality p-value (confirming re-alignment)"] > 0.05 / 30
+
+
 def test_both_nulls_keep_the_larger_p_value_of_each():
     """null_scale="both": every p-value is the larger of the simulated
     null's (widened by the data) and the members' own, computed on their own."""
