@@ -202,7 +202,14 @@ populations with a flag):
     SD 77 %); confirmation by the step pattern ``symmetric2`` (swiz3n 3.0 % of 300 on seeds
     7000+, but its timing is less accurate: a 5 SD timing outlier among 20 flagged in 68 %, among
     30 in 75 %, 3 SD 8 %); by ``symmetric1`` (similar, 3 SD 18 %). On seeds never used
-    before (homogeneous 9000+, planted 700000+), through the public path: «FRESH»;
+    before (homogeneous 9000+, planted 700000+), through the public path: populations of 30 that say swiz3n, family-wise 2.0 % (0.7-4.3) of 300 (round six
+    7.7 %), 4.9 % of p-values at 0.05, a 5 SD outlier flagged in 91.7 % (timing) and 100 %
+    (amplitude); bbaf2n 0.7 % of 150, lbbc2a 0.0 % of 100; synthetic 1.3 % (0.2-4.7) of 150,
+    4.3 % at 0.05, timing 5 SD 81.7 % (round six 91.7 %), 3 SD 15.0 % (38.3 %), amplitude
+    100 % and 60.0 % (75.0 %); populations of 20, 0.7 % of 150, 5.0 % at 0.05, timing 5 SD
+    83.3 % (91.7 %). The price is timing power, most at 3 SD: a flag now needs a timing
+    difference both paths resolve. From 50 sequences it is not used (``CONFIRM_BELOW``: not
+    measured there; at 100 the members' null alone held, item 13);
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
