@@ -188,28 +188,31 @@ populations with a flag):
     them; the frozen fraction cannot discount them, as a planted timing outlier freezes more
     too). ``benchmarks/README.md`` (round six) has the rest; item 17 fixes it;
 17. *a second re-alignment where a flag is made* (``confirm_smoothing=9``, the default from 20
-    sequences, with either Gaussian null). The members flagged in populations of 30 that say
-    swiz3n were artefacts of one re-alignment's path: on features smoothed over 9 frames
+    to 49 sequences, with either Gaussian null). The members flagged in populations of 30 that
+    say swiz3n were artefacts of one re-alignment's path: on features smoothed over 9 frames
     (Savitzky-Golay, ``dm.align``'s default on real speech) the same re-alignment finds other
     paths, and 8 of the 8 members flagged on seeds 6000-6099 were no longer flagged (the
     smoothed re-alignment flagged 4 others). As with the nulls (item 16), each p-value is the
     first re-alignment's, and below ``level / K`` the larger of the two re-alignments'; so a
     flag needs both paths to find the member far, while odd timing shows in both. The
-    smoothed re-alignment, as accurate on timing as the first, is the confirming one; three
-    others were tried and not kept (chosen on seeds 6000-6099 and 400000-400059, then checked on
-    seeds 8000+ and 700000+): the smoothed re-alignment *instead* of the first (swiz3n 8 % ->
-    4 %, but on seeds 8000+ lbbc2a rose to 13 % and the n = 20 populations to 6.7 %, timing 5
-    SD 77 %); confirmation by the step pattern ``symmetric2`` (swiz3n 3.0 % of 300 on seeds
-    7000+, but its timing is less accurate: a 5 SD timing outlier among 20 flagged in 68 %, among
-    30 in 75 %, 3 SD 8 %); by ``symmetric1`` (similar, 3 SD 18 %). On seeds never used
-    before (homogeneous 9000+, planted 700000+), through the public path: populations of 30 that say swiz3n, family-wise 2.0 % (0.7-4.3) of 300 (round six
-    7.7 %), 4.9 % of p-values at 0.05, a 5 SD outlier flagged in 91.7 % (timing) and 100 %
-    (amplitude); bbaf2n 0.7 % of 150, lbbc2a 0.0 % of 100; synthetic 1.3 % (0.2-4.7) of 150,
-    4.3 % at 0.05, timing 5 SD 81.7 % (round six 91.7 %), 3 SD 15.0 % (38.3 %), amplitude
-    100 % and 60.0 % (75.0 %); populations of 20, 0.7 % of 150, 5.0 % at 0.05, timing 5 SD
-    83.3 % (91.7 %). The price is timing power, most at 3 SD: a flag now needs a timing
-    difference both paths resolve. From 50 sequences it is not used (``CONFIRM_BELOW``: not
-    measured there; at 100 the members' null alone held, item 13);
+    smoothed re-alignment, nearly as accurate on timing as the first, is the confirming one.
+    Three others were tried on the same cached p-values (seeds 6000-6099, planted
+    400000-400059) and not kept. Confirmation by the step pattern ``symmetric1`` or
+    ``symmetric2``: their timing is less accurate (a 3 SD timing outlier among 30 flagged in
+    17-18 % against 27 %); ``symmetric2`` then also failed on fresh seeds (7000+, planted
+    500000+: swiz3n 3.0 % of 300, but a 5 SD timing outlier among 20 flagged in 68 %, among 30
+    in 75 %). The smoothed re-alignment *instead of* the first (swiz3n 8 % -> 4 %) failed on
+    fresh seeds (8000+, planted 600000+): lbbc2a rose to 13 % of 100 and populations of 20 to
+    6.7 % (timing 5 SD 77 %). On seeds never used before (homogeneous 9000+, planted 700000+),
+    through the public path: populations of 30 that say swiz3n, family-wise 2.0 % (0.7-4.3)
+    of 300 (round six 7.7 %), 4.9 % of p-values at 0.05, a 5 SD outlier flagged in 91.7 %
+    (timing) and 100 % (amplitude); bbaf2n 0.7 % of 150, lbbc2a 0.0 % of 100; synthetic 1.3 %
+    (0.2-4.7) of 150, 4.3 % at 0.05, timing 5 SD 81.7 % (round six 91.7 %), 3 SD 15.0 %
+    (38.3 %), amplitude 100 % and 60.0 % (75.0 %); populations of 20, 0.7 % of 150, 5.0 % at
+    0.05, timing 5 SD 83.3 % (91.7 %). The price is timing power, most at 3 SD: a flag now
+    needs a timing difference both paths resolve. Below 20 sequences it is not used (timing 5
+    SD among 11: 87 % -> 72 %), nor from 50 (``CONFIRM_BELOW``: not measured there; at 100 the
+    members' null alone held, item 13);
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
