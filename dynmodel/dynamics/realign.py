@@ -143,8 +143,9 @@ def leave_one_out_alignments(aligned, consensus=None, step_pattern=None, smoothi
     smoothing : int or None
         Savitzky-Golay window (frames) of the features the re-alignment's DTW compares (0: none).
         None: as ``dm.align`` did. The time maps it finds warp the stored (unsmoothed)
-        trajectories, so only the alignment sees the smoothing. Typicality passes 9 from 20
-        sequences (its ``realign_smoothing``).
+        trajectories, so only the alignment sees the smoothing. Typicality passes its
+        ``realign_smoothing`` (default None), and 9 for its second, confirming re-alignment from
+        20 to 49 sequences (``confirm_smoothing``).
 
     Returns
     -------

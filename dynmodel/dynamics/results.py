@@ -442,7 +442,7 @@ class TypicalityResults:
         how = f"on features smoothed over {confirm} frames" if confirm else "on unsmoothed features"
         return (f"The alignment was also redone {how}, and a p-value below {gate:.2g} stands only where that "
                 f"re-alignment finds it too (the larger p-value is kept): an alignment error depends on what "
-                f"the DTW compares, odd timing shows in both (the default from 20 to 49 sequences). ")
+                f"the DTW compares, odd timing shows in both (by default from 20 to 49 sequences). ")
 
     def _null_text(self) -> str:
         null = self.table.attrs.get("null_scale")

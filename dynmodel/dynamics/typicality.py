@@ -770,14 +770,26 @@ def _confirming_smoothing(asked, realign, tails, n_sequences, first):
     return asked
 
 
+def _confirmed(first, second, gate):
+    """The confirmation rule of items 16 and 17: ``first``'s p-values, and below ``gate`` (the
+    first Holm threshold, ``level / K``) the larger of ``first``'s and ``second``'s.
+
+    Examples
+    --------
+    >>> _confirmed(np.array([0.001, 0.3]), np.array([0.2, 0.9]), 0.005).tolist()
+    [0.2, 0.3]
+    """
+    first = np.asarray(first, dtype=float)
+    return np.where(first >= gate, first, np.maximum(first, second))
+
+
 def _confirm(table, second, gate):
     """Below ``gate`` each p-value becomes the larger of ``table``'s and the confirming
     re-alignment's (``second``), in place; the confirming p-values and frozen frames are kept as
     columns and the attrs say which smoothing confirmed (module docstring, item 17)."""
     other = second.reindex(table.index)
     for key in ("distance p-value", "residual p-value", "typicality p-value"):
-        first = table[key].values
-        table[key] = np.where(first >= gate, first, np.maximum(first, other[key].values))
+        table[key] = _confirmed(table[key].values, other[key].values, gate)
     table["typicality p-value (confirming re-alignment)"] = other["typicality p-value"].values
     table["frozen frames (confirming re-alignment)"] = other["frozen frames"].values
     table.attrs["confirmed by smoothing"] = int(second.attrs["realign_smoothing"])
@@ -827,7 +839,7 @@ def _p_values(d2, ratio, nulls, n_bootstrap, rng, tails, null_scale, gate=0.0):
             for key in ("typicality p-value (model null)", "null widened by"):
                 body[key] = members[key]
         for key in ("distance p-value", "residual p-value", "typicality p-value"):
-            body[key] = np.where(body[key] >= gate, body[key], np.maximum(body[key], members[key]))
+            body[key] = _confirmed(body[key], members[key], gate)
         return body
     if null_scale == "members":  # nothing simulated: see _members_p_values
         p_d, p_r, combined = _members_p_values(d2, ratio)
