@@ -120,13 +120,27 @@ def homogeneous(args, population):
         "re-aligned with symmetricP1 (%)": 100 * np.mean([t["re-aligned with"].iloc[0] == "symmetricP1" for t in tables]),
         "re-aligned on smoothing (frames)": ",".join(sorted({str(t["re-aligned on smoothing"].iloc[0]) for t in tables})),
         "confirmed by smoothing (frames)": ",".join(sorted({str(t["confirmed by smoothing"].iloc[0]) for t in tables})),
+        **_gaussian_alone(tables, args),
         "seconds per population": np.mean([t.attrs.get("seconds", np.nan) for t in tables]),
     }, all_p
 
 
+def _gaussian_alone(tables, args):
+    """With ``--null-tails auto``: what the Gaussian default alone flagged on the same populations,
+    and how many leave-one-out sets the heavy-tail test called heavy."""
+    if args.null_tails != "auto":
+        return {}
+    from statsmodels.stats.multitest import multipletests
+
+    fw = sum(bool(multipletests(t["typicality p-value (Gaussian null)"].values, 0.05, "holm")[0].any()) for t in tables)
+    return {"family-wise, Gaussian null alone (%)": 100 * fw / len(tables),
+            "heavy-tailed sets (%)": 100 * np.mean(np.concatenate(
+                [t["heavy-tail test p-value"].values < 0.3 for t in tables]))}
+
+
 def planted(args, population, part, size):
     tails = None if population == "gaussian" else 3.0
-    hit = other = 0
+    hit = other = alone = 0
     modes = []
     for i in range(args.planted):
         seed = args.planted_first_seed + i
@@ -134,11 +148,17 @@ def planted(args, population, part, size):
         modes.append(table["modes used"].iloc[0])
         flag = table["atypical at 5 %"]
         hit += bool(flag.iloc[0])
+        if args.null_tails == "auto":
+            from statsmodels.stats.multitest import multipletests
+
+            alone += bool(multipletests(table["typicality p-value (Gaussian null)"].values, 0.05, "holm")[0][0])
         other += int(flag.iloc[1:].sum())
     return {"population": population, "sequences": args.sequences, "planted in": part, "size (SD)": size,
             "populations": args.planted, "planted flagged (%)": 100 * hit / args.planted,
             "flagged CI": interval(hit, args.planted),
             "others flagged (%)": 100 * other / (args.planted * (args.sequences - 1)),
+            **({"flagged by the Gaussian null alone (%)": 100 * alone / args.planted}
+               if args.null_tails == "auto" else {}),
             "mean modes used": float(np.mean(modes))}
 
 
@@ -150,7 +170,7 @@ def main(argv=None):
     ap.add_argument("--bootstrap", type=int, default=999)
     ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], help="gaussian and/or t3")
     ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
-    ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option")
+    ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option: gaussian, auto or a df")
     ap.add_argument("--null-scale", default="auto", help="the typicality's 'null_scale' option")
     ap.add_argument("--parts", nargs="+", default=["timing", "amplitude"], help="planted in timing and/or amplitude")
     ap.add_argument("--first-seed", type=int, default=0, help="first seed of the homogeneous populations")
@@ -174,7 +194,7 @@ def main(argv=None):
     ap.add_argument("--out", default="/tmp/dyn")
     args = ap.parse_args(argv)
     args.template_array = None if args.template is None else grid_template(args.template)
-    if args.null_tails != "gaussian":
+    if args.null_tails not in ("gaussian", "auto"):
         args.null_tails = float(args.null_tails)
     t0 = time.time()
     calib, power = [], []

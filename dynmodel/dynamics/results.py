@@ -65,6 +65,16 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
     it: a poor alignment looks like odd timing.
     >>> print(explain_typicality(t)["s2"].split(";")[0])
     not flagged: within what the other 1 predict (p = 0.4)
+
+    With ``tails="auto"``, a speaker the Gaussian null alone would flag says why it is not:
+
+    >>> t = t.assign(**{"atypical at 5 %": [False, False], "typicality p-value": [0.03, 0.4],
+    ...                 "typicality p-value (Gaussian null)": [0.001, 0.4], "heavy-tail test p-value": [0.04, 0.5],
+    ...                 "typicality p-value (heavy-tailed null)": [0.03, 0.6]})
+    >>> print(explain_typicality(t)["s1"].split("; ")[1])  # doctest: +NORMALIZE_WHITESPACE
+    this does not show the speaker is typical, only that 1 others cannot tell it apart. The
+    Gaussian null alone gives p = 0.001, but the other speakers look heavy-tailed (p = 0.04) and a
+    heavy-tailed null gives p = 0.03 (tails='auto'): far out, as such populations' speakers can be.
     """
     n = len(table)
     flag_col = f"atypical at {100 * level:g} %"
@@ -79,6 +89,13 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
         else:
             text = (f"not flagged: within what the other {n - 1} predict (p = {p:.2g}); this does not show "
                     f"the speaker is typical, only that {n - 1} others cannot tell it apart.")
+        if not bool(row[flag_col]) and "typicality p-value (heavy-tailed null)" in table:
+            alone = float(row["typicality p-value (Gaussian null)"])
+            if alone < level / n and float(row["heavy-tail test p-value"]) < 0.3:
+                text += (f" The Gaussian null alone gives p = {alone:.2g}, but the other speakers look "
+                         f"heavy-tailed (p = {float(row['heavy-tail test p-value']):.2g}) and a heavy-tailed "
+                         f"null gives p = {float(row['typicality p-value (heavy-tailed null)']):.2g} "
+                         f"(tails='auto'): far out, as such populations' speakers can be.")
         f = float(frozen[name])
         if np.isfinite(f) and f > 1.5 * typical_frozen and (f > FROZEN_CHECK or bool(row[flag_col])):
             text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
@@ -426,7 +443,7 @@ class TypicalityResults:
         return (
             f"Each sequence is judged{realigned} by a model fitted without it (leave-one-out): its Mahalanobis "
             f"distance in {_modes_used(self.table)} modes and its residual (what those modes miss) are "
-            f"{self._null_text()}, so either can flag. {self._confirm_text()}"
+            f"{self._null_text()}, so either can flag. {self._confirm_text()}{self._tails_text()}"
             f"{corr} correction for testing {len(self.table)} sequences; flagged at {100 * self.level:g} %: "
             f"{', '.join(flagged) if flagged else 'none'}. A p-value says how surprising a speaker's dynamics "
             f"would be if all came from one population; it says neither how large nor what kind of "
@@ -443,6 +460,19 @@ class TypicalityResults:
         return (f"The alignment was also redone {how}, and a p-value below {gate:.2g} stands only where that "
                 f"re-alignment finds it too (the larger p-value is kept): an alignment error depends on what "
                 f"the DTW compares, odd timing shows in both (by default from 20 to 49 sequences). ")
+
+    def _tails_text(self) -> str:
+        if self.table.attrs.get("tails") != "auto":
+            return ""
+        gate = self.table.attrs.get("confirmed below", self.level / len(self.table))
+        nu = self.table.attrs.get("heavy-tailed null", 3.0)
+        test = self.table.attrs.get("heavy-tail test level", 0.3)
+        heavy = self.table.attrs.get("heavy-tailed sets", 0)
+        return (f"Where the other sequences look heavy-tailed (Mardia's kurtosis test of their two leading "
+                f"modes, p < {test:g}: {heavy} of {len(self.table)} sequences here), a p-value below {gate:.2g} "
+                f"stands only where a heavy-tailed null (Student t, {nu:g} degrees of freedom) agrees too "
+                f"(tails='auto'): a far-out speaker of a heavy-tailed population is not called atypical, at "
+                f"the price of some power. ")
 
     def _null_text(self) -> str:
         null = self.table.attrs.get("null_scale")
@@ -705,10 +735,11 @@ def fit_dynamics(aligned, n_modes=None, variance=0.95, part="both", timing_weigh
         Judge the typicality (False: only fit and score).
     realign, tails, null_scale, rate_floor, realign_step_pattern, realign_smoothing, confirm_smoothing
         The typicality's options (see :func:`dynmodel.dynamics.typicality.loo_statistics`): judge
-        each sequence on a time base made without it, the null's tails, which null each part is
+        each sequence on a time base made without it, the null's tails (``"auto"``: a
+        heavy-tailed null must agree where the others look heavy-tailed), which null each part is
         judged against (the other members' own statistics from 20 sequences), the floor of
         frozen time maps' rates, the re-alignment's DTW step pattern (``"symmetricP1"``
-        unless ``tails=`` is set), the smoothing of the features it compares (``dm.align``'s),
+        unless ``tails=`` is a number), the smoothing of the features it compares (``dm.align``'s),
         and that of a second re-alignment which must agree where a flag is made (9 frames from
         20 to 49 sequences).
 

@@ -213,6 +213,30 @@ populations with a flag):
     needs a timing difference both paths resolve. Below 20 sequences it is not used (timing 5
     SD among 11: 87 % -> 72 %), nor from 50 (``CONFIRM_BELOW``: not measured there; at 100 the
     members' null alone held, item 13);
+18. *tails from the data* (``tails="auto"``, an option): the Gaussian default's p-values, and
+    where the *other* sequences look heavy-tailed a flag must also be confirmed by the t3 null
+    (item 9). For each sequence, Mardia's multivariate kurtosis ``b₂`` of its leave-one-out set
+    in the set's 2 leading principal components is compared with that of Gaussian samples of
+    the same size (``b₂`` is affine invariant, so that reference is exact; :func:`_tail_test`);
+    where the test's p-value is below ``TAIL_TEST_LEVEL`` = 0.3, each p-value below ``level /
+    K`` is the larger of the default's and the t3 null's (the rule of items 16 and 17). A
+    planted outlier is not in its own leave-one-out set, so its set looks Gaussian and its flag
+    stands; in a heavy-tailed population most sets look heavy. The table's "heavy-tail test
+    p-value", "typicality p-value (Gaussian null)" and "typicality p-value (heavy-tailed null)"
+    show each part. Chosen on seeds 10000-10099 (t3) and 800000-800059 (planted), where
+    Mardia's test in 2 modes gave the best trade-off of the statistics tried (Mardia in 1, 3 and
+    7 modes, marginal kurtosis, a Student-t fit of the scores' degrees of freedom, the
+    feature-wise kurtosis); at n = 30 the set without a t3 population's most extreme member is
+    told from the set without a planted outlier with AUC 0.85-0.91 (0.51-0.81 at n = 11). On
+    seeds never used before (homogeneous 12000+, planted 950000+), through the public path: t3
+    populations of 11, family-wise 13.0 % (7.1-21.2) of 100 against 25.0 % with the default on
+    the same populations; of 30, 16.0 % (9.4-24.7) against 40.0 %; Gaussian populations,
+    1.0 % (11, 100) and 1.7 % (30, 60), the body unchanged (4.6 % and 3.8 % at 0.05); a 5 SD
+    outlier of a Gaussian population flagged in 78.3 % (timing) and 86.7 % (amplitude) of 60
+    populations of 11, against 90.0 % and 100 % with the default, and in 70.0 % and 83.3 % of
+    30, against 81.7 % and 100 %. So it halves the heavy-tailed family-wise rate (still above
+    7 %) for 10-17 points of power, where ``tails=3`` holds the rate and loses nearly all of it.
+    It is not the default: at 30 sequences its timing power is at the 70 % asked, not above it.
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
@@ -245,7 +269,13 @@ to 19 sequences, the members' own from 20, each confirmed by the other where it 
 re-alignment (item 17). ``tails=3`` is
 the option for a user who knows the population is heavy-tailed and accepts the lost power
 (item 9).
-Its flags then mean "outside even a heavy-tailed population". Every flag is reported with
+Its flags then mean "outside even a heavy-tailed population". ``tails="auto"`` (item 18) is the
+middle course: it asks the t3 null to agree only where the other sequences look heavy-tailed,
+and keeps most of the power (a 5 SD timing outlier among 11 found in 78 % against 90 %) while
+halving the heavy-tailed family-wise rate (13 % against 25 % at n = 11, 16 % against 40 % at
+30), which is still above 7 %: the tails of 10-29 speakers, seen through the DTW, are too
+uncertain to tell a far-out speaker of a heavy-tailed population from an outlier of a Gaussian
+one reliably. Every flag is reported with
 its alignment's frozen fraction. The distance is measured in at most 7 modes
 (``MAX_MODES``; see ``modes`` in :func:`loo_statistics`). This brought Gaussian populations of 30
 from 30 % to 10 % family-wise, with the same timing power.
@@ -270,6 +300,8 @@ Examples
 """
 
 from __future__ import annotations
+
+import functools
 
 import numba
 import numpy as np
@@ -308,6 +340,12 @@ CONFIRM_SMOOTHING = 9
 #: ... up to this many sequences (excluded): measured from 20 to 30; at 100 the members' null
 #: alone held (item 13) and the second re-alignment, which doubles the time, was not measured
 CONFIRM_BELOW = 50
+#: ``tails="auto"``: a leave-one-out set is heavy-tailed when Mardia's kurtosis test of its
+#: ``TAIL_TEST_MODES`` leading principal components gives a p-value below ``TAIL_TEST_LEVEL``; its
+#: flags must then be confirmed by a null with ``AUTO_HEAVY_TAILS`` degrees of freedom (item 18)
+TAIL_TEST_MODES = 2
+TAIL_TEST_LEVEL = 0.3
+AUTO_HEAVY_TAILS = 3.0
 
 
 def _span(features):
@@ -555,15 +593,19 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         (one more than about twice as long), ``dm.align``'s is used and a
         :class:`~dynmodel.QualityWarning` says so. The table's ``attrs["realign_step_pattern"]``
         records the one used.
-    tails : "gaussian" or float
+    tails : "gaussian", "auto" or float
         Tails of the simulated population: Gaussian (default), or each speaker's effect along
         each shared direction a Student t with that many degrees of freedom (> 2), for
         heavy-tailed populations (module docstring, item 9; the simulated null is then used at
-        every size). Measured through the public path (fresh seeds): ``tails=3`` holds the
+        every size). "auto": the default's p-values, and where a sequence's leave-one-out set
+        is heavy-tailed (Mardia's kurtosis test in its 2 leading modes, p < 0.3) a flag must be
+        confirmed by the t3 null (item 18; fresh seeds: t3 family-wise 13 % at n = 11 and 16 % at
+        30, a 5 SD timing outlier of a Gaussian population found in 78 % and 70 %).
+        Measured through the public path (fresh seeds): ``tails=3`` holds the
         family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 22 % and
         45 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
         populations (against 87 % and 92 % with the default). It is not the default for that
-        reason: with so few speakers nothing can have both (module docstring).
+        reason: with so few speakers no rule tried has both (module docstring).
     null_scale : {"auto", "data+members", "members+data", "both", "members", "data", "model"}
         The null each part (distance, residual) is judged against. "auto" (default, with
         ``tails="gaussian"``): "data+members" below ``MEMBERS_NULL_FROM`` = 20 sequences,
@@ -640,8 +682,16 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         check_int("realign_smoothing", realign_smoothing, low=0)
     if confirm_smoothing not in ("auto", None):
         check_int("confirm_smoothing", confirm_smoothing, low=0)
-    if tails != "gaussian":
+    if tails not in ("gaussian", "auto"):
+        if not isinstance(tails, int | float) or isinstance(tails, bool):
+            raise ValueError(f"Invalid value for 'tails': allowed are 'gaussian', 'auto' or a number > 2 (the "
+                             f"degrees of freedom of a heavy-tailed null), got {tails!r}.")
         check_range("tails", tails, low=2, low_inclusive=False)
+    if tails == "auto":
+        return _adaptive_tails(model, aligned, n_bootstrap=n_bootstrap, random_state=random_state, modes=modes,
+                               realign=realign, null_scale=null_scale, rate_floor=rate_floor,
+                               realign_step_pattern=realign_step_pattern, level=level,
+                               realign_smoothing=realign_smoothing, confirm_smoothing=confirm_smoothing)
     names = [str(s) for s in aligned[D.SEQUENCE].values]
     K = len(names)
     if K < 5:
@@ -704,10 +754,11 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
             g, hh = _outside_null(coords)
             nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
         F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
+        heavy_p = _tail_test(coords)
         rows.append({"sequence": name, "distance (Mahalanobis)": np.sqrt(d2), "residual": residual,
                      "_d2": d2, "_ratio": residual / q_bar,
                      "distance p-value (Hotelling F, modes fixed)": float(st.f.sf(F, qk, n - qk)) if n > qk else np.nan,
-                     "modes used": qk, **quality})
+                     "modes used": qk, "heavy-tail test p-value": heavy_p, **quality})
     # one simulated null for all sequences: the population model of every leave-one-out set (the
     # median of each of its parameters over the sets, so one far sequence barely moves it), n
     # training sequences plus one new, the PCA refitted on every draw (see the module docstring)
@@ -719,8 +770,8 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
             row[key] = pv[key][k]
     order = ["distance (Mahalanobis)", "residual", "distance p-value", "residual p-value", "typicality p-value",
              "typicality p-value (model null)", "null widened by",
-             "distance p-value (Hotelling F, modes fixed)", "modes used", "alignment path", "alignment cost",
-             "frozen frames"]
+             "distance p-value (Hotelling F, modes fixed)", "modes used", "heavy-tail test p-value",
+             "alignment path", "alignment cost", "frozen frames"]
     table = pd.DataFrame(rows).set_index("sequence")[order]
     table.attrs["realigned"] = bool(realign)
     table.attrs["realign_step_pattern"] = str(everyone.attrs.get("step_pattern", "")) if realign else ""
@@ -798,6 +849,75 @@ def _confirm(table, second, gate):
     notes = [x for x in (table.attrs.get(ATTR, ""), second.attrs.get(ATTR, "")) if x]
     if notes:
         table.attrs[ATTR] = "\n".join(dict.fromkeys("\n".join(notes).split("\n")))
+
+
+def _mardia(scores):
+    """Mardia's multivariate kurtosis ``b₂ = mean_i (z_i' S⁻¹ z_i)²`` of centred rows whose
+    columns are orthogonal (principal component scores), with ``S`` the covariance (divisor n)."""
+    z = scores / np.sqrt((scores ** 2).mean(0))
+    return float((((z ** 2).sum(1)) ** 2).mean())
+
+
+@functools.lru_cache(maxsize=64)
+def _mardia_null(n_rows, dims, draws=20_000):
+    """Mardia's ``b₂`` of ``draws`` Gaussian samples of ``n_rows`` rows in ``dims`` dimensions,
+    sorted. ``b₂`` is affine invariant, so under normality its law depends on nothing else: this
+    is a table, made with a fixed seed, not a draw of the caller's.
+
+    Examples
+    --------
+    >>> null = _mardia_null(29, 2)
+    >>> exact = 2 * (2 + 2) * (29 - 1) / (29 + 1)  # E[b2] under normality (Mardia, 1970)
+    >>> bool(abs(null.mean() - exact) < 0.02 * exact)
+    True
+    """
+    rng = np.random.default_rng(20261215)
+    x = rng.standard_normal((draws, n_rows, dims))
+    x -= x.mean(1, keepdims=True)
+    u = np.linalg.svd(x, full_matrices=False)[0]
+    return np.sort((((u ** 2).sum(2) * n_rows) ** 2).mean(1))
+
+
+def _tail_test(coords, dims=TAIL_TEST_MODES):
+    """The p-value of Mardia's kurtosis test of a leave-one-out set, in its ``dims`` leading
+    principal components (``coords``: its centred rows in the eigenbasis, largest first), against
+    Gaussian samples of the same size: small when the set is heavier-tailed than a Gaussian
+    population's (item 18)."""
+    dims = int(min(dims, coords.shape[1]))
+    if dims < 1 or len(coords) < 4:
+        return np.nan
+    null = _mardia_null(len(coords), dims)
+    b2 = _mardia(coords[:, :dims])
+    return float((1 + len(null) - np.searchsorted(null, b2, side="left")) / (len(null) + 1))
+
+
+def _adaptive_tails(model, aligned, random_state, level, null_scale, **options):
+    """``tails="auto"`` (module docstring, item 18): the Gaussian default's p-values; where a
+    sequence's leave-one-out set is heavy-tailed (its Mardia test below ``TAIL_TEST_LEVEL``), a
+    p-value below ``level / K`` stands only where the heavy-tailed null (``AUTO_HEAVY_TAILS``)
+    agrees (the larger of the two is kept, as in items 16 and 17)."""
+    rng = np.random.default_rng(random_state)
+    table = loo_statistics(model, aligned, random_state=rng, level=level, tails="gaussian", null_scale=null_scale,
+                           **options)
+    heavy_null = null_scale if null_scale in ("data", "model") else "auto"
+    heavy = loo_statistics(model, aligned, random_state=rng, level=level, tails=AUTO_HEAVY_TAILS,
+                           null_scale=heavy_null, **{**options, "confirm_smoothing": None}).reindex(table.index)
+    gate = level / len(table)
+    use = table["heavy-tail test p-value"].values < TAIL_TEST_LEVEL
+    table["typicality p-value (Gaussian null)"] = table["typicality p-value"].values
+    for key in ("distance p-value", "residual p-value", "typicality p-value"):
+        table[key] = np.where(use, _confirmed(table[key].values, heavy[key].values, gate), table[key].values)
+    table["typicality p-value (heavy-tailed null)"] = heavy["typicality p-value"].values
+    table.attrs["tails"] = "auto"
+    table.attrs["heavy-tailed null"] = float(AUTO_HEAVY_TAILS)
+    table.attrs["heavy-tail test level"] = float(TAIL_TEST_LEVEL)
+    table.attrs["heavy-tailed sets"] = int(use.sum())
+    from ..exceptions import ATTR
+
+    notes = [x for x in (table.attrs.get(ATTR, ""), heavy.attrs.get(ATTR, "")) if x]
+    if notes:
+        table.attrs[ATTR] = "\n".join(dict.fromkeys("\n".join(notes).split("\n")))
+    return table
 
 
 def _auto_null(n_sequences, tails, n_bootstrap, level):
@@ -1004,8 +1124,9 @@ def typicality(model, aligned, level=0.05, correction="holm", n_bootstrap=999, r
     realign : "auto" or bool
         Judge each sequence on a time base made without it (default when ``aligned`` was made
         by ``dm.align``; see :func:`loo_statistics`).
-    tails : "gaussian" or float
-        Tails of the simulated null population (see :func:`loo_statistics`).
+    tails : "gaussian", "auto" or float
+        Tails of the simulated null population, or "auto": the t3 null must also agree where
+        the other sequences look heavy-tailed (see :func:`loo_statistics`).
     null_scale : {"auto", "data+members", "members+data", "both", "members", "data", "model"}
         The null each part is judged against (see :func:`loo_statistics`); by default the
         simulated null widened by the data below 20 sequences and the other members' own

@@ -542,3 +542,81 @@ def test_too_few_simulated_draws_to_flag_anyone_warns_and_is_recorded():
     assert few.atypical() == [] and "n_bootstrap >= 440" in few.table.attrs["dynmodel_warnings"]
     enough = typicality(DynamicsModel(n_modes=3), aligned, n_bootstrap=999, realign=False)
     assert "dynmodel_warnings" not in enough.table.attrs and enough.atypical() == ["s3"]
+
+
+@pytest.mark.parametrize("n_rows, dims", [(10, 2), (29, 2), (29, 3)])
+def test_mardia_reference_has_the_exact_mean_and_the_test_finds_heavy_tails(n_rows, dims):
+    """The Gaussian reference of Mardia's b2 has the exact mean p(p+2)(n-1)/(n+1) (Mardia, 1970);
+    the test is invariant to the scale of each principal component, near uniform on Gaussian
+    sets and small on Student-t (df 3) ones."""
+    from dynmodel.dynamics.typicality import _mardia, _mardia_null, _tail_test
+
+    null = _mardia_null(n_rows, dims)
+    exact = dims * (dims + 2) * (n_rows - 1) / (n_rows + 1)
+    assert abs(null.mean() - exact) < 0.01 * exact
+    rng = np.random.default_rng(11)
+
+    def scores(x):  # centred rows in the eigenbasis, largest first, as _span gives them
+        x = x - x.mean(0)
+        u, s, _ = np.linalg.svd(x, full_matrices=False)
+        return u * s
+
+    gaussian = [_tail_test(scores(rng.standard_normal((n_rows, 5)) * [5, 3, 2, 1, 0.5]), dims) for _ in range(400)]
+    assert st.kstest(gaussian, "uniform").pvalue > 1e-3
+    heavy = [_tail_test(scores(rng.standard_t(3, (n_rows, 5)) * [5, 3, 2, 1, 0.5]), dims) for _ in range(400)]
+    assert np.median(heavy) < (0.3 if n_rows < 20 else 0.1)
+    x = scores(rng.standard_normal((n_rows, 3)))
+    assert _mardia(x[:, :dims] * [7.0, 0.1, 3.0][:dims]) == pytest.approx(_mardia(x[:, :dims]))
+
+
+@pytest.mark.slow  # a t3 population of 11, judged with both nulls through dm.align
+def test_adaptive_tails_confirm_a_flag_by_the_heavy_tailed_null_where_the_others_look_heavy():
+    """tails="auto": the Gaussian default's p-values; where a sequence's leave-one-out set is
+    heavy-tailed (Mardia test p < 0.3), below level/K the larger of the default's and the t3
+    null's (each computed on its own, the same generator in the same order). On a t3 population
+    of 11 (seed 10096) the default flags its far-out s6 (true norm 5.7 SD); tails='auto' does not."""
+    from dynmodel.dynamics.typicality import TAIL_TEST_LEVEL
+
+    truth, trajectories = simulate_aligned(n_sequences=11, seed=10096, tails=3.0)
+    aligned = dm_align(trajectories)
+    combined = loo_statistics(DynamicsModel(), aligned, random_state=np.random.default_rng(4), tails="auto")
+    rng = np.random.default_rng(4)
+    gaussian = loo_statistics(DynamicsModel(), aligned, random_state=rng)
+    heavy = loo_statistics(DynamicsModel(), aligned, random_state=rng, tails=3.0)
+    gate = 0.05 / 11
+    use = gaussian["heavy-tail test p-value"].values < TAIL_TEST_LEVEL
+    assert use.any() and combined.attrs["heavy-tailed sets"] == use.sum()
+    for key in ("distance p-value", "residual p-value", "typicality p-value"):
+        a, b = gaussian[key].values, heavy[key].values
+        np.testing.assert_array_equal(combined[key].values, np.where(use & (a < gate), np.maximum(a, b), a))
+    np.testing.assert_array_equal(combined["typicality p-value (Gaussian null)"].values,
+                                  gaussian["typicality p-value"].values)
+    np.testing.assert_array_equal(combined["typicality p-value (heavy-tailed null)"].values,
+                                  heavy["typicality p-value"].values)
+    assert combined.attrs["tails"] == "auto" and combined.attrs["heavy-tailed null"] == 3.0
+    default = typicality(DynamicsModel(), aligned, random_state=0)
+    auto = typicality(DynamicsModel(), aligned, random_state=0, tails="auto")
+    assert default.atypical() == ["s6"] and int(np.argmax(truth.attrs["coefficient_norm"])) == 5
+    assert auto.atypical() == [], auto.to_dataframe()
+    assert "The Gaussian null alone gives p = 0.001, but the other speakers look heavy-tailed" in \
+        auto.explanations()["s6"]
+    assert "heavy-tailed" not in auto.explanations()["s1"]
+    assert "a heavy-tailed null (Student t, 3 degrees of freedom) agrees too" in auto.method()
+    assert auto.provenance()["tails"] == "auto"
+
+
+@pytest.mark.slow  # many leave-one-out fits and re-alignments
+def test_adaptive_tails_still_find_a_planted_outlier_of_a_gaussian_population():
+    """The planted member's own leave-one-out set is Gaussian, so tails='auto' keeps the
+    default's flag (the seed of the default's test above)."""
+    _, trajectories = simulate_aligned(n_sequences=11, seed=31, plant=(4, "timing", 5.0))
+    res = typicality(DynamicsModel(), dm_align(trajectories), random_state=0, tails="auto")
+    assert res.to_dataframe().loc["s5", "heavy-tail test p-value"] >= 0.3
+    assert res.atypical() == ["s5"], res.to_dataframe()
+
+
+def test_tails_option_errors():
+    aligned, _ = simulate_aligned(n_sequences=6, seed=1)
+    for bad in ("heavy", True, 2.0):
+        with pytest.raises(ValueError, match="tails"):
+            loo_statistics(DynamicsModel(n_modes=1), aligned, n_bootstrap=19, tails=bad)
