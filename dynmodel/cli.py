@@ -51,6 +51,20 @@ def _scale(text: str):
     return low, high
 
 
+def _tails(text):
+    """``--tails``: "gaussian", "auto" or a number > 2, refused before any work."""
+    if text in ("gaussian", "auto"):
+        return text
+    try:
+        nu = float(text)
+    except ValueError:
+        nu = float("nan")
+    if not nu > 2:
+        raise argparse.ArgumentTypeError(f"must be 'gaussian', 'auto' or a number of degrees of freedom above 2 "
+                                         f"(e.g. 3), got {text!r}")
+    return nu
+
+
 def _output_file(*suffixes):
     """An argparse type: an output file name with one of ``suffixes``, checked before any work."""
     def check(text: str) -> str:
@@ -216,7 +230,7 @@ def cmd_dynamics(args) -> None:
 
     aligned = api.load(args.aligned, kind="aligned")
     result = api.fit_dynamics(aligned, part=args.part, variance=args.variance, level=args.level,
-                              n_bootstrap=args.n_bootstrap)
+                              n_bootstrap=args.n_bootstrap, tails=args.tails)
     path = api.save_dynamics(result.model, args.output)
     _say(f"dynamics model: {path}")
     _say(result.typicality.summary().as_text())
@@ -420,6 +434,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--level", type=float, default=0.05, help="flag atypical sequences at this level (default 0.05)")
     p.add_argument("--n-bootstrap", type=int, default=999,
                    help="simulated draws per sequence for the typicality p-values (default 999)")
+    p.add_argument("--tails", type=_tails, default="gaussian",
+                   help="tails of the typicality's population: gaussian (default), auto (a heavy-tailed null "
+                        "must agree where the other speakers look heavy-tailed) or the degrees of freedom of a "
+                        "heavy-tailed null, e.g. 3 (docs: methods, typicality)")
     p.add_argument("--table", type=_output_file(".csv"), help="also write the typicality table as CSV")
     p.set_defaults(func=cmd_dynamics)
 

@@ -206,6 +206,27 @@ def test_manipulate_alpha_one_is_the_identity_without_trajectories(tmp_path):
     np.testing.assert_allclose(cli.time_map.values, python.time_map.values, atol=1e-9)
 
 
+def test_dynamics_tails_option(tmp_path, capsys):
+    """--tails auto through the CLI gives the Python path's table; a bad value is refused first."""
+    import dynmodel as dm
+    from dynmodel.dynamics.simulate import simulate_aligned
+
+    _, trajectories = simulate_aligned(n_sequences=6, seed=3, n_frames=40)
+    dm.save(trajectories, tmp_path / "trajectories.nc", kind="trajectories")
+    run("align", tmp_path / "trajectories.nc", "-o", tmp_path / "aligned.nc")
+    run("dynamics", tmp_path / "aligned.nc", "-o", tmp_path / "dynamics.nc", "--n-bootstrap", 99, "--tails", "auto",
+        "--table", tmp_path / "typicality.csv")
+    table = pd.read_csv(tmp_path / "typicality.csv")
+    python = dm.fit_dynamics(dm.load(tmp_path / "aligned.nc", kind="aligned"), n_bootstrap=99, tails="auto")
+    np.testing.assert_allclose(table["typicality p-value"].values,
+                               python.typicality.to_dataframe()["typicality p-value"].values)
+    assert {"heavy-tail test p-value", "typicality p-value (heavy-tailed null)"} <= set(table.columns)
+    assert "tails='auto'" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_:
+        main(["dynamics", str(tmp_path / "aligned.nc"), "-o", str(tmp_path / "d.nc"), "--tails", "heavy"])
+    assert exit_.value.code == 2 and "'gaussian', 'auto' or a number" in capsys.readouterr().err
+
+
 def test_every_option_has_help():
     from dynmodel.cli import build_parser
 

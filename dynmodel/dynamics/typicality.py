@@ -236,7 +236,9 @@ populations with a flag):
     populations of 11, against 90.0 % and 100 % with the default, and in 70.0 % and 83.3 % of
     30, against 81.7 % and 100 %. So it halves the heavy-tailed family-wise rate (still above
     7 %) for 10-17 points of power, where ``tails=3`` holds the rate and loses nearly all of it.
-    It is not the default: at 30 sequences its timing power is at the 70 % asked, not above it.
+    On populations of 30 that say GRID swiz3n it holds the rate (t3: 3.3 % of 60 against
+    33.3 %) but finds a 5 SD outlier in 71.7 % (timing) and 70.0 % (amplitude) of 60, against
+    93.3 % and 96.7 %. It is not the default: its power sits at the edge of what is asked.
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
