@@ -66,6 +66,13 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
     >>> print(explain_typicality(t)["s2"].split(";")[0])
     not flagged: within what the other 1 predict (p = 0.4)
 
+    A flagged speaker whose others look heavy-tailed says so (the default's table has the test):
+
+    >>> t["heavy-tail test p-value"] = [0.04, 0.5]
+    >>> print(explain_typicality(t)["s1"].split("timing. ")[1])  # doctest: +NORMALIZE_WHITESPACE
+    The other speakers look heavy-tailed (p = 0.04, Mardia's kurtosis test): such populations
+    have far-out speakers of their own; tails='auto' asks a heavy-tailed null to agree.
+
     With ``tails="auto"``, a speaker the Gaussian null alone would flag says why it is not:
 
     >>> t = t.assign(**{"atypical at 5 %": [False, False], "typicality p-value": [0.03, 0.4],
@@ -100,6 +107,11 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
         if np.isfinite(f) and f > 1.5 * typical_frozen and (f > FROZEN_CHECK or bool(row[flag_col])):
             text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
                      f"{100 * typical_frozen:.0f} %) -- check it: a poor alignment looks like odd timing.")
+        if (bool(row[flag_col]) and "typicality p-value (heavy-tailed null)" not in table
+                and float(row.get("heavy-tail test p-value", np.nan)) < 0.3):
+            text += (f" The other speakers look heavy-tailed (p = {float(row['heavy-tail test p-value']):.2g}, "
+                     f"Mardia's kurtosis test): such populations have far-out speakers of their own; "
+                     f"tails='auto' asks a heavy-tailed null to agree.")
         out[name] = text
     return pd.Series(out, name="in plain words")
 

@@ -601,6 +601,7 @@ def test_adaptive_tails_confirm_a_flag_by_the_heavy_tailed_null_where_the_others
     assert "The Gaussian null alone gives p = 0.001, but the other speakers look heavy-tailed" in \
         auto.explanations()["s6"]
     assert "heavy-tailed" not in auto.explanations()["s1"]
+    assert "tails='auto' asks a heavy-tailed null to agree" in default.explanations()["s6"]
     assert "a heavy-tailed null (Student t, 3 degrees of freedom) agrees too" in auto.method()
     assert auto.provenance()["tails"] == "auto"
 
