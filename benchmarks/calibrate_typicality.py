@@ -132,10 +132,12 @@ def _gaussian_alone(tables, args):
         return {}
     from statsmodels.stats.multitest import multipletests
 
+    from dynmodel.dynamics.typicality import TAIL_TEST_LEVEL
+
     fw = sum(bool(multipletests(t["typicality p-value (Gaussian null)"].values, 0.05, "holm")[0].any()) for t in tables)
     return {"family-wise, Gaussian null alone (%)": 100 * fw / len(tables),
             "heavy-tailed sets (%)": 100 * np.mean(np.concatenate(
-                [t["heavy-tail test p-value"].values < 0.3 for t in tables]))}
+                [t["heavy-tail test p-value"].values < TAIL_TEST_LEVEL for t in tables]))}
 
 
 def planted(args, population, part, size):

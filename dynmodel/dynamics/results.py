@@ -87,6 +87,9 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
     flag_col = f"atypical at {100 * level:g} %"
     frozen = table["frozen frames"] if "frozen frames" in table else pd.Series(np.nan, index=table.index)
     typical_frozen = float(np.nanmedian(frozen.values)) if np.isfinite(frozen.values).any() else np.nan
+    from .typicality import TAIL_TEST_LEVEL
+
+    heavy_below = float(table.attrs.get("heavy-tail test level", TAIL_TEST_LEVEL))
     out = {}
     for name, row in table.iterrows():
         p, pc = float(row["typicality p-value"]), float(row["corrected p-value"])
@@ -98,7 +101,7 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
                     f"the speaker is typical, only that {n - 1} others cannot tell it apart.")
         if not bool(row[flag_col]) and "typicality p-value (heavy-tailed null)" in table:
             alone = float(row["typicality p-value (Gaussian null)"])
-            if alone < level / n and float(row["heavy-tail test p-value"]) < 0.3:
+            if alone < level / n and float(row["heavy-tail test p-value"]) < heavy_below:
                 text += (f" The Gaussian null alone gives p = {alone:.2g}, but the other speakers look "
                          f"heavy-tailed (p = {float(row['heavy-tail test p-value']):.2g}) and a heavy-tailed "
                          f"null gives p = {float(row['typicality p-value (heavy-tailed null)']):.2g} "
@@ -108,7 +111,7 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
             text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
                      f"{100 * typical_frozen:.0f} %) -- check it: a poor alignment looks like odd timing.")
         if (bool(row[flag_col]) and "typicality p-value (heavy-tailed null)" not in table
-                and float(row.get("heavy-tail test p-value", np.nan)) < 0.3):
+                and float(row.get("heavy-tail test p-value", np.nan)) < heavy_below):
             text += (f" The other speakers look heavy-tailed (p = {float(row['heavy-tail test p-value']):.2g}, "
                      f"Mardia's kurtosis test): such populations have far-out speakers of their own; "
                      f"tails='auto' asks a heavy-tailed null to agree.")

@@ -846,9 +846,14 @@ def _confirm(table, second, gate):
     table["typicality p-value (confirming re-alignment)"] = other["typicality p-value"].values
     table["frozen frames (confirming re-alignment)"] = other["frozen frames"].values
     table.attrs["confirmed by smoothing"] = int(second.attrs["realign_smoothing"])
+    _merge_notes(table, second)
+
+
+def _merge_notes(table, other):
+    """The fallbacks recorded by a second run (``other``) join ``table``'s, each once."""
     from ..exceptions import ATTR
 
-    notes = [x for x in (table.attrs.get(ATTR, ""), second.attrs.get(ATTR, "")) if x]
+    notes = [x for x in (table.attrs.get(ATTR, ""), other.attrs.get(ATTR, "")) if x]
     if notes:
         table.attrs[ATTR] = "\n".join(dict.fromkeys("\n".join(notes).split("\n")))
 
@@ -914,11 +919,7 @@ def _adaptive_tails(model, aligned, random_state, level, null_scale, **options):
     table.attrs["heavy-tailed null"] = float(AUTO_HEAVY_TAILS)
     table.attrs["heavy-tail test level"] = float(TAIL_TEST_LEVEL)
     table.attrs["heavy-tailed sets"] = int(use.sum())
-    from ..exceptions import ATTR
-
-    notes = [x for x in (table.attrs.get(ATTR, ""), heavy.attrs.get(ATTR, "")) if x]
-    if notes:
-        table.attrs[ATTR] = "\n".join(dict.fromkeys("\n".join(notes).split("\n")))
+    _merge_notes(table, heavy)
     return table
 
 
