@@ -34,9 +34,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import scipy.stats as st
+from statsmodels.stats.multitest import multipletests
 
 import dynmodel as dm
 from dynmodel.dynamics import simulate_aligned
+from dynmodel.dynamics.typicality import TAIL_TEST_LEVEL
 
 
 def interval(k, n):
@@ -130,10 +132,6 @@ def _gaussian_alone(tables, args):
     and how many leave-one-out sets the heavy-tail test called heavy."""
     if args.null_tails != "auto":
         return {}
-    from statsmodels.stats.multitest import multipletests
-
-    from dynmodel.dynamics.typicality import TAIL_TEST_LEVEL
-
     fw = sum(bool(multipletests(t["typicality p-value (Gaussian null)"].values, 0.05, "holm")[0].any()) for t in tables)
     return {"family-wise, Gaussian null alone (%)": 100 * fw / len(tables),
             "heavy-tailed sets (%)": 100 * np.mean(np.concatenate(
@@ -151,8 +149,6 @@ def planted(args, population, part, size):
         flag = table["atypical at 5 %"]
         hit += bool(flag.iloc[0])
         if args.null_tails == "auto":
-            from statsmodels.stats.multitest import multipletests
-
             alone += bool(multipletests(table["typicality p-value (Gaussian null)"].values, 0.05, "holm")[0][0])
         other += int(flag.iloc[1:].sum())
     return {"population": population, "sequences": args.sequences, "planted in": part, "size (SD)": size,

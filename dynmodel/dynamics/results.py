@@ -479,10 +479,9 @@ class TypicalityResults:
     def _tails_text(self) -> str:
         if self.table.attrs.get("tails") != "auto":
             return ""
-        gate = self.table.attrs.get("confirmed below", self.level / len(self.table))
-        nu = self.table.attrs.get("heavy-tailed null", 3.0)
-        test = self.table.attrs.get("heavy-tail test level", 0.3)
-        heavy = self.table.attrs.get("heavy-tailed sets", 0)
+        attrs = self.table.attrs  # all three are set by tails="auto"
+        gate = self.level / len(self.table)  # where tails="auto" confirms, whatever the null_scale
+        nu, test, heavy = attrs["heavy-tailed null"], attrs["heavy-tail test level"], attrs["heavy-tailed sets"]
         return (f"Where the other sequences look heavy-tailed (Mardia's kurtosis test of their two leading "
                 f"modes, p < {test:g}: {heavy} of {len(self.table)} sequences here), a p-value below {gate:.2g} "
                 f"stands only where a heavy-tailed null (Student t, {nu:g} degrees of freedom) agrees too "

@@ -227,7 +227,10 @@ populations with a flag):
     Mardia's test in 2 modes gave the best trade-off of the statistics tried (Mardia in 1, 3 and
     7 modes, marginal kurtosis, a Student-t fit of the scores' degrees of freedom, the
     feature-wise kurtosis); at n = 30 the set without a t3 population's most extreme member is
-    told from the set without a planted outlier with AUC 0.85-0.91 (0.51-0.81 at n = 11). On
+    told from the set without a planted outlier with AUC 0.76-0.88 (``typicality_null_tails.py
+    --sequences 30 --populations 30 --tail-information``; up to 0.91 on the 100 + 60 populations
+    the rule was chosen on), at n = 11 with 0.51-0.67 (round three) and 0.72-0.77 (the choice
+    populations). On
     seeds never used before (homogeneous 12000+, planted 950000+), through the public path: t3
     populations of 11, family-wise 13.0 % (7.1-21.2) of 100 against 25.0 % with the default on
     the same populations; of 30, 16.0 % (9.4-24.7) against 40.0 %; Gaussian populations,
@@ -304,6 +307,7 @@ Examples
 from __future__ import annotations
 
 import functools
+import numbers
 
 import numba
 import numpy as np
@@ -685,7 +689,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     if confirm_smoothing not in ("auto", None):
         check_int("confirm_smoothing", confirm_smoothing, low=0)
     if tails not in ("gaussian", "auto"):
-        if not isinstance(tails, int | float) or isinstance(tails, bool):
+        if not isinstance(tails, numbers.Real) or isinstance(tails, bool):
             raise ValueError(f"Invalid value for 'tails': allowed are 'gaussian', 'auto' or a number > 2 (the "
                              f"degrees of freedom of a heavy-tailed null), got {tails!r}.")
         check_range("tails", tails, low=2, low_inclusive=False)

@@ -564,7 +564,7 @@ def test_mardia_reference_has_the_exact_mean_and_the_test_finds_heavy_tails(n_ro
     gaussian = [_tail_test(scores(rng.standard_normal((n_rows, 5)) * [5, 3, 2, 1, 0.5]), dims) for _ in range(400)]
     assert st.kstest(gaussian, "uniform").pvalue > 1e-3
     heavy = [_tail_test(scores(rng.standard_t(3, (n_rows, 5)) * [5, 3, 2, 1, 0.5]), dims) for _ in range(400)]
-    assert np.median(heavy) < (0.3 if n_rows < 20 else 0.1)
+    assert np.median(heavy) < (0.2 if n_rows < 20 else 0.02)  # measured: 0.13 (10 rows), 0.004 (29)
     x = scores(rng.standard_normal((n_rows, 3)))
     assert _mardia(x[:, :dims] * [7.0, 0.1, 3.0][:dims]) == pytest.approx(_mardia(x[:, :dims]))
 
@@ -621,3 +621,5 @@ def test_tails_option_errors():
     for bad in ("heavy", True, 2.0):
         with pytest.raises(ValueError, match="tails"):
             loo_statistics(DynamicsModel(n_modes=1), aligned, n_bootstrap=19, tails=bad)
+    # a NumPy number is a number
+    assert loo_statistics(DynamicsModel(n_modes=1), aligned, n_bootstrap=19, tails=np.int64(3)).attrs["tails"] == "3"
