@@ -10,6 +10,12 @@ uses the simulation's true time maps instead of the DTW (the ideal alignment).
    effects: the uniformity of the p-values (Kolmogorov-Smirnov), the rate at 0.05, the
    family-wise rate (any Holm flag in a population), and whether the *reference's* p-values are
    distributed like the others' (two-sample KS; their rate at 0.05 and mean).
+   ``contaminated`` populations are homogeneous too (Gaussian speakers, each of them with
+   probability ``--contamination-rate``, default 1/n, shifted as a planted outlier is): a
+   heavy-tailed mixture. Their family-wise rate is at least the share of populations with
+   exactly one contaminated speaker (about 37 % at rate 1/n) times the power against a
+   planted outlier, for any test (``dynmodel/dynamics/typicality.py``, item 19); the row
+   reports both.
 2. One planted atypical sequence (timing or amplitude, 3 and 5 SD added to each of its
    coefficients): how often it is flagged (power) and how often another sequence is.
 
@@ -20,7 +26,7 @@ Every rate has a binomial 95 % interval. The run is sized by ``--populations`` a
 instead of synthetic content (the calibration depends on the content; ``benchmarks/README.md``).
 
 Run:  python benchmarks/calibrate_typicality.py --sequences 11 [--populations 150] [--planted 50]
-          [--populations-of gaussian t3] [--null-tails 3] [--template lbbc2a] [--first-seed 1000]
+          [--populations-of gaussian t3 contaminated] [--null-tails 3] [--template lbbc2a] [--first-seed 1000]
           [--planted-first-seed 300000] [--true-maps] [--realign-step-pattern none] [--out /tmp/dyn]
 """
 
@@ -56,10 +62,10 @@ def grid_template(name):
     return clip["trajectory"].values[clip["valid"].values]
 
 
-def judged(args, seed, tails, plant=None):
+def judged(args, seed, tails, plant=None, contamination=None):
     content = {} if args.template_array is None else {"template": args.template_array, "n_frames": 75}
     aligned, trajectories = simulate_aligned(n_sequences=args.sequences, seed=seed, tails=tails, plant=plant,
-                                             **content)
+                                             contamination=contamination, **content)
     simulated = aligned
     if not args.true_maps:
         aligned = dm.align(trajectories, reference=args.reference, features="face", smoothing=0,
@@ -81,12 +87,38 @@ def judged(args, seed, tails, plant=None):
     table["most extreme (true)"] = truth == truth.max()
     table["most central (true)"] = truth == truth.min()
     table["true medoid"] = table.index == simulated.attrs["true_medoid"]
+    table["contaminated"] = table.index.isin(simulated.attrs.get("contaminated", "").split(","))
     return table
 
 
+def contamination(args, population):
+    if population != "contaminated":
+        return None
+    rate = 1.0 / args.sequences if args.contamination_rate is None else args.contamination_rate
+    return (rate, args.contamination_part, args.contamination_size)
+
+
+def _contaminated(tables, args, population):
+    """Contaminated populations: how often exactly one speaker was contaminated, and how often
+    that one was flagged (the power against a planted outlier, on the same footing)."""
+    if population != "contaminated":
+        return {}
+    one = [t for t in tables if t["contaminated"].sum() == 1]
+    caught = sum(bool(t.loc[t["contaminated"], "atypical at 5 %"].iloc[0]) for t in one)
+    fw_clean = sum(bool(t.loc[~t["contaminated"], "atypical at 5 %"].any()) for t in tables)
+    rate, part, size = contamination(args, population)
+    return {"contamination": f"rate {rate:.3g}, {part} +{size:g} SD",
+            "populations with exactly one contaminated (%)": 100 * len(one) / len(tables),
+            "that one flagged (%)": 100 * caught / len(one) if one else np.nan,
+            "that one flagged CI": interval(caught, len(one)) if one else "",
+            "bound: exactly one x that one flagged (%)": 100 * caught / len(tables),
+            "family-wise, clean speakers only (%)": 100 * fw_clean / len(tables)}
+
+
 def homogeneous(args, population):
-    tails = None if population == "gaussian" else 3.0
-    tables = [judged(args, seed, tails) for seed in range(args.first_seed, args.first_seed + args.populations)]
+    tails = 3.0 if population == "t3" else None
+    tables = [judged(args, seed, tails, contamination=contamination(args, population))
+              for seed in range(args.first_seed, args.first_seed + args.populations)]
     all_p = pd.concat([t.assign(seed=args.first_seed + i) for i, t in enumerate(tables)])
     p = all_p["typicality p-value"].values
     ref = all_p.loc[all_p["is reference"], "typicality p-value"].values
@@ -123,6 +155,7 @@ def homogeneous(args, population):
         "re-aligned on smoothing (frames)": ",".join(sorted({str(t["re-aligned on smoothing"].iloc[0]) for t in tables})),
         "confirmed by smoothing (frames)": ",".join(sorted({str(t["confirmed by smoothing"].iloc[0]) for t in tables})),
         **_gaussian_alone(tables, args),
+        **_contaminated(tables, args, population),
         "seconds per population": np.mean([t.attrs.get("seconds", np.nan) for t in tables]),
     }, all_p
 
@@ -139,7 +172,9 @@ def _gaussian_alone(tables, args):
 
 
 def planted(args, population, part, size):
-    tails = None if population == "gaussian" else 3.0
+    if population == "contaminated":  # its planted case is the Gaussian one's
+        return None
+    tails = 3.0 if population == "t3" else None
     hit = other = alone = 0
     modes = []
     for i in range(args.planted):
@@ -166,7 +201,12 @@ def main(argv=None):
     ap.add_argument("--populations", type=int, default=150, help="homogeneous populations per distribution")
     ap.add_argument("--planted", type=int, default=50, help="populations per planted case")
     ap.add_argument("--bootstrap", type=int, default=999)
-    ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], help="gaussian and/or t3")
+    ap.add_argument("--populations-of", nargs="+", default=["gaussian", "t3"], choices=["gaussian", "t3", "contaminated"],
+                    help="gaussian, t3 and/or contaminated (Gaussian speakers, each shifted as a planted outlier "
+                         "with probability --contamination-rate)")
+    ap.add_argument("--contamination-rate", type=float, default=None, help="default 1 / --sequences")
+    ap.add_argument("--contamination-part", default="timing", choices=["timing", "amplitude"])
+    ap.add_argument("--contamination-size", type=float, default=5.0, help="SD added to each coefficient")
     ap.add_argument("--sizes", nargs="+", type=float, default=[3.0, 5.0])
     ap.add_argument("--null-tails", default="gaussian", help="the typicality's 'tails' option: gaussian, auto or a df")
     ap.add_argument("--null-scale", default="auto", help="the typicality's 'null_scale' option")
@@ -203,9 +243,10 @@ def main(argv=None):
     for population in args.populations_of:
         for part in args.parts:
             for size in args.sizes:
-                if args.planted:
-                    power.append(planted(args, population, part, size))
-                    print(json.dumps(power[-1], default=str), flush=True)
+                row = planted(args, population, part, size) if args.planted else None
+                if row is not None:
+                    power.append(row)
+                    print(json.dumps(row, default=str), flush=True)
     path = "true time maps" if args.true_maps else f"dm.align (gwddtw, reference {args.reference or 'the medoid'})"
     if args.template:
         path += f"; content: GRID {args.template} in motion space"

@@ -13,7 +13,12 @@ The sequences are put on the time base of one of them (the reference) with the t
 :mod:`dynmodel.alignment` would, plus the original ``trajectories``. The coefficients ``b`` and
 ``a`` are standard normal, so the population is homogeneous; ``plant`` makes one sequence
 atypical by adding ``size`` standard deviations to each of its timing or amplitude
-coefficients.
+coefficients. ``contamination`` does the same to each sequence independently with a given
+probability: the sequences are then still independent draws from one distribution (a
+homogeneous, heavy-tailed population, a mixture), and with exactly one contaminated sequence
+the population is distributed as with ``plant`` at a random index. That is why no typicality
+test can both find a planted outlier and keep its family-wise rate under every heavy-tailed
+population (:mod:`dynmodel.dynamics.typicality`, item 19).
 
 Examples
 --------
@@ -82,7 +87,8 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
                      speed_sd: float = 0.1, amplitude_sd: float = 0.3, noise: float = 0.02,
                      reference: int = 0, plant: tuple | None = None, fps: float = 25.0,
                      seed: int = 0, tails: float | None = None,
-                     template: np.ndarray | None = None) -> tuple[xr.Dataset, xr.Dataset]:
+                     template: np.ndarray | None = None,
+                     contamination: tuple | None = None) -> tuple[xr.Dataset, xr.Dataset]:
     """Simulate a homogeneous population (optionally one planted outlier) on a common time base.
 
     Parameters
@@ -112,6 +118,11 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         columns, resampled on content time, each centred and scaled to unit RMS (as the
         synthetic content is), are the content every sequence shares (e.g. a GRID clip in face
         space). The amplitude patterns stay synthetic. Default: synthetic bumps.
+    contamination : (float, {"timing", "amplitude"}, float), optional
+        ``(rate, part, size)``: each sequence independently, with probability ``rate``, gets
+        what ``plant=(k, part, size)`` gives sequence ``k``. The population stays homogeneous
+        (independent draws from one mixture distribution); ``attrs["contaminated"]`` names the
+        sequences that were contaminated. Cannot be combined with ``plant``.
 
     Returns
     -------
@@ -130,6 +141,12 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     >>> aligned, trajectories = simulate_aligned(n_sequences=5, n_frames=20, seed=1)
     >>> aligned.sizes["sequence"], aligned.attrs["reference"], trajectories.attrs["space"]
     (5, 's1', 'synthetic')
+
+    Each of 30 sequences contaminated with probability 1/30 by a 5 SD timing shift:
+
+    >>> aligned, _ = simulate_aligned(n_sequences=30, n_frames=20, seed=0, contamination=(1 / 30, "timing", 5.0))
+    >>> aligned.attrs["contaminated"]
+    's21'
     """
     if not isinstance(n_sequences, int | np.integer) or n_sequences < 2:
         raise ValueError(f"'n_sequences' must be an integer of at least 2, got {n_sequences!r}.")
@@ -148,6 +165,17 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
     warps, contents, frames, norms, coefficients_all = [], [], {}, [], []
     if tails is not None and not (isinstance(tails, int | float) and tails > 2):
         raise ValueError(f"Invalid value for 'tails': allowed are None or a number > 2, got {tails!r}.")
+    contaminated = np.zeros(n_sequences, dtype=bool)
+    if contamination is not None:
+        if plant is not None:
+            raise ValueError("Give 'plant' (one atypical sequence) or 'contamination' (each sequence atypical "
+                             "with a probability), not both.")
+        if not (isinstance(contamination, tuple | list) and len(contamination) == 3
+                and isinstance(contamination[0], int | float) and 0 <= contamination[0] <= 1):
+            raise ValueError("'contamination' must be (rate, part, size) with rate in [0, 1], e.g. "
+                             f"(1 / n_sequences, 'timing', 5.0); got {contamination!r}.")
+        check_option("contamination[1]", contamination[1], ("timing", "amplitude"))
+        contaminated = rng.random(n_sequences) < contamination[0]
 
     def coefficients(size):
         if tails is None:
@@ -159,13 +187,16 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         a = coefficients(amplitude_modes)
         z_speed = float(coefficients(1)[0])
         speed = speed_sd * z_speed
-        if plant is not None and plant[0] == k:
-            if plant[1] == "timing":
-                b = b + plant[2] * np.sign(b + 1e-12)
-            elif plant[1] == "amplitude":
-                a = a + plant[2] * np.sign(a + 1e-12)
+        shift = plant if plant is not None and plant[0] == k else None
+        if contaminated[k]:
+            shift = (k, contamination[1], float(contamination[2]))
+        if shift is not None:
+            if shift[1] == "timing":
+                b = b + shift[2] * np.sign(b + 1e-12)
+            elif shift[1] == "amplitude":
+                a = a + shift[2] * np.sign(a + 1e-12)
             else:
-                check_option("plant[1]", plant[1], ("timing", "amplitude"))
+                check_option("plant[1]", shift[1], ("timing", "amplitude"))
         norms.append(float(np.sqrt(b @ b + a @ a + z_speed ** 2)))
         coefficients_all.append(np.concatenate([b, [z_speed], a]))
         log_rate = (b * t_sd) @ cosines
@@ -210,7 +241,10 @@ def simulate_aligned(n_sequences: int = 11, n_frames: int = 50, n_modes: int = 3
         attrs={"fps": float(fps), "reference": names[reference], "space": "synthetic",
                "method": "true time maps (dynmodel.dynamics.simulate)", "seed": int(seed),
                "planted": "" if plant is None else f"{names[plant[0]]} {plant[1]} +{plant[2]:g} SD",
-               "population": "gaussian" if tails is None else f"t (df={tails:g})",
+               "population": ("gaussian" if tails is None else f"t (df={tails:g})") + (
+                   "" if contamination is None else
+                   f", contaminated (rate {contamination[0]:g}, {contamination[1]} +{contamination[2]:g} SD)"),
+               "contaminated": ",".join(np.array(names)[contaminated]),
                "content": "synthetic" if template is None else "template",
                "coefficient_norm": np.array(norms),
                "true_medoid": names[int(np.argmin(_distance_sums(np.array(coefficients_all))))],
