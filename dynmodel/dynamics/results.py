@@ -110,7 +110,8 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
         if np.isfinite(f) and f > 1.5 * typical_frozen and (f > FROZEN_CHECK or bool(row[flag_col])):
             text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
                      f"{100 * typical_frozen:.0f} %) -- check it: a poor alignment looks like odd timing.")
-        if (bool(row[flag_col]) and "typicality p-value (heavy-tailed null)" not in table
+        gaussian = str(table.attrs.get("tails", "gaussian")) == "gaussian"  # tails=ν: the null is heavy already
+        if (bool(row[flag_col]) and gaussian and "typicality p-value (heavy-tailed null)" not in table
                 and float(row.get("heavy-tail test p-value", np.nan)) < heavy_below):
             text += (f" The other speakers look heavy-tailed (p = {float(row['heavy-tail test p-value']):.2g}, "
                      f"Mardia's kurtosis test): such populations have far-out speakers of their own; "
@@ -488,11 +489,19 @@ class TypicalityResults:
                 f"(tails='auto'): a far-out speaker of a heavy-tailed population is not called atypical, at "
                 f"the price of some power. ")
 
+    def _heavy_text(self) -> str:
+        """With ``tails=ν``: what the simulated population's speakers are."""
+        tails = str(self.table.attrs.get("tails", "gaussian"))
+        if tails in ("gaussian", "auto"):
+            return ""
+        return (f"heavy-tailed: each speaker's effect along each direction a Student t with {float(tails):g} "
+                f"degrees of freedom, so a flag means outside even a heavy-tailed population; ")
+
     def _null_text(self) -> str:
         null = self.table.attrs.get("null_scale")
         if null in ("data+members", "members+data"):
-            simulated = (f"a simulated null ({self.n_bootstrap} draws per sequence, seed {self.random_state}, "
-                         f"widened by the data)")
+            simulated = (f"a simulated null ({self._heavy_text()}{self.n_bootstrap} draws per sequence, seed "
+                         f"{self.random_state}, widened by the data)")
             members = ("the same statistics of the other sequences in log scale (a Student-t prediction "
                        "interval, which includes what the alignment does to them)")
             first, second = (simulated, members) if null == "data+members" else (members, simulated)
@@ -515,7 +524,7 @@ class TypicalityResults:
                     "to them; the default from 20 sequences where the simulated draws are too few to confirm "
                     "a flag); the typicality p-value is the smaller of the two "
                     "p-values, judged against two p-values correlated as the others' statistics are (min-P)")
-        return (f"compared with a simulated null ({self.n_bootstrap} draws per sequence, seed "
+        return (f"compared with a simulated null ({self._heavy_text()}{self.n_bootstrap} draws per sequence, seed "
                 f"{self.random_state}); the typicality p-value is the smaller of their two p-values, judged "
                 f"against the smaller of each simulated draw's two (min-P)")
 

@@ -94,7 +94,17 @@ populations with a flag):
    timing outlier of a Gaussian population flagged in 23 % (n = 11) and 8 % (n = 30), amplitude
    77 % (n = 11). On fresh seeds through the public path: t3, family-wise 7.0 % and 5.9 % at
    0.05 (n = 11, 100 populations), 1.7 % and 3.6 % (n = 30, 60); a 5 SD outlier of a Gaussian
-   population, timing 17 % and 3 %, amplitude 65 % and 12 % (n = 11 and 30, 60 each);
+   population, timing 17 % and 3 %, amplitude 65 % and 12 % (n = 11 and 30, 60 each). Round
+   nine found it too light on more seeds: 9.0 % of 800 t3 populations of 11 (10.8 % of the 400
+   on seeds 30000-30399). The honest variances (item 1) divided the median square by the
+   normal's 0.455 under ``tails=ν`` too, but a unit-variance t3's median square is 0.195
+   (:func:`_median_square`; its body is narrower), so the null gave the shared directions 0.43
+   times the variation the data had. With the t's constant, and item 4's random factor drawn
+   from t's: 6.3 % of those 400; on seeds never used before (40000+, planted 990000+) 5.3 %
+   (3.1-8.5) of 300 t3 populations of 11 and 5.0 % (1.6-11.3) of 100 of 30, 4.1 % and 2.5 % of
+   p-values at 0.05; Gaussian populations of 11, 0.0 % of 300 (0.6 % at 0.05); a 5 SD outlier
+   of a Gaussian population, timing 20.0 % and 6.7 %, amplitude 45.0 % and 10.0 % (n = 11 and
+   30, 60 each): it holds the rate and has little power (item 19 says why no test has both);
 10. *the number of modes from the time maps that are judged*: ``q`` comes from a fit on all
     sequences re-aligned among themselves on shortest paths (the same graph and warps as the
     leave-one-out sets, :func:`dynmodel.dynamics.realign.realignments`), not from ``dm.align``'s
@@ -242,6 +252,68 @@ populations with a flag):
     On populations of 30 that say GRID swiz3n it holds the rate (t3: 3.3 % of 60 against
     33.3 %) but finds a 5 SD outlier in 71.7 % (timing) and 70.0 % (amplitude) of 60, against
     93.3 % and 96.7 %. It is not the default: its power sits at the edge of what is asked.
+    With round nine's corrected t3 null (item 9), on the same seeds: t3 populations of 11,
+    11.0 % (of 30: 16.0 %, unchanged); 5 SD timing 76.7 % and amplitude 81.7 % among 11 (70.0 %
+    and 83.3 % among 30, unchanged); on seeds never used before (40000+, planted 990000+): t3,
+    12.0 % (11) and 6.0 % (30), against 24 % and 25 % with the default; Gaussian, 5.0 % (11) and
+    0.0 % (30); timing 61.7 % and amplitude 76.7 % / 75.0 % (11 / 30). Item 19 says why no
+    setting of it can reach both targets;
+19. *what no rule can have: the heavy-tailed rate and the power together*
+    (``benchmarks/typicality_bounds.py``). Issue #18 asks for a family-wise rate of at most 7 %
+    on heavy-tailed homogeneous populations and for a 5 SD outlier of a Gaussian population to
+    be found in 70 % (timing) and 80 % (amplitude). One rule cannot have both:
+
+    - *in general*, for any test that treats the sequences alike. Let each speaker,
+      independently with probability ``1/n``, carry a planted outlier's shift
+      (``simulate_aligned(contamination=...)``). The speakers are then independent draws from
+      one heavy-tailed distribution: a homogeneous population. With exactly one shifted speaker
+      (probability ``(1 - 1/n)^(n-1)``, above ``1/e``: 0.386 at n = 11, 0.374 at 30) it *is* the
+      planted case, with the outlier at a random index. A test that finds a planted outlier with
+      probability ``π`` therefore flags such a population with probability at least ``0.37 π``:
+      26-27 % for the 70 % timing power asked, 30-31 % for 80 % amplitude; a 7 % rate allows
+      at most 18-19 % power. Through the public path (``calibrate_typicality.py
+      --populations-of contaminated``, seeds 21000+) the default flags 41 % of 100 such
+      populations of 11 and 47 % of 60 of 30, the shifted speaker (when alone) in 85 % of
+      both, and no other speaker in any. Whether a far-out speaker is atypical or a heavy
+      tail is the model's choice, not the data's;
+    - *for Student t speakers* (the calibration's heavy-tailed populations: each coefficient a
+      t with 3 df), even on the *true* coefficients, with no alignment. A test does not know
+      the population's scale, so it judges each speaker against the others. The leave-one-out
+      distance in the others' covariance, in their standard deviations or in their median
+      absolute deviations, each with its exact null under t3 speakers, keeps the rate (3.8-5.7
+      %), but finds a 5 SD planted outlier in only 5-11 % of populations of 11 and at most 1 %
+      of 30. With Gaussian nulls the distances in standard deviations and in median absolute
+      deviations find it (81-100 %) but flag 34-93 % of t3 populations (the covariance, which
+      10 speakers estimate poorly in 7 dimensions, finds it in only 17 % at n = 11). Only a statistic that asks a speaker to be far in at least three
+      coefficients (the distance without its two largest terms) has both (t3 rate 6.2 % and
+      5.3 %, power 100 %), because the simulation draws each coefficient's tail independently.
+      That needs the coefficients on their own axes. On the model's modes, through the
+      alignment, the same statistic finds a planted timing outlier in only 5 % at the t3 rate,
+      even when calibrated on 400 t3 populations themselves (an oracle; part 4 of the script):
+      a t3 population's farthest member spreads its distance over the modes as a planted one
+      does (the largest mode's share, median 0.45 against 0.45 and 0.42). With the same oracle
+      calibration the pipeline's distance finds 4 % of the timing outliers and 72 % of the
+      amplitude ones, its studentized residual 41 % and 43 %.
+
+    So the default is the Gaussian null, for the power: its flags mean "outside what a Gaussian
+    population of the others predicts". ``tails=3`` keeps the rate under t3 speakers (item 9):
+    its flags mean "outside even a heavy-tailed population". ``tails="auto"`` lies between.
+    Which to use is a study's decision about what it calls atypical, and the report says
+    which was used;
+20. *with ``tails=ν``, from 20 sequences the members' body* (``null_scale="auto"`` then means
+    "members+data", as for the Gaussian default; item 16). The heavy-tailed simulated null alone
+    had a conservative body at n = 30 (2.5 % of p-values at 0.05 on t3 populations, 5.0 %
+    family-wise). Now the members' own null (item 13; it has no tails of its own) gives every
+    p-value, and below ``level / K`` the heavy-tailed null must agree, so each flag is still the
+    heavy-tailed null's while the body is the members'. On seeds never used before (40000+ and
+    45000+, planted 995000+): t3 populations of 30, family-wise 5.0 % and 8.0 % of 100 each
+    (6.5 % of the 200), 5.6 % and 5.8 % of p-values at 0.05; Gaussian populations of 30,
+    0.0 % of 60 and 4.8 % at 0.05; a 5 SD outlier of a Gaussian population found in 5.0 %
+    (timing) and 10.0 % (amplitude) of 60. Below 20 sequences the simulated null alone (4.1 % at
+    0.05 under t3 at n = 11). With ``tails=`` the explicit ``"data+members"``,
+    ``"members+data"`` and ``"both"`` are accepted; ``"members"`` alone is refused (it would
+    ignore the tails). ``tails="auto"`` confirms with the heavy-tailed null's simulated
+    p-values, as before.
 
 **Which null is the default, and why (below 20 sequences the Gaussian simulated null widened by
 the data, from 20 the members' own; each confirmed by the other below the first Holm threshold,
@@ -266,9 +338,13 @@ planted outlier cannot make its own null heavier (t3 family-wise 17 %, Gaussian 
 set without the t3 population's most extreme member and that of the set without a planted
 outlier overlap (AUC 0.51-0.67 for the kurtosis statistics tried, 30 populations each;
 ``benchmarks/typicality_null_tails.py --tail-information``). At n = 30 the bound is
-tighter still: even a test that knew every speaker's *true* coefficients could not keep the
-family-wise rate at 7 % under t3 (its threshold, 10.9 SD, lies beyond a 5 SD planted member,
-caught in 16 %). The default therefore stays Gaussian: the simulated null widened by the data up
+tighter still: even a test that knew every speaker's *true* coefficients and their scale, and
+flagged the farthest, could not keep the family-wise rate at 7 % under t3 (its threshold, 10.9
+SD, lies beyond a 5 SD planted member, caught in 16 %). A distance that must be measured
+against the others (a real test does not know the scale), with a null exact under t3, finds it
+in at most 11 % at n = 11 too; and no rule at all has both under every heavy-tailed
+population (item 19). The default therefore stays Gaussian: the simulated null widened by the
+data up
 to 19 sequences, the members' own from 20, each confirmed by the other where it would flag (item
 16; on t3 populations of 11 it flags 23 %, as "both" does), and from 20 by a second
 re-alignment (item 17). ``tails=3`` is
@@ -478,7 +554,18 @@ def _outside_null(train):
     return theta1 / h, h
 
 
-def _honest_variances(train, robust=True):
+def _median_square(tails="gaussian"):
+    """Median of the square of a unit-variance coordinate of the population model: 0.455 (the
+    median of ``χ²₁``) for Gaussian speakers, ``(ν - 2)/ν`` times the median of ``F(1, ν)`` for
+    Student t speakers (0.195 at ν = 3: a t's body is narrower than a normal's of the same
+    variance)."""
+    if tails == "gaussian":
+        return float(st.chi2.ppf(0.5, 1))
+    nu = float(tails)
+    return float((nu - 2.0) / nu * st.f.ppf(0.5, 1, nu))
+
+
+def _honest_variances(train, robust=True, tails="gaussian"):
     """Variance a *new* sequence has along each eigendirection of the training set.
 
     Sample eigenvalues are biased: the leading ones are too large (the directions are chosen to
@@ -488,7 +575,9 @@ def _honest_variances(train, robust=True):
     direction of a set of that size (the last direction, which ``n - 1`` sequences do not have,
     repeats the one before). With ``robust`` the mean square is replaced by the median square
     over the median of a chi-square with one degree of freedom (0.455), so that one sequence far
-    from the others does not inflate every variance and hide itself and everyone else.
+    from the others does not inflate every variance and hide itself and everyone else; with
+    ``tails=ν`` over the median square of a unit-variance Student t (:func:`_median_square`), so
+    that the variances are those of the heavy-tailed population the null simulates.
     """
     n = len(train)
     z2 = np.zeros((n, n - 1))
@@ -498,11 +587,11 @@ def _honest_variances(train, robust=True):
         if z.size:
             z2[i, : z.size] = z[: n - 1] ** 2
             z2[i, z.size:] = z[-1] ** 2
-    centre = np.median(z2, axis=0) / st.chi2.ppf(0.5, 1) if robust else z2.mean(0)
+    centre = np.median(z2, axis=0) / _median_square(tails) if robust else z2.mean(0)
     return centre / (1 + 1 / (n - 1))
 
 
-def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
+def _predictive_scales(g_unique, h, honest, n, n_draws, rng, tails="gaussian"):
     """Variances of the simulated population on every draw, with their estimation uncertainty.
 
     ``θ₁`` (hence ``g``) is a mean of ``n`` leave-one-out residuals, each about ``g·χ²_h``, and
@@ -510,14 +599,19 @@ def _predictive_scales(g_unique, h, honest, n, n_draws, rng):
     estimate is the truth times a known random factor ``W`` (``χ²_{nh}/(nh)``, the median of
     ``n`` ``χ²₁`` over 0.455). Each draw divides the estimates by a fresh ``W`` (the fiducial
     distribution of a scale), so the null is that of the population *given the estimates*, not of
-    a population equal to them. Returns arrays broadcasting to ``(n_draws, 1, 1)`` and
+    a population equal to them. With ``tails=ν`` the squared coordinates are those of Student t
+    speakers, so ``W`` is the median of ``n`` squared unit-variance t's over their median
+    (:func:`_median_square`). Returns arrays broadcasting to ``(n_draws, 1, 1)`` and
     ``(n_draws, 1, d)``.
     """
     var_unique = np.full((n_draws, 1, 1), float(g_unique))
     if g_unique > 0:
         dof = n * h
         var_unique = var_unique / (rng.chisquare(dof, (n_draws, 1, 1)) / dof)
-    w = np.median(rng.chisquare(1, (n_draws, n, len(honest))), axis=1) / st.chi2.ppf(0.5, 1)
+    squares = rng.chisquare(1, (n_draws, n, len(honest)))
+    if tails != "gaussian":
+        squares = squares * _tail_scales(tails, squares.shape, rng) ** 2
+    w = np.median(squares, axis=1) / _median_square(tails)
     return var_unique, honest[None, None, :] / w[:, None, :]
 
 
@@ -605,13 +699,16 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         heavy-tailed populations (module docstring, item 9; the simulated null is then used at
         every size). "auto": the default's p-values, and where a sequence's leave-one-out set
         is heavy-tailed (Mardia's kurtosis test in its 2 leading modes, p < 0.3) a flag must be
-        confirmed by the t3 null (item 18; fresh seeds: t3 family-wise 13 % at n = 11 and 16 % at
-        30, a 5 SD timing outlier of a Gaussian population found in 78 % and 70 %).
-        Measured through the public path (fresh seeds): ``tails=3`` holds the
-        family-wise rate under t3 speakers (7.0 % at n = 11, 1.7 % at n = 30, against 22 % and
-        45 % with the default) but flags a 5 SD timing outlier in 17 % and 3 % of Gaussian
-        populations (against 87 % and 92 % with the default). It is not the default for that
-        reason: with so few speakers no rule tried has both (module docstring).
+        confirmed by the t3 null (item 18; round nine, two sets of seeds: t3 family-wise 11-12 % at
+        n = 11 and 6-16 % at 30, a 5 SD timing outlier of a Gaussian population found in 62-77 %
+        and 62-70 %).
+        Measured through the public path (round nine, seeds never used before): ``tails=3``
+        holds the family-wise rate under t3 speakers (5.3 % of 300 populations of 11, 5.0 % of
+        100 of 30, against 22-25 % and 40-45 % with the default) but flags a 5 SD timing outlier
+        in 20 % and 7 % of Gaussian populations (against 87 % and 92 % with the default). It is
+        not the default for that reason: no rule has both (module docstring, item 19). From 20
+        sequences ``null_scale="auto"`` then means "members+data" with the heavy-tailed null as
+        the confirming one (item 20).
     null_scale : {"auto", "data+members", "members+data", "both", "members", "data", "model"}
         The null each part (distance, residual) is judged against. "auto" (default, with
         ``tails="gaussian"``): "data+members" below ``MEMBERS_NULL_FROM`` = 20 sequences,
@@ -705,11 +802,11 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
     level = check_range("level", level, low=0, high=1, low_inclusive=False, high_inclusive=False)
     if null_scale == "auto":
         null_scale = _auto_null(K, tails, n_bootstrap, level)
-    if null_scale in ("members", "both", "data+members", "members+data") and tails != "gaussian":
-        raise ValueError(f"tails={tails!r} sets the tails of the simulated null, but null_scale={null_scale!r} "
-                         f"also judges each sequence against the other members' own statistics (Gaussian in "
-                         f"log scale). Use null_scale='auto' or 'data' with tails=, or tails='gaussian' with "
-                         f"{null_scale!r}.")
+    if null_scale == "members" and tails != "gaussian":
+        raise ValueError(f"tails={tails!r} sets the tails of the simulated null, but null_scale='members' judges "
+                         f"each sequence against the other members' own statistics alone (Gaussian in log "
+                         f"scale) and simulates nothing. Use null_scale='auto', 'data' or 'members+data' with "
+                         f"tails=, or tails='gaussian' with 'members'.")
     from .realign import can_realign
 
     from ..exceptions import ATTR, QualityWarning, recorded_warnings, warn
@@ -758,7 +855,7 @@ def loo_statistics(model, aligned, n_bootstrap=999, random_state=0, modes="model
         q_bar = max(float(_residual_level(coords[None], qk)[0]), 1e-300)
         if null_scale != "members":  # the members' null simulates nothing (and needs no n² SVDs)
             g, hh = _outside_null(coords)
-            nulls.append((_honest_variances(coords)[: coords.shape[1]], g, hh, n, qk))
+            nulls.append((_honest_variances(coords, tails=tails)[: coords.shape[1]], g, hh, n, qk))
         F = d2 * n * (n - qk) / (qk * (n + 1) * (n - 1))
         heavy_p = _tail_test(coords)
         rows.append({"sequence": name, "distance (Mahalanobis)": np.sqrt(d2), "residual": residual,
@@ -910,7 +1007,7 @@ def _adaptive_tails(model, aligned, random_state, level, null_scale, **options):
     rng = np.random.default_rng(random_state)
     table = loo_statistics(model, aligned, random_state=rng, level=level, tails="gaussian", null_scale=null_scale,
                            **options)
-    heavy_null = null_scale if null_scale in ("data", "model") else "auto"
+    heavy_null = null_scale if null_scale in ("data", "model") else "data"  # its simulated null alone
     heavy = loo_statistics(model, aligned, random_state=rng, level=level, tails=AUTO_HEAVY_TAILS,
                            null_scale=heavy_null, **{**options, "confirm_smoothing": None}).reindex(table.index)
     gate = level / len(table)
@@ -934,11 +1031,14 @@ def _auto_null(n_sequences, tails, n_bootstrap, level):
     --------
     >>> _auto_null(11, "gaussian", 999, 0.05), _auto_null(30, "gaussian", 999, 0.05)
     ('data+members', 'members+data')
-    >>> _auto_null(100, "gaussian", 999, 0.05), _auto_null(11, 3.0, 999, 0.05)
-    ('members', 'data')
+    >>> _auto_null(100, "gaussian", 999, 0.05), _auto_null(11, 3.0, 999, 0.05), _auto_null(30, 3.0, 999, 0.05)
+    ('members', 'data', 'members+data')
     """
-    if tails != "gaussian":  # the members' own null is Gaussian in log scale: tails= needs the simulated one
-        return "data"
+    if tails != "gaussian":
+        # the members' own null is Gaussian in log scale, so with tails= the heavy-tailed simulated
+        # null makes every flag; from 20 sequences the members' null gives the body (item 20)
+        many = n_sequences >= MEMBERS_NULL_FROM and _can_flag(n_bootstrap, level, n_sequences)
+        return "members+data" if many else "data"
     if n_sequences < MEMBERS_NULL_FROM:
         return "data+members"
     # the simulated null can confirm a flag only if its smallest p-value lies below level / K
@@ -1097,7 +1197,7 @@ def _simulated_null(nulls, n_draws, rng, tails):
     with threadpool_limits(1):  # many small SVDs: one BLAS thread is faster (and spares the machine)
         for start in range(0, n_draws, 250):  # in blocks: bounded memory for large populations
             b = min(250, n_draws - start)
-            var_unique, var_shared = _predictive_scales(g_unique, hh, honest, n, b, rng)
+            var_unique, var_shared = _predictive_scales(g_unique, hh, honest, n, b, rng, tails)
             sim = np.empty((b, n + 1, d + min(unique, n + 1)))
             # heavy tails (tails=ν): every speaker's effect along every shared direction its own
             # Student t (a scale per coordinate, item 9); the unique variation stays Gaussian

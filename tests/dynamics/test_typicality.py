@@ -324,7 +324,10 @@ def test_auto_null_confirms_with_the_simulated_null_where_its_draws_can():
     assert _auto_null(50, "gaussian", 999, 0.05) == "members"  # 1/1000 is not below 0.05/50
     assert _auto_null(30, "gaussian", 199, 0.05) == "members"
     assert _auto_null(30, "gaussian", 9999, 0.01) == "members+data"
-    assert _auto_null(30, 3.0, 999, 0.05) == "data"
+    # tails=ν: the heavy-tailed simulated null confirms from 20 (item 20), alone below 20 or where
+    # its draws cannot resolve level/K
+    assert _auto_null(19, 3.0, 999, 0.05) == "data" and _auto_null(30, 3.0, 999, 0.05) == "members+data"
+    assert _auto_null(50, 3.0, 999, 0.05) == "data"
     aligned, _ = simulate_aligned(n_sequences=20, seed=4, plant=(1, "amplitude", 6.0))
     kw = dict(n_bootstrap=999, random_state=1, realign=False)
     auto = loo_statistics(DynamicsModel(n_modes=2), aligned, **kw)
@@ -355,8 +358,13 @@ def test_confirmed_null_is_the_first_above_the_holm_threshold_and_the_larger_bel
     p, a = combined["typicality p-value"].values, tables[body]["typicality p-value"].values
     assert (p[a >= gate] == a[a >= gate]).all() and (p >= a).all()
     assert (a < gate).any()  # the planted member: the case the rule is for is exercised
-    with pytest.raises(ValueError, match="tails=3"):
-        loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=f"{body}+{second}", tails=3, **kw)
+    # with tails=3 the simulated null is the heavy-tailed one; the members' null has no tails
+    heavy = loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=f"{body}+{second}", tails=3, **kw)
+    parts = {"data": loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale="data", tails=3, **kw),
+             "members": tables["members"]}
+    a, b = parts[body]["typicality p-value"].values, parts[second]["typicality p-value"].values
+    np.testing.assert_array_equal(heavy["typicality p-value"].values, np.where(a >= gate, a, np.maximum(a, b)))
+    assert not np.array_equal(parts["data"]["typicality p-value"].values, tables["data"]["typicality p-value"].values)
 
 
 def test_confirming_realignment_is_the_first_above_the_holm_threshold_and_the_larger_below():
@@ -468,8 +476,9 @@ def test_both_nulls_keep_the_larger_p_value_of_each():
     np.testing.assert_array_equal(tables["both"]["null widened by"].values, tables["data"]["null widened by"].values)
     result = typicality(DynamicsModel(n_modes=3), aligned, null_scale="both", **kw)
     assert "flagged only where both agree" in str(result.summary())
-    with pytest.raises(ValueError, match="tails=3"):
-        loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale="both", tails=3, **kw)
+    heavy = {n: loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale=n, tails=3, **kw) for n in ("both", "data")}
+    np.testing.assert_array_equal(heavy["both"]["typicality p-value"].values, np.maximum(
+        heavy["data"]["typicality p-value"].values, tables["members"]["typicality p-value"].values))
 
 
 def test_heavy_tailed_null_draws_student_t_per_coordinate():
@@ -495,7 +504,8 @@ def test_heavy_tailed_option_is_more_cautious_and_refuses_the_members_null():
     far = int(np.argmax(truth.attrs["coefficient_norm"]))
     assert heavy["typicality p-value"].iloc[far] > gaussian["typicality p-value"].iloc[far]
     assert heavy.attrs["tails"] == "3" and heavy.attrs["null_scale"] == "data"
-    with pytest.raises(ValueError, match="null_scale='members' also judges"):
+    with pytest.raises(ValueError, match="null_scale='members' judges each sequence against the other members' "
+                                         "own statistics alone"):
         loo_statistics(DynamicsModel(), aligned, tails=3, null_scale="members", **kw)
 
 
@@ -623,3 +633,49 @@ def test_tails_option_errors():
             loo_statistics(DynamicsModel(n_modes=1), aligned, n_bootstrap=19, tails=bad)
     # a NumPy number is a number
     assert loo_statistics(DynamicsModel(n_modes=1), aligned, n_bootstrap=19, tails=np.int64(3)).attrs["tails"] == "3"
+
+
+def test_the_heavy_tailed_null_measures_variances_as_a_heavy_tailed_population_has_them():
+    """tails=ν: the honest variances divide the median square by a unit-variance t's median square
+    (0.195 at ν = 3, against the normal's 0.455), so on Student t rows they are unbiased; the
+    Gaussian constant would make them 0.43 times too small, and the simulated null would give
+    the shared directions too little of the population's variation (t3 populations of 11 were
+    flagged in 11 % instead of 6 %, benchmarks/README.md, round nine)."""
+    from dynmodel.dynamics.typicality import _honest_variances, _median_square, _predictive_scales
+
+    # the constant against scipy's quantile: median of T² = t.ppf(0.75)², scaled to unit variance
+    assert _median_square() == pytest.approx(st.chi2.ppf(0.5, 1))
+    for nu in (3, 5.5):
+        assert _median_square(nu) == pytest.approx(st.t.ppf(0.75, nu) ** 2 * (nu - 2) / nu, rel=1e-10)
+    rng = np.random.default_rng(3)
+    # a t per coordinate along well separated axes (the null's model: the eigendirections are the
+    # axes; a direction that mixes them is a sum of t's, nearer a normal)
+    sd = np.array([4.0, 2.0, 1.0])
+    rows = rng.standard_t(3, size=(1500, 3)) / np.sqrt(3) * sd
+    np.testing.assert_allclose(_honest_variances(rows, tails=3)[:3], sd ** 2, rtol=0.2)
+    assert np.all(_honest_variances(rows)[:3] < 0.6 * sd ** 2)  # the normal constant on t rows
+    # and on Gaussian rows the normal constant is the right one
+    np.testing.assert_allclose(_honest_variances(rng.normal(size=(1500, 3)) * sd)[:3], sd ** 2, rtol=0.2)
+    # the fiducial factor W: median of n squared unit-variance t's over their median, centred on 1
+    _, shared = _predictive_scales(0.0, 1.0, np.ones(2), 10, 4000, rng, tails=3)
+    assert np.median(1.0 / shared[:, 0, 0]) == pytest.approx(1.0, abs=0.08)
+    _, gauss = _predictive_scales(0.0, 1.0, np.ones(2), 10, 4000, rng)
+    # a t's median square varies more than a normal's: the heavy-tailed null is less sure of its scale
+    assert np.std(np.log(shared[:, 0, 0])) > np.std(np.log(gauss[:, 0, 0]))
+
+
+def test_heavy_tailed_null_from_20_sequences_keeps_the_members_body_and_confirms_flags():
+    """tails=ν from 20 sequences (item 20): the members' own null gives the p-values, and below
+    level/K the heavy-tailed simulated null must agree, so the body is the members' (4-6 % at
+    0.05) while every flag is the heavy-tailed null's; below 20 the simulated null alone."""
+    aligned, _ = simulate_aligned(n_sequences=20, seed=11, tails=3.0, plant=(4, "amplitude", 8.0))
+    kw = dict(n_bootstrap=999, random_state=2, realign=False)
+    auto = loo_statistics(DynamicsModel(n_modes=3), aligned, tails=3, **kw)
+    assert auto.attrs["null_scale"] == "members+data" and auto.attrs["confirmed below"] == pytest.approx(0.05 / 20)
+    members = loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale="members", **kw)
+    heavy = loo_statistics(DynamicsModel(n_modes=3), aligned, null_scale="data", tails=3, **kw)
+    a, b = members["typicality p-value"].values, heavy["typicality p-value"].values
+    np.testing.assert_array_equal(auto["typicality p-value"].values, np.where(a >= 0.05 / 20, a, np.maximum(a, b)))
+    assert (a < 0.05 / 20).any()  # the planted member: the confirmation is exercised
+    small = simulate_aligned(n_sequences=11, seed=11, tails=3.0)[0]
+    assert loo_statistics(DynamicsModel(n_modes=3), small, tails=3, **kw).attrs["null_scale"] == "data"
