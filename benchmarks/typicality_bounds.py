@@ -25,10 +25,12 @@
    statistic's own distribution, so it is exact for that population), Bonferroni at 5 %. A
    fourth statistic drops the two largest of the per-coefficient terms ("trimmed"): it asks that
    a speaker be far in at least three coefficients, which only a population whose coefficients
-   are heavy-tailed *independently* (as the simulation's are) makes rare. It is the only one
-   with both the rate and the power, and it needs the coefficients on their true axes: seen
-   through the alignment, a t3 population's far-out speakers are far in several modes at once
-   (``benchmarks/README.md``, round nine).
+   are heavy-tailed *independently* (as the simulation's are) makes rare; it needs the
+   coefficients on their true axes, and seen through the alignment a t3 population's far-out
+   speakers are far in several modes at once (part 4). A last rule looks at the *others'*
+   tails (``tails="auto"``'s idea, on the truth): the t3 null where the others' pooled kurtosis
+   is high, the Gaussian one elsewhere. With 29 others it has both the rate and the power;
+   with 10 it has not (``benchmarks/README.md``, round nine).
 
 4. **The pipeline's own statistics, calibrated by an oracle** (``--pipeline T P``: ``T`` t3
    populations of 11 and ``P`` planted populations per part, through ``dm.align`` and the
@@ -146,6 +148,48 @@ def _loo_statistic(x, statistic):
     return out
 
 
+def _others_kurtosis(x):
+    """Each speaker's others' pooled kurtosis (each coefficient standardized by the others' mean
+    and SD): ``(R, n, d)`` -> ``(R, n)``; 3 for normal coefficients, more for heavy tails."""
+    out = np.empty(x.shape[:2])
+    for k in range(x.shape[1]):
+        others = np.delete(x, k, 1)
+        z = (others - others.mean(1, keepdims=True)) / others.std(1, ddof=1, keepdims=True)
+        out[:, k] = (z ** 4).mean((1, 2))
+    return out
+
+
+def adaptive_tests(null_populations: int, populations: int, seed: int, sizes=(11, 30), tails: float = 3.0,
+                   levels=(0.1, 0.3)) -> pd.DataFrame:
+    """Part 3, a test that looks at the others' tails (``tails="auto"``'s rule on the truth): the
+    distance in the others' standard deviations, judged by the t3 null where the others' pooled
+    kurtosis is above its ``1 - level`` quantile for Gaussian others, by the Gaussian null elsewhere."""
+    rng = np.random.default_rng(seed + 1)
+    rows = []
+    for n in sizes:
+        crit = {}
+        for null_tails in (None, tails):
+            null = np.sort(_loo_statistic(_norms(rng, (null_populations, n), null_tails), "diagonal").ravel())
+            crit[null_tails] = null[int(np.ceil((1 - 0.05 / n) * len(null))) - 1]
+        gaussian_kurtosis = _others_kurtosis(_norms(rng, (null_populations // 5, n), None))[:, 0]
+        data = {"Gaussian": _norms(rng, (populations, n), None), f"t{tails:g}": _norms(rng, (populations, n), tails)}
+        for part, cols in (("timing", slice(0, 3)), ("amplitude", slice(4, 7))):
+            z = _norms(rng, (populations, n), None)
+            z[:, 0, cols] += 5.0 * np.sign(z[:, 0, cols] + 1e-12)
+            data[part] = z
+        stats = {key: (_loo_statistic(x, "diagonal"), _others_kurtosis(x)) for key, x in data.items()}
+        for level in levels:
+            threshold = np.quantile(gaussian_kurtosis, 1 - level)
+            flags = {key: s > np.where(k > threshold, crit[tails], crit[None]) for key, (s, k) in stats.items()}
+            rows.append({"sequences": n, "statistic": f"standard deviations, null by the others' kurtosis ({100 * level:g} % test)",
+                         "null": "either",
+                         **{f"family-wise, {key} populations (%)": 100 * float(flags[key].any(1).mean())
+                            for key in ("Gaussian", f"t{tails:g}")},
+                         **{f"5 SD {part} plant flagged (%)": 100 * float(flags[part][:, 0].mean())
+                            for part in ("timing", "amplitude")}})
+    return pd.DataFrame(rows)
+
+
 def valid_tests(null_populations: int, populations: int, seed: int, sizes=(11, 30), tails: float = 3.0,
                 statistics=("covariance", "diagonal", "MAD", "trimmed")) -> pd.DataFrame:
     """Family-wise rates and power of leave-one-out tests on the true coefficients (part 3)."""
@@ -246,7 +290,8 @@ def main(argv=None):
     print(t_bounds(args.populations, args.seed).T.to_string(header=False, float_format=lambda v: f"{v:.3g}"))
     print(f"\n3. Leave-one-out tests on the true coefficients, valid for the null's population "
           f"({args.null_populations} null populations, {args.test_populations} per case; Bonferroni at 5 %)")
-    print(valid_tests(args.null_populations, args.test_populations, args.seed).to_string(
+    print(pd.concat([valid_tests(args.null_populations, args.test_populations, args.seed),
+                     adaptive_tests(args.null_populations, args.test_populations, args.seed)]).to_string(
         index=False, float_format=lambda v: f"{v:.1f}"))
     if args.pipeline[0]:
         print(f"\n4. The pipeline's statistics, calibrated on {args.pipeline[0]} t3 populations of 11 themselves "

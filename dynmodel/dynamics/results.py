@@ -82,6 +82,17 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
     this does not show the speaker is typical, only that 1 others cannot tell it apart. The
     Gaussian null alone gives p = 0.001, but the other speakers look heavy-tailed (p = 0.04) and a
     heavy-tailed null gives p = 0.03 (tails='auto'): far out, as such populations' speakers can be.
+
+    With a heavy-tailed null (``tails=3``) a flag says what it means, and no hint is given:
+
+    >>> t = t.assign(**{"atypical at 5 %": [True, False], "typicality p-value": [0.001, 0.4]})
+    >>> t = t.drop(columns=["typicality p-value (Gaussian null)", "typicality p-value (heavy-tailed null)"])
+    >>> t.attrs["tails"] = "3.0"
+    >>> print(explain_typicality(t)["s1"].split(" The alignment")[0])  # doctest: +NORMALIZE_WHITESPACE
+    flagged: this speaker's dynamics are outside what the other 1 predict, even for a heavy-tailed
+    population (Student t, 3 degrees of freedom) (p = 0.001; 0.011 after correcting for 2 tests).
+    >>> "tails='auto'" in explain_typicality(t)["s1"]
+    False
     """
     n = len(table)
     flag_col = f"atypical at {100 * level:g} %"
@@ -91,10 +102,13 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
 
     heavy_below = float(table.attrs.get("heavy-tail test level", TAIL_TEST_LEVEL))
     out = {}
+    tails = str(table.attrs.get("tails", "gaussian"))
+    heavy_null = "" if tails in ("gaussian", "auto") else (
+        f", even for a heavy-tailed population (Student t, {float(tails):g} degrees of freedom)")
     for name, row in table.iterrows():
         p, pc = float(row["typicality p-value"]), float(row["corrected p-value"])
         if bool(row[flag_col]):
-            text = (f"flagged: this speaker's dynamics are outside what the other {n - 1} predict "
+            text = (f"flagged: this speaker's dynamics are outside what the other {n - 1} predict{heavy_null} "
                     f"(p = {p:.2g}; {pc:.2g} after correcting for {n} tests).")
         else:
             text = (f"not flagged: within what the other {n - 1} predict (p = {p:.2g}); this does not show "
@@ -110,8 +124,8 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
         if np.isfinite(f) and f > 1.5 * typical_frozen and (f > FROZEN_CHECK or bool(row[flag_col])):
             text += (f" The alignment of this clip froze {100 * f:.0f} % of frames (median "
                      f"{100 * typical_frozen:.0f} %) -- check it: a poor alignment looks like odd timing.")
-        gaussian = str(table.attrs.get("tails", "gaussian")) == "gaussian"  # tails=ν: the null is heavy already
-        if (bool(row[flag_col]) and gaussian and "typicality p-value (heavy-tailed null)" not in table
+        # (with tails=ν the null is heavy already: no hint)
+        if (bool(row[flag_col]) and tails == "gaussian" and "typicality p-value (heavy-tailed null)" not in table
                 and float(row.get("heavy-tail test p-value", np.nan)) < heavy_below):
             text += (f" The other speakers look heavy-tailed (p = {float(row['heavy-tail test p-value']):.2g}, "
                      f"Mardia's kurtosis test): such populations have far-out speakers of their own; "

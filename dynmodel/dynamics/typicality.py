@@ -284,20 +284,29 @@ populations with a flag):
       %), but finds a 5 SD planted outlier in only 5-11 % of populations of 11 and at most 1 %
       of 30. With Gaussian nulls the distances in standard deviations and in median absolute
       deviations find it (81-100 %) but flag 34-93 % of t3 populations (the covariance, which
-      10 speakers estimate poorly in 7 dimensions, finds it in only 17 % at n = 11). Only a statistic that asks a speaker to be far in at least three
-      coefficients (the distance without its two largest terms) has both (t3 rate 6.2 % and
-      5.3 %, power 100 %), because the simulation draws each coefficient's tail independently.
-      That needs the coefficients on their own axes. On the model's modes, through the
-      alignment, the same statistic finds a planted timing outlier in only 5 % at the t3 rate,
+      10 speakers estimate poorly in 7 dimensions, finds it in only 17 % at n = 11). Two rules
+      have both on the truth. One asks a speaker to be far in at least three coefficients (the
+      distance without its two largest terms: t3 rate 6.2 % and 5.3 %, power 100 %), because
+      the simulation draws each coefficient's tail independently. The other looks at the
+      *others'* tails (``tails="auto"``'s rule): the t3 null where their pooled kurtosis lies
+      above its 90th percentile for Gaussian others, the Gaussian null elsewhere. With 29 others
+      it has both (t3 5.0 %, Gaussian 4.9 %, power 91 %); with 10 it has not (t3 25.5 % at 92 %
+      power, or 13.9 % at 73 % with a 30 % test). Through the alignment the others' tails are
+      seen less well (item 18: AUC 0.76-0.91 at n = 30), and the first rule needs the
+      coefficients on their own axes: on the model's modes the trimmed distance finds a planted
+      timing outlier in only 5 % at the t3 rate,
       even when calibrated on 400 t3 populations themselves (an oracle; part 4 of the script):
       a t3 population's farthest member spreads its distance over the modes as a planted one
       does (the largest mode's share, median 0.45 against 0.45 and 0.42). With the same oracle
       calibration the pipeline's distance finds 4 % of the timing outliers and 72 % of the
       amplitude ones, its studentized residual 41 % and 43 %.
 
-    So the default is the Gaussian null, for the power: its flags mean "outside what a Gaussian
-    population of the others predicts". ``tails=3`` keeps the rate under t3 speakers (item 9):
-    its flags mean "outside even a heavy-tailed population". ``tails="auto"`` lies between.
+    So no rule has both under every heavy-tailed population; under t3 speakers one could at n =
+    30 if the others' tails were seen as clearly as the true coefficients show them, and not even
+    then at n = 11. The default is the Gaussian null, for the power: its flags mean "outside what
+    a Gaussian population of the others predicts". ``tails=3`` keeps the rate under t3 speakers
+    (item 9): its flags mean "outside even a heavy-tailed population". ``tails="auto"`` is the
+    rule that looks at the others' tails, through the DTW: it lies between (item 18).
     Which to use is a study's decision about what it calls atypical, and the report says
     which was used;
 20. *with ``tails=ν``, from 20 sequences the members' body* (``null_scale="auto"`` then means

@@ -42,3 +42,15 @@ def test_norm_oracle_thresholds_match_the_exact_gaussian_one_and_the_t_tail():
     assert 10.0 < table.loc[30, "threshold for 7 % family-wise (SD)"] < 11.8
     assert table.loc[11, "5 SD timing plant beyond it (%)"] > 99
     assert table.loc[30, "5 SD timing plant beyond it (%)"] < 30
+
+
+def test_a_rule_that_reads_the_others_tails_has_both_with_29_others_not_with_10():
+    """Part 3's adaptive rule on the true coefficients: with 29 others (203 coefficients) the
+    others' kurtosis tells a t3 population from a Gaussian one well enough for the t3 rate and
+    the power at once; with 10 others it flags far more t3 populations (the README's claim)."""
+    table = bounds.adaptive_tests(null_populations=8_000, populations=800, seed=4, levels=(0.1,))
+    table = table.set_index("sequences")
+    assert table.loc[30, "family-wise, t3 populations (%)"] < 9
+    assert table.loc[30, "family-wise, Gaussian populations (%)"] < 9
+    assert table.loc[30, "5 SD timing plant flagged (%)"] > 85
+    assert table.loc[11, "family-wise, t3 populations (%)"] > 15
