@@ -85,12 +85,28 @@ def contamination_bounds(sizes=(11, 30)) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _norms(rng, shape, tails):
+def _coefficients(rng, shape, tails):
+    """Speakers' 7 unit-variance coefficients (3 timing, speed, 3 amplitude, as
+    ``simulate_aligned`` draws them): normal, or Student t with ``tails`` df."""
     if tails is None:
-        z = rng.normal(size=shape + (7,))
-    else:
-        z = rng.standard_t(tails, size=shape + (7,)) * np.sqrt((tails - 2) / tails)
+        return rng.normal(size=shape + (7,))
+    return rng.standard_t(tails, size=shape + (7,)) * np.sqrt((tails - 2) / tails)
+
+
+def _planted(rng, populations, n, part):
+    """Gaussian populations whose speaker 0 has 5 SD added to each coefficient of ``part``
+    (``simulate_aligned(plant=(0, part, 5))``): ``(populations, n, 7)``."""
+    z = _coefficients(rng, (populations, n), None)
+    cols = slice(0, 3) if part == "timing" else slice(4, 7)
+    z[:, 0, cols] += 5.0 * np.sign(z[:, 0, cols] + 1e-12)
     return z
+
+
+def _bonferroni_threshold(rng, null_populations, n, tails, statistic):
+    """The leave-one-out statistic's critical value at Bonferroni 5 % (p <= 0.05 / n), from its
+    null simulated with ``tails`` (exact for that population, up to Monte Carlo error)."""
+    null = np.sort(_loo_statistic(_coefficients(rng, (null_populations, n), tails), statistic).ravel())
+    return null[int(np.ceil((1 - 0.05 / n) * len(null))) - 1]
 
 
 def t_bounds(populations: int, seed: int, sizes=(11, 30), tails: float = 3.0) -> pd.DataFrame:
@@ -98,16 +114,14 @@ def t_bounds(populations: int, seed: int, sizes=(11, 30), tails: float = 3.0) ->
     rng = np.random.default_rng(seed)
     rows = []
     for n in sizes:
-        largest = np.sqrt((_norms(rng, (populations, n), tails) ** 2).sum(-1)).max(1)
+        largest = np.sqrt((_coefficients(rng, (populations, n), tails) ** 2).sum(-1)).max(1)
         threshold = float(np.quantile(largest, 1 - FWER_ASKED))
-        gauss = np.sqrt((_norms(rng, (populations // 10, n), None) ** 2).sum(-1)).max(1)
+        gauss = np.sqrt((_coefficients(rng, (populations // 10, n), None) ** 2).sum(-1)).max(1)
         row = {"sequences": n, f"t{tails:g} populations": populations,
                "threshold for 7 % family-wise (SD)": threshold,
                "Gaussian populations' threshold (SD)": float(np.quantile(gauss, 1 - FWER_ASKED))}
-        for part, cols in (("timing", slice(0, 3)), ("amplitude", slice(4, 7))):
-            z = rng.normal(size=(populations, 7))  # the planted speaker of a Gaussian population
-            z[:, cols] += 5.0 * np.sign(z[:, cols] + 1e-12)
-            norm = np.sqrt((z ** 2).sum(-1))
+        for part in ("timing", "amplitude"):
+            norm = np.sqrt((_planted(rng, populations, 1, part)[:, 0] ** 2).sum(-1))  # the planted speaker
             row[f"5 SD {part} plant: median norm (SD)"] = float(np.median(norm))
             row[f"5 SD {part} plant beyond it (%)"] = 100 * float((norm > threshold).mean())
         rows.append(row)
@@ -167,16 +181,12 @@ def adaptive_tests(null_populations: int, populations: int, seed: int, sizes=(11
     rng = np.random.default_rng(seed + 1)
     rows = []
     for n in sizes:
-        crit = {}
-        for null_tails in (None, tails):
-            null = np.sort(_loo_statistic(_norms(rng, (null_populations, n), null_tails), "diagonal").ravel())
-            crit[null_tails] = null[int(np.ceil((1 - 0.05 / n) * len(null))) - 1]
-        gaussian_kurtosis = _others_kurtosis(_norms(rng, (null_populations // 5, n), None))[:, 0]
-        data = {"Gaussian": _norms(rng, (populations, n), None), f"t{tails:g}": _norms(rng, (populations, n), tails)}
-        for part, cols in (("timing", slice(0, 3)), ("amplitude", slice(4, 7))):
-            z = _norms(rng, (populations, n), None)
-            z[:, 0, cols] += 5.0 * np.sign(z[:, 0, cols] + 1e-12)
-            data[part] = z
+        crit = {null_tails: _bonferroni_threshold(rng, null_populations, n, null_tails, "diagonal")
+                for null_tails in (None, tails)}
+        gaussian_kurtosis = _others_kurtosis(_coefficients(rng, (null_populations // 5, n), None))[:, 0]
+        data = {"Gaussian": _coefficients(rng, (populations, n), None),
+                f"t{tails:g}": _coefficients(rng, (populations, n), tails),
+                **{part: _planted(rng, populations, n, part) for part in ("timing", "amplitude")}}
         stats = {key: (_loo_statistic(x, "diagonal"), _others_kurtosis(x)) for key, x in data.items()}
         for level in levels:
             threshold = np.quantile(gaussian_kurtosis, 1 - level)
@@ -195,21 +205,14 @@ def valid_tests(null_populations: int, populations: int, seed: int, sizes=(11, 3
     """Family-wise rates and power of leave-one-out tests on the true coefficients (part 3)."""
     rng = np.random.default_rng(seed)
     rows = []
-
-    def planted(n, part):
-        z = _norms(rng, (populations, n), None)
-        cols = slice(0, 3) if part == "timing" else slice(4, 7)
-        z[:, 0, cols] += 5.0 * np.sign(z[:, 0, cols] + 1e-12)
-        return z
-
     for n in sizes:
-        data = {"Gaussian": _norms(rng, (populations, n), None), f"t{tails:g}": _norms(rng, (populations, n), tails),
-                "timing": planted(n, "timing"), "amplitude": planted(n, "amplitude")}
+        data = {"Gaussian": _coefficients(rng, (populations, n), None),
+                f"t{tails:g}": _coefficients(rng, (populations, n), tails),
+                **{part: _planted(rng, populations, n, part) for part in ("timing", "amplitude")}}
         for statistic in statistics:
             observed = {key: _loo_statistic(x, statistic) for key, x in data.items()}
             for null_tails in (None, tails):
-                null = np.sort(_loo_statistic(_norms(rng, (null_populations, n), null_tails), statistic).ravel())
-                crit = null[int(np.ceil((1 - 0.05 / n) * len(null))) - 1]  # Bonferroni: p <= 0.05 / n
+                crit = _bonferroni_threshold(rng, null_populations, n, null_tails, statistic)
                 row = {"sequences": n, "statistic": statistic,
                        "null": "Gaussian" if null_tails is None else f"t{null_tails:g}"}
                 for key in ("Gaussian", f"t{tails:g}"):

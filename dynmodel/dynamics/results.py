@@ -37,6 +37,13 @@ __all__ = ["Summary", "TypicalityResults", "DynamicsResults", "fit_dynamics", "e
 FROZEN_CHECK = 0.2
 
 
+def _heavy_null_df(table) -> float | None:
+    """The degrees of freedom of a table's heavy-tailed null (``tails=ν``), or None (Gaussian or
+    ``tails="auto"``, whose heavy-tailed null is only a confirming one)."""
+    tails = str(table.attrs.get("tails", "gaussian"))
+    return None if tails in ("gaussian", "auto") else float(tails)
+
+
 def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
     """What each sequence's typicality result can and cannot tell, in plain words.
 
@@ -103,8 +110,8 @@ def explain_typicality(table: pd.DataFrame, level: float = 0.05) -> pd.Series:
     heavy_below = float(table.attrs.get("heavy-tail test level", TAIL_TEST_LEVEL))
     out = {}
     tails = str(table.attrs.get("tails", "gaussian"))
-    heavy_null = "" if tails in ("gaussian", "auto") else (
-        f", even for a heavy-tailed population (Student t, {float(tails):g} degrees of freedom)")
+    nu = _heavy_null_df(table)
+    heavy_null = "" if nu is None else f", even for a heavy-tailed population (Student t, {nu:g} degrees of freedom)"
     for name, row in table.iterrows():
         p, pc = float(row["typicality p-value"]), float(row["corrected p-value"])
         if bool(row[flag_col]):
@@ -505,10 +512,10 @@ class TypicalityResults:
 
     def _heavy_text(self) -> str:
         """With ``tails=ν``: what the simulated population's speakers are."""
-        tails = str(self.table.attrs.get("tails", "gaussian"))
-        if tails in ("gaussian", "auto"):
+        nu = _heavy_null_df(self.table)
+        if nu is None:
             return ""
-        return (f"heavy-tailed: each speaker's effect along each direction a Student t with {float(tails):g} "
+        return (f"heavy-tailed: each speaker's effect along each direction a Student t with {nu:g} "
                 f"degrees of freedom, so a flag means outside even a heavy-tailed population; ")
 
     def _null_text(self) -> str:

@@ -38,10 +38,12 @@ def test_norm_oracle_thresholds_match_the_exact_gaussian_one_and_the_t_tail():
     for n in (11, 30):
         exact = np.sqrt(st.chi2.ppf(0.93 ** (1 / n), 7))
         assert abs(table.loc[n, "Gaussian populations' threshold (SD)"] - exact) < 0.05
-    assert 7.3 < table.loc[11, "threshold for 7 % family-wise (SD)"] < 8.6
-    assert 10.0 < table.loc[30, "threshold for 7 % family-wise (SD)"] < 11.8
+    # the published 7.94 and 10.9 SD (200,000 populations); seeds 3-8 at 40,000 gave 7.88-7.99
+    # and 10.90-11.05, and 11-16 % of plants beyond at n = 30 (published 15.6 %)
+    assert 7.6 < table.loc[11, "threshold for 7 % family-wise (SD)"] < 8.3
+    assert 10.5 < table.loc[30, "threshold for 7 % family-wise (SD)"] < 11.5
     assert table.loc[11, "5 SD timing plant beyond it (%)"] > 99
-    assert table.loc[30, "5 SD timing plant beyond it (%)"] < 30
+    assert 8 < table.loc[30, "5 SD timing plant beyond it (%)"] < 22
 
 
 def test_a_rule_that_reads_the_others_tails_has_both_with_29_others_not_with_10():
@@ -50,7 +52,9 @@ def test_a_rule_that_reads_the_others_tails_has_both_with_29_others_not_with_10(
     the power at once; with 10 others it flags far more t3 populations (the README's claim)."""
     table = bounds.adaptive_tests(null_populations=8_000, populations=800, seed=4, levels=(0.1,))
     table = table.set_index("sequences")
-    assert table.loc[30, "family-wise, t3 populations (%)"] < 9
-    assert table.loc[30, "family-wise, Gaussian populations (%)"] < 9
+    # published (20,000 / 2,000): 5.0 %, 4.9 %, 91 % at n = 30, 25.5 % at n = 11; seeds 4-8 at
+    # this size gave 4.5-6.2 %, 3.6-5.2 %, 88-93 % and 24-27 %
+    assert table.loc[30, "family-wise, t3 populations (%)"] < 8
+    assert table.loc[30, "family-wise, Gaussian populations (%)"] < 8
     assert table.loc[30, "5 SD timing plant flagged (%)"] > 85
-    assert table.loc[11, "family-wise, t3 populations (%)"] > 15
+    assert table.loc[11, "family-wise, t3 populations (%)"] > 20
